@@ -1,0 +1,61 @@
+//! Command-line interface: argument parsing (clap) and the glue from commands to the library.
+//! Errors are `anyhow` here, with context naming what was being done; exit code 1 on failure.
+
+mod body;
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+/// posa: populate 3D rooms with people whose contacts make sense.
+#[derive(Debug, Parser)]
+#[command(name = "posa", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Open the editor (the default when no command is given).
+    Editor,
+    /// Inspect, pose and convert body models.
+    #[command(subcommand)]
+    Body(body::BodyCommand),
+    /// List the bundled pose library.
+    Poses,
+}
+
+/// Runs the CLI and turns errors into messages and exit codes.
+pub fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match run(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            for cause in e.chain().skip(1) {
+                eprintln!("  caused by: {cause}");
+            }
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn run(cli: Cli) -> anyhow::Result<()> {
+    match cli.command {
+        None | Some(Command::Editor) => editor(),
+        Some(Command::Body(cmd)) => body::run(cmd),
+        Some(Command::Poses) => body::list_poses(),
+    }
+}
+
+#[cfg(feature = "editor")]
+fn editor() -> anyhow::Result<()> {
+    crate::ui::run()
+}
+
+#[cfg(not(feature = "editor"))]
+fn editor() -> anyhow::Result<()> {
+    anyhow::bail!(
+        "this build has no editor (built without the `editor` feature); see `posa --help`"
+    )
+}

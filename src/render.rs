@@ -1,0 +1,105 @@
+//! A small software rasteriser for previews: orthographic views of a mesh, z-buffered, with
+//! headlight Lambert shading and optional per-vertex colours, into an RGB image.
+//!
+//! It exists so that the CLI can show a pose or a feature map without a GPU or a window (the
+//! editor draws with wgpu); it is not a hot path.
+
+use glam::{Vec2, Vec3};
+use image::{Rgb, RgbImage};
+
+/// A view direction for [`render_views`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ViewDir {
+    /// From +Z, facing the body's front (the body's left is on the image's right).
+    Front,
+    /// From +X, the body's left side (its front is on the image's left).
+    Left,
+    /// From above, front towards the bottom of the image.
+    Top,
+}
+
+impl ViewDir {
+    /// The camera's right and up axes, and the direction towards the viewer.
+    fn basis(self) -> (Vec3, Vec3, Vec3) {
+        match self {
+            ViewDir::Front => (Vec3::X, Vec3::Y, Vec3::Z),
+            ViewDir::Left => (-Vec3::Z, Vec3::Y, Vec3::X),
+            ViewDir::Top => (Vec3::X, -Vec3::Z, Vec3::Y),
+        }
+    }
+}
+
+/// Renders `views` side by side, each `size` pixels square, one scale for all of them so that
+/// sizes compare. `colors` (one per vertex) default to a light grey.
+pub fn render_views(
+    vertices: &[Vec3],
+    faces: &[[u32; 3]],
+    colors: Option<&[[u8; 3]]>,
+    views: &[ViewDir],
+    size: u32,
+) -> RgbImage {
+    let mut img = RgbImage::from_pixel(size * views.len() as u32, size, Rgb([245, 245, 248]));
+    if vertices.is_empty() {
+        return img;
+    }
+    let (lo, hi) =
+        vertices.iter().fold((Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)), |(lo, hi), v| {
+            (lo.min(*v), hi.max(*v))
+        });
+    let center = (lo + hi) * 0.5;
+    let extent = (hi - lo).max_element().max(1e-6);
+    let scale = size as f32 * 0.9 / extent;
+    for (k, view) in views.iter().enumerate() {
+        let (right, up, toward) = view.basis();
+        let mut depth = vec![f32::MIN; (size * size) as usize];
+        let project = |p: Vec3| {
+            let d = p - center;
+            Vec2::new(
+                size as f32 * 0.5 + d.dot(right) * scale,
+                size as f32 * 0.5 - d.dot(up) * scale,
+            )
+        };
+        for f in faces {
+            let [a, b, c] = f.map(|i| vertices[i as usize]);
+            let n = (b - a).cross(c - a);
+            let len = n.length();
+            if len < 1e-12 {
+                continue;
+            }
+            let shade = 0.25 + 0.75 * (n / len).dot(toward).abs();
+            let color = |i: u32| colors.map_or([200, 200, 205], |c| c[i as usize]);
+            let cs = f.map(|i| Vec3::from(color(i).map(|x| x as f32)));
+            let (pa, pb, pc) = (project(a), project(b), project(c));
+            let (da, db, dc) = (a.dot(toward), b.dot(toward), c.dot(toward));
+            let min = pa.min(pb).min(pc).max(Vec2::ZERO);
+            let max = pa.max(pb).max(pc).min(Vec2::splat(size as f32 - 1.0));
+            let area = (pb - pa).perp_dot(pc - pa);
+            if area.abs() < 1e-12 || min.x > max.x || min.y > max.y {
+                continue;
+            }
+            for y in min.y as u32..=max.y as u32 {
+                for x in min.x as u32..=max.x as u32 {
+                    let p = Vec2::new(x as f32 + 0.5, y as f32 + 0.5);
+                    let w0 = (pc - pb).perp_dot(p - pb) / area;
+                    let w1 = (pa - pc).perp_dot(p - pc) / area;
+                    let w2 = 1.0 - w0 - w1;
+                    if w0 < 0.0 || w1 < 0.0 || w2 < 0.0 {
+                        continue;
+                    }
+                    let z = w0 * da + w1 * db + w2 * dc;
+                    let slot = &mut depth[(y * size + x) as usize];
+                    if z > *slot {
+                        *slot = z;
+                        let c = (cs[0] * w0 + cs[1] * w1 + cs[2] * w2) * shade;
+                        img.put_pixel(
+                            k as u32 * size + x,
+                            y,
+                            Rgb(c.to_array().map(|v| v.clamp(0.0, 255.0) as u8)),
+                        );
+                    }
+                }
+            }
+        }
+    }
+    img
+}

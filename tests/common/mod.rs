@@ -1,0 +1,123 @@
+//! Helpers shared by the integration tests: synthetic SMPL-X files of the real schema.
+#![allow(dead_code)]
+
+use ndarray::{Array1, Array2, Array3};
+use ndarray_npy::NpzWriter;
+use std::path::Path;
+
+/// SMPL-X's kinematic tree (55 joints), parents; the root's is stored as u32::MAX like the real
+/// files do.
+pub fn smplx_parents() -> Vec<i64> {
+    let mut p: Vec<i64> =
+        vec![-1, 0, 0, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 9, 9, 12, 13, 14, 16, 17, 18, 19];
+    p.extend([15, 15, 15]);
+    for wrist in [20, 21] {
+        let base = p.len() as i64;
+        for finger in 0..5 {
+            let first = base + finger * 3;
+            p.extend([wrist, first, first + 1]);
+        }
+    }
+    assert_eq!(p.len(), 55);
+    p
+}
+
+/// A vertex beyond the joint markers: its position and its (joint, weight) influences.
+pub type ExtraVertex = ([f32; 3], Vec<(usize, f32)>);
+
+/// What goes into a synthetic SMPL-X file. Vertex `j < 55` is joint `j`'s marker (the regressor
+/// picks it, it is skinned to that joint alone); `extra` vertices follow with their weights.
+pub struct Synthetic {
+    pub joints: Vec<[f32; 3]>,
+    pub extra: Vec<ExtraVertex>,
+    /// (component, vertex, offset): entries of shapedirs (V, 3, 20).
+    pub shapedirs: Vec<(usize, usize, [f32; 3])>,
+    /// (feature, vertex, offset): entries of posedirs (V, 3, 486).
+    pub posedirs: Vec<(usize, usize, [f32; 3])>,
+    pub hands_mean: [f32; 45],
+}
+
+impl Synthetic {
+    pub fn new(joints: Vec<[f32; 3]>) -> Self {
+        Self {
+            joints,
+            extra: Vec::new(),
+            shapedirs: Vec::new(),
+            posedirs: Vec::new(),
+            hands_mean: [0.0; 45],
+        }
+    }
+
+    pub fn vertex_count(&self) -> usize {
+        55 + self.extra.len()
+    }
+
+    pub fn write(&self, path: &Path) {
+        let nv = self.vertex_count();
+        let mut v = Array2::<f32>::zeros((nv, 3));
+        let mut weights = Array2::<f32>::zeros((nv, 55));
+        let mut jr = Array2::<f32>::zeros((55, nv));
+        for (j, p) in self.joints.iter().enumerate() {
+            for c in 0..3 {
+                v[[j, c]] = p[c];
+            }
+            weights[[j, j]] = 1.0;
+            jr[[j, j]] = 1.0;
+        }
+        for (i, (p, w)) in self.extra.iter().enumerate() {
+            for c in 0..3 {
+                v[[55 + i, c]] = p[c];
+            }
+            for &(j, x) in w {
+                weights[[55 + i, j]] = x;
+            }
+        }
+        let mut sd = Array3::<f32>::zeros((nv, 3, 20));
+        for &(k, vi, o) in &self.shapedirs {
+            for c in 0..3 {
+                sd[[vi, c, k]] = o[c];
+            }
+        }
+        let mut pd = Array3::<f32>::zeros((nv, 3, 486));
+        for &(k, vi, o) in &self.posedirs {
+            for c in 0..3 {
+                pd[[vi, c, k]] = o[c];
+            }
+        }
+        let f = Array2::<u32>::from_shape_vec((3, 3), vec![0, 1, 2, 1, 2, 3, 2, 3, 4]).unwrap();
+        let mut kt = Array2::<u32>::zeros((2, 55));
+        for (j, p) in smplx_parents().iter().enumerate() {
+            kt[[0, j]] = if *p < 0 { u32::MAX } else { *p as u32 };
+            kt[[1, j]] = j as u32;
+        }
+        let mut comps = Array2::<f32>::zeros((45, 45));
+        for i in 0..45 {
+            comps[[i, i]] = 1.0;
+        }
+        let file = std::fs::File::create(path).unwrap();
+        let mut z = NpzWriter::new_compressed(file);
+        z.add_array("v_template", &v.mapv(|x| x as f64)).unwrap(); // real files are float64
+        z.add_array("f", &f).unwrap();
+        z.add_array("shapedirs", &sd).unwrap();
+        z.add_array("posedirs", &pd).unwrap();
+        z.add_array("J_regressor", &jr).unwrap();
+        z.add_array("weights", &weights).unwrap();
+        z.add_array("kintree_table", &kt).unwrap();
+        for s in ["l", "r"] {
+            z.add_array(format!("hands_components{s}"), &comps).unwrap();
+            z.add_array(format!("hands_mean{s}"), &Array1::from(self.hands_mean.to_vec())).unwrap();
+        }
+        z.finish().unwrap();
+    }
+}
+
+/// Joints for a small synthetic skeleton: each joint a little away from its parent.
+pub fn chain_joints() -> Vec<[f32; 3]> {
+    let parents = smplx_parents();
+    let mut j = vec![[0f32; 3]; 55];
+    for i in 1..55 {
+        let p = j[parents[i] as usize];
+        j[i] = [p[0] + 0.01 * (i % 3) as f32, p[1] + 0.05, p[2] + 0.002 * i as f32];
+    }
+    j
+}
