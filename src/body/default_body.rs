@@ -17,7 +17,7 @@ use super::rig::{
     Skin, axis_angle_to_mat3, check_parents, forward_kinematics, rotation_between, skin_vertices,
 };
 use super::{
-    BODY_POSE_JOINTS, Body, BodyError, BodyParams, PosedBody, SMPLX_BODY_JOINTS, blend_shapes,
+    BODY_POSE_JOINTS, Body, BodyError, BodyParams, PosedBody, SMPLX_BODY_JOINTS, ShapeBasis,
     next_model_id,
 };
 use crate::npz::{Npz, indices_u32};
@@ -143,8 +143,8 @@ pub struct DefaultBody {
     parents: Vec<i32>,
     rest_joints: Vec<Vec3>,
     skin: Skin,
-    shape_dirs: Vec<Vec<Vec3>>,
-    shape_joint_dirs: Vec<Vec<Vec3>>,
+    shape_dirs: ShapeBasis,
+    shape_joint_dirs: ShapeBasis,
     shape_std: Vec<f32>,
     /// For each SMPL-X body joint, the rig joints it drives.
     smplx_to_rig: Vec<Vec<usize>>,
@@ -234,8 +234,11 @@ impl DefaultBody {
         }
         let sd = npz.f32("shape_dirs", &[None, Some(nv), Some(3)])?;
         let ns = sd.shape()[0];
-        let shape_dirs = dirs(&sd);
-        let shape_joint_dirs = dirs(&npz.f32("shape_joint_dirs", &[Some(ns), Some(nj), Some(3)])?);
+        let shape_dirs = ShapeBasis::from_components(&dirs(&sd), nv);
+        let shape_joint_dirs = ShapeBasis::from_components(
+            &dirs(&npz.f32("shape_joint_dirs", &[Some(ns), Some(nj), Some(3)])?),
+            nj,
+        );
         let shape_std: Vec<f32> = npz.f32("shape_std", &[Some(ns)])?.iter().copied().collect();
         let mut rig_to_smplx = vec![None; nj];
         for (s, rig) in resolved.smplx_to_rig.iter().enumerate() {
@@ -337,8 +340,8 @@ impl DefaultBody {
         let cache = &mut out.cache;
         if !cache.holds(self.id, &key) || !correct {
             let coeffs: Vec<f32> = key.iter().zip(&self.shape_std).map(|(b, s)| b * s).collect();
-            blend_shapes(&self.template, &self.shape_dirs, &coeffs, &mut cache.vertices);
-            blend_shapes(&self.rest_joints, &self.shape_joint_dirs, &coeffs, &mut cache.joints);
+            self.shape_dirs.blend(&self.template, &coeffs, &mut cache.vertices);
+            self.shape_joint_dirs.blend(&self.rest_joints, &coeffs, &mut cache.joints);
             cache.corrections = if correct {
                 self.corrections(&cache.joints)
             } else {

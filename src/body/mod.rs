@@ -270,15 +270,43 @@ pub trait Body: Send + Sync {
     }
 }
 
-/// Shape-blends `base + Σ_k c_k dirs[k]` into `out`, skipping zero coefficients.
-pub(crate) fn blend_shapes(base: &[Vec3], dirs: &[Vec<Vec3>], coeffs: &[f32], out: &mut Vec<Vec3>) {
-    out.clear();
-    out.extend_from_slice(base);
-    for (dir, &c) in dirs.iter().zip(coeffs) {
-        if c != 0.0 {
-            for (o, d) in out.iter_mut().zip(dir) {
-                *o += *d * c;
+/// Blend-shape directions stored vertex-major (`dirs[v * count + k]`), so that blending reads
+/// memory once, front to back, and keeps each output vertex in registers: about twice as fast as one
+/// pass per component over component-major arrays (measured by `benches/posing.rs`).
+#[derive(Debug, Clone, Default)]
+pub(crate) struct ShapeBasis {
+    count: usize,
+    dirs: Vec<Vec3>,
+}
+
+impl ShapeBasis {
+    /// Builds the basis from component-major directions (`components[k][v]`).
+    pub fn from_components(components: &[Vec<Vec3>], vertices: usize) -> Self {
+        let count = components.len();
+        let mut dirs = vec![Vec3::ZERO; vertices * count];
+        for (k, comp) in components.iter().enumerate() {
+            for (v, d) in comp.iter().enumerate() {
+                dirs[v * count + k] = *d;
             }
         }
+        Self { count, dirs }
+    }
+
+    /// `out = base + Σ_k coeffs[k] dirs[k]` (missing coefficients are zero).
+    pub fn blend(&self, base: &[Vec3], coeffs: &[f32], out: &mut Vec<Vec3>) {
+        out.clear();
+        let used = coeffs.len().min(self.count);
+        if used == 0 || coeffs[..used].iter().all(|c| *c == 0.0) {
+            out.extend_from_slice(base);
+            return;
+        }
+        let c = &coeffs[..used];
+        out.extend(base.iter().zip(self.dirs.chunks_exact(self.count)).map(|(b, d)| {
+            let mut acc = *b;
+            for (dk, ck) in d[..used].iter().zip(c) {
+                acc += *dk * *ck;
+            }
+            acc
+        }));
     }
 }

@@ -5,9 +5,7 @@
 //! nothing is converted.
 
 use super::rig::{Skin, axis_angle_to_mat3, check_parents, forward_kinematics, skin_vertices};
-use super::{
-    Body, BodyError, BodyParams, PosedBody, SMPLX_BODY_JOINTS, blend_shapes, next_model_id,
-};
+use super::{Body, BodyError, BodyParams, PosedBody, SMPLX_BODY_JOINTS, ShapeBasis, next_model_id};
 use crate::npz::{Npz, indices_u32};
 use glam::{Mat3, Vec3};
 use std::path::Path;
@@ -69,8 +67,10 @@ pub struct SmplxBody {
     faces: Vec<[u32; 3]>,
     joint_names: Vec<String>,
     parents: Vec<i32>,
-    shape_dirs: Vec<Vec<Vec3>>,
-    expr_dirs: Vec<Vec<Vec3>>,
+    num_betas: usize,
+    num_expression: usize,
+    /// Shape components, then expression components.
+    blend_basis: ShapeBasis,
     /// `posedirs[k]` is the (V*3) offset of pose feature `k` (486 = 54 joints x 9).
     posedirs: Vec<Vec<f32>>,
     /// Sparse rows of the joint regressor: `(vertex, weight)`.
@@ -119,8 +119,9 @@ impl SmplxBody {
         let column = |k: usize| {
             (0..nv).map(|v| Vec3::new(sd[[v, 0, k]], sd[[v, 1, k]], sd[[v, 2, k]])).collect()
         };
-        let shape_dirs = (0..num_betas).map(column).collect();
-        let expr_dirs = (expr_start..expr_start + num_expr).map(column).collect();
+        let components: Vec<Vec<Vec3>> =
+            (0..num_betas).chain(expr_start..expr_start + num_expr).map(column).collect();
+        let blend_basis = ShapeBasis::from_components(&components, nv);
 
         let pd = npz.f32("posedirs", &[Some(nv), Some(3), Some(9 * (SMPLX_JOINTS - 1))])?;
         let posedirs = (0..9 * (SMPLX_JOINTS - 1))
@@ -181,8 +182,9 @@ impl SmplxBody {
             faces,
             joint_names: smplx_joint_names(),
             parents,
-            shape_dirs,
-            expr_dirs,
+            num_betas,
+            num_expression: num_expr,
+            blend_basis,
             posedirs,
             regressor,
             skin,
@@ -249,24 +251,21 @@ impl Body for SmplxBody {
         &self.parents
     }
     fn shape_count(&self) -> usize {
-        self.shape_dirs.len()
+        self.num_betas
     }
     fn expression_count(&self) -> usize {
-        self.expr_dirs.len()
+        self.num_expression
     }
 
     fn pose_into(&self, params: &BodyParams, out: &mut PosedBody) -> Result<(), BodyError> {
-        params.validate(self.shape_dirs.len(), self.expr_dirs.len())?;
+        params.validate(self.num_betas, self.num_expression)?;
         let mut key = params.betas.clone();
-        key.resize(self.shape_dirs.len(), 0.0);
+        key.resize(self.num_betas, 0.0);
         key.extend(params.expression.iter().copied());
-        key.resize(self.shape_dirs.len() + self.expr_dirs.len(), 0.0);
+        key.resize(self.num_betas + self.num_expression, 0.0);
         let cache = &mut out.cache;
         if !cache.holds(self.id, &key) {
-            let mut dirs: Vec<Vec<Vec3>> = Vec::new();
-            dirs.extend(self.shape_dirs.iter().cloned());
-            dirs.extend(self.expr_dirs.iter().cloned());
-            blend_shapes(&self.template, &dirs, &key, &mut cache.vertices);
+            self.blend_basis.blend(&self.template, &key, &mut cache.vertices);
             cache.joints = self
                 .regressor
                 .iter()
