@@ -73,3 +73,31 @@ fn body_info_and_errors() {
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("SMPLX_NEUTRAL.npz"));
 }
+
+/// The exports pass the Khronos glTF validator with zero errors. CI installs it (`.ci/run`);
+/// elsewhere the test says how to and passes only when it is absent outside CI.
+#[test]
+fn exports_pass_the_khronos_validator() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let script = root.join("tools/gltf/validate.mjs");
+    if !root.join("tools/gltf/node_modules/gltf-validator").exists() {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "CI must install the validator: npm ci --prefix tools/gltf"
+        );
+        eprintln!("skipped: run `npm ci --prefix tools/gltf` to install the glTF validator");
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let mut files = Vec::new();
+    for pose in ["sit_upright", "lie_side", "stand_t_pose"] {
+        let out = dir.path().join(format!("{pose}.glb"));
+        let o = posa(&["body", "pose", "--pose", pose, "--ground", "--out", out.to_str().unwrap()]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        files.push(out);
+    }
+    let o = Command::new("node").arg(&script).args(&files).output().expect("node runs");
+    let report = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "the validator found errors:\n{report}");
+    assert_eq!(report.matches(": 0 errors").count(), files.len(), "{report}");
+}
