@@ -16,8 +16,10 @@
 
 pub mod atomic;
 pub mod body;
+pub mod bvh;
 pub mod export;
 pub mod frame;
 pub mod npz;
 pub mod pose;
 pub mod render;
+pub mod scene;

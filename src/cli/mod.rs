@@ -2,6 +2,7 @@
 //! Errors are `anyhow` here, with context naming what was being done; exit code 1 on failure.
 
 mod body;
+mod scene;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -23,6 +24,9 @@ enum Command {
     Body(body::BodyCommand),
     /// List the bundled pose library.
     Poses,
+    /// Inspect scenes.
+    #[command(subcommand)]
+    Scene(scene::SceneCommand),
 }
 
 /// Runs the CLI and turns errors into messages and exit codes.
@@ -45,6 +49,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         None | Some(Command::Editor) => editor(),
         Some(Command::Body(cmd)) => body::run(cmd),
         Some(Command::Poses) => body::list_poses(),
+        Some(Command::Scene(cmd)) => scene::run(cmd),
     }
 }
 

@@ -1,0 +1,89 @@
+//! `posa scene ...`.
+
+use anyhow::Context;
+use clap::{Args, Subcommand, ValueEnum};
+use posa::scene::labels::{CLASSES, LabelMap};
+use posa::scene::{ImportOptions, LabelSource, Scene, UpAxis};
+use std::path::PathBuf;
+
+#[derive(Debug, Subcommand)]
+pub enum SceneCommand {
+    /// Print a scene's parts, their classes and triangle counts, and any import warnings.
+    Info {
+        /// An .obj, .gltf or .glb file.
+        scene: PathBuf,
+        #[command(flatten)]
+        import: ImportArgs,
+    },
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum Up {
+    /// +Y up (glTF, most exports).
+    Y,
+    /// +Z up (Blender OBJ without axis conversion, PROX, ScanNet).
+    Z,
+}
+
+/// How to read a scene file.
+#[derive(Debug, Args)]
+pub struct ImportArgs {
+    /// The file's up axis.
+    #[arg(long, value_enum, default_value = "y")]
+    up: Up,
+    /// Multiplies coordinates into metres (0.01 for centimetres).
+    #[arg(long, default_value_t = 1.0)]
+    scale: f32,
+    /// A label mapping (assets/labels.json format) whose synonyms extend the bundled ones.
+    #[arg(long)]
+    labels: Option<PathBuf>,
+}
+
+impl ImportArgs {
+    pub fn options(&self) -> anyhow::Result<ImportOptions> {
+        let mut labels = LabelMap::bundled();
+        if let Some(p) = &self.labels {
+            labels.extend(LabelMap::load(p)?);
+        }
+        Ok(ImportOptions {
+            up: match self.up {
+                Up::Y => UpAxis::Y,
+                Up::Z => UpAxis::Z,
+            },
+            scale: self.scale,
+            labels,
+            ..Default::default()
+        })
+    }
+}
+
+pub fn run(cmd: SceneCommand) -> anyhow::Result<()> {
+    match cmd {
+        SceneCommand::Info { scene, import } => {
+            let s = Scene::import(&scene, &import.options()?)
+                .with_context(|| format!("importing {}", scene.display()))?;
+            let (lo, hi) = s.bounds();
+            println!("scene:     {}", scene.display());
+            println!("vertices:  {}", s.vertices.len());
+            println!("triangles: {}", s.triangles.len());
+            println!(
+                "bounds:    [{:.3}, {:.3}, {:.3}] .. [{:.3}, {:.3}, {:.3}] m (+Y up)",
+                lo.x, lo.y, lo.z, hi.x, hi.y, hi.z
+            );
+            println!("parts:     {}", s.parts.len());
+            let counts = s.part_triangle_counts();
+            for (p, n) in s.parts.iter().zip(counts) {
+                let why = match &p.label_source {
+                    LabelSource::Name { name, synonym } => format!("from `{name}` (\"{synonym}\")"),
+                    LabelSource::Override => "set by hand".into(),
+                    LabelSource::Unlabeled => "no name matched".into(),
+                };
+                println!("  {:32} {:>8} tris  {:16} {}", p.name, n, CLASSES[p.label as usize], why);
+            }
+            for w in &s.warnings {
+                eprintln!("warning: {w}");
+            }
+            Ok(())
+        }
+    }
+}

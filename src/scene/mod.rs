@@ -1,0 +1,307 @@
+//! Scenes: one triangle soup in the world frame, split into named parts, each part carrying the
+//! names it came with (node, mesh, group, material), a semantic class and a base colour.
+//!
+//! Import converts once into the world frame (+Y up, metres): `--up z` turns z-up files,
+//! `--scale 0.01` centimetre files, and a check warns when a scene looks z-up or in centimetres.
+
+pub mod gltf_import;
+pub mod labels;
+pub mod obj;
+
+use glam::Vec3;
+use labels::{CLASSES, LabelMap, UNLABELED};
+use std::path::{Path, PathBuf};
+
+/// An error importing a scene; every variant names the file.
+#[derive(Debug, thiserror::Error)]
+pub enum SceneError {
+    /// The file cannot be read or parsed.
+    #[error("{path}: {problem}")]
+    Parse {
+        /// The scene file.
+        path: PathBuf,
+        /// What is wrong.
+        problem: String,
+    },
+    /// The file uses something this importer does not support (Draco, a format).
+    #[error("{path}: unsupported: {what}")]
+    Unsupported {
+        /// The scene file.
+        path: PathBuf,
+        /// What is not supported.
+        what: String,
+    },
+    /// The file parsed but holds nothing usable, or too much.
+    #[error("{path}: {problem}")]
+    Content {
+        /// The scene file.
+        path: PathBuf,
+        /// What is wrong with its content.
+        problem: String,
+    },
+}
+
+/// The file's up axis.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum UpAxis {
+    /// +Y up (glTF, most DCC exports): nothing to convert.
+    #[default]
+    Y,
+    /// +Z up (Blender OBJ exports without axis conversion, PROX, ScanNet, Replica).
+    Z,
+}
+
+/// How to read a scene.
+#[derive(Debug, Clone)]
+pub struct ImportOptions {
+    /// The file's up axis.
+    pub up: UpAxis,
+    /// Multiplies coordinates into metres (0.01 for centimetres).
+    pub scale: f32,
+    /// Name-to-class synonyms.
+    pub labels: LabelMap,
+    /// The most triangles accepted (a guard against running out of memory).
+    pub max_triangles: usize,
+}
+
+impl Default for ImportOptions {
+    fn default() -> Self {
+        Self { up: UpAxis::Y, scale: 1.0, labels: LabelMap::bundled(), max_triangles: 20_000_000 }
+    }
+}
+
+/// Where a part's class came from.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum LabelSource {
+    /// Matched a synonym in one of the part's names.
+    Name {
+        /// The name that matched.
+        name: String,
+        /// The synonym it matched.
+        synonym: String,
+    },
+    /// Set by hand (the editor's painting, `Scene::set_part_label`).
+    Override,
+    /// No name matched.
+    Unlabeled,
+}
+
+/// A named piece of a scene.
+#[derive(Debug, Clone)]
+pub struct Part {
+    /// The display name (the most specific of `names`).
+    pub name: String,
+    /// Every name the part came with, most specific first (node, mesh, group, material).
+    pub names: Vec<String>,
+    /// The semantic class (index into [`CLASSES`]).
+    pub label: u8,
+    /// Why the part has that class.
+    pub label_source: LabelSource,
+    /// Linear RGBA base colour from the material.
+    pub base_color: [f32; 4],
+}
+
+/// A scene in the world frame.
+#[derive(Debug, Clone, Default)]
+pub struct Scene {
+    /// The file it came from.
+    pub path: PathBuf,
+    /// Vertex positions (metres, +Y up).
+    pub vertices: Vec<Vec3>,
+    /// Triangles as vertex indices.
+    pub triangles: Vec<[u32; 3]>,
+    /// The part of each triangle.
+    pub triangle_part: Vec<u32>,
+    /// The parts.
+    pub parts: Vec<Part>,
+    /// Problems that did not stop the import (missing MTL, degenerate triangles, unlabeled parts).
+    pub warnings: Vec<String>,
+}
+
+/// A part's geometry as importers collect it, before merging.
+pub(crate) struct RawPart {
+    pub names: Vec<String>,
+    pub base_color: [f32; 4],
+    pub vertices: Vec<Vec3>,
+    pub triangles: Vec<[u32; 3]>,
+}
+
+impl Scene {
+    /// Imports OBJ, glTF or GLB by the file's extension.
+    pub fn import(path: &Path, options: &ImportOptions) -> Result<Scene, SceneError> {
+        let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+        let (raw, warnings) = match ext.as_deref() {
+            Some("obj") => obj::read(path, options)?,
+            Some("gltf") | Some("glb") => gltf_import::read(path, options)?,
+            other => {
+                return Err(SceneError::Unsupported {
+                    path: path.into(),
+                    what: format!(
+                        "the extension {:?} (scenes are .obj, .gltf or .glb)",
+                        other.unwrap_or("")
+                    ),
+                });
+            }
+        };
+        Self::assemble(path, raw, warnings, options)
+    }
+
+    pub(crate) fn assemble(
+        path: &Path,
+        raw: Vec<RawPart>,
+        mut warnings: Vec<String>,
+        options: &ImportOptions,
+    ) -> Result<Scene, SceneError> {
+        let content = |problem: String| SceneError::Content { path: path.into(), problem };
+        if !(options.scale.is_finite() && options.scale > 0.0) {
+            return Err(content(format!("scale {} is not a positive number", options.scale)));
+        }
+        let mut scene = Scene { path: path.into(), ..Default::default() };
+        let mut degenerate = 0usize;
+        for part in raw {
+            let base = scene.vertices.len() as u32;
+            let p = scene.parts.len() as u32;
+            for v in &part.vertices {
+                if !v.is_finite() {
+                    return Err(content(format!(
+                        "part `{}` has a non-finite vertex {v}",
+                        part.names.first().map(String::as_str).unwrap_or("?")
+                    )));
+                }
+                let v = *v * options.scale;
+                scene.vertices.push(match options.up {
+                    UpAxis::Y => v,
+                    UpAxis::Z => crate::frame::z_up_to_world(v),
+                });
+            }
+            let n = part.vertices.len() as u32;
+            for t in &part.triangles {
+                if let Some(i) = t.iter().find(|&&i| i >= n) {
+                    return Err(content(format!(
+                        "part `{}`: index {i} is out of range (it has {n} vertices)",
+                        part.names.first().map(String::as_str).unwrap_or("?")
+                    )));
+                }
+                let [a, b, c] = t.map(|i| scene.vertices[(base + i) as usize]);
+                if (b - a).cross(c - a).length_squared() <= 0.0 {
+                    degenerate += 1;
+                    continue;
+                }
+                scene.triangles.push(t.map(|i| base + i));
+                scene.triangle_part.push(p);
+            }
+            if scene.triangles.len() > options.max_triangles {
+                return Err(content(format!(
+                    "more than {} triangles; refusing to load (raise the limit if this machine has the memory)",
+                    options.max_triangles
+                )));
+            }
+            let (label, label_source) =
+                match options.labels.classify(part.names.iter().map(String::as_str)) {
+                    Some((id, synonym)) => {
+                        let name = part
+                            .names
+                            .iter()
+                            .find(|n| options.labels.classify_name(n).is_some())
+                            .cloned()
+                            .unwrap_or_default();
+                        (id, LabelSource::Name { name, synonym })
+                    }
+                    None => (UNLABELED, LabelSource::Unlabeled),
+                };
+            let name = part
+                .names
+                .first()
+                .cloned()
+                .unwrap_or_else(|| format!("part_{}", scene.parts.len()));
+            scene.parts.push(Part {
+                name,
+                names: part.names,
+                label,
+                label_source,
+                base_color: part.base_color,
+            });
+        }
+        if scene.triangles.is_empty() {
+            return Err(content("the scene has no triangles".into()));
+        }
+        if degenerate > 0 {
+            warnings.push(format!("{degenerate} degenerate (zero-area) triangles dropped"));
+        }
+        let unlabeled: Vec<&str> =
+            scene.parts.iter().filter(|p| p.label == UNLABELED).map(|p| p.name.as_str()).collect();
+        if !unlabeled.is_empty() {
+            warnings.push(format!(
+                "{} part(s) matched no class and are unlabeled: {}",
+                unlabeled.len(),
+                unlabeled.join(", ")
+            ));
+        }
+        warnings.extend(scene.frame_warnings(options));
+        scene.warnings = warnings;
+        Ok(scene)
+    }
+
+    /// Warnings when the scene looks z-up or in centimetres after the conversion.
+    fn frame_warnings(&self, options: &ImportOptions) -> Vec<String> {
+        let mut out = Vec::new();
+        let (lo, hi) = self.bounds();
+        let ext = hi - lo;
+        if ext.max_element() > 200.0 {
+            out.push(format!(
+                "the scene is {:.0} units across: if it is in centimetres, import with --scale 0.01",
+                ext.max_element()
+            ));
+        }
+        // Floors face up: the axis along which most triangle area faces is the up axis.
+        let mut area = Vec3::ZERO;
+        for t in &self.triangles {
+            let [a, b, c] = t.map(|i| self.vertices[i as usize]);
+            area += (b - a).cross(c - a).abs();
+        }
+        if area.z > 1.5 * area.y && area.z > 1.5 * area.x {
+            let hint = if options.up == UpAxis::Y { "--up z" } else { "--up y" };
+            out.push(format!(
+                "most surfaces face along Z, so the scene looks z-up in this frame: import with {hint}"
+            ));
+        }
+        out
+    }
+
+    /// The axis-aligned bounds of the vertices.
+    pub fn bounds(&self) -> (Vec3, Vec3) {
+        self.vertices.iter().fold((Vec3::MAX, Vec3::MIN), |(lo, hi), v| (lo.min(*v), hi.max(*v)))
+    }
+
+    /// The class of a triangle.
+    pub fn triangle_label(&self, t: usize) -> u8 {
+        self.parts[self.triangle_part[t] as usize].label
+    }
+
+    /// Sets a part's class by hand (the editor's painting); the label grid must be rebuilt by
+    /// whoever holds one.
+    pub fn set_part_label(&mut self, part: usize, label: u8) -> Result<(), SceneError> {
+        if label as usize >= CLASSES.len() {
+            return Err(SceneError::Content {
+                path: self.path.clone(),
+                problem: format!("class {label} does not exist (0..{})", CLASSES.len()),
+            });
+        }
+        let p = self.parts.get_mut(part).ok_or_else(|| SceneError::Content {
+            path: self.path.clone(),
+            problem: format!("part {part} does not exist"),
+        })?;
+        p.label = label;
+        p.label_source = LabelSource::Override;
+        Ok(())
+    }
+
+    /// Triangle counts per part.
+    pub fn part_triangle_counts(&self) -> Vec<usize> {
+        let mut c = vec![0; self.parts.len()];
+        for &p in &self.triangle_part {
+            c[p as usize] += 1;
+        }
+        c
+    }
+}
