@@ -17,6 +17,7 @@
 pub mod atomic;
 pub mod body;
 pub mod bvh;
+pub mod demo_room;
 pub mod export;
 pub mod frame;
 pub mod npz;

@@ -16,6 +16,8 @@ pub enum ViewDir {
     Left,
     /// From above, front towards the bottom of the image.
     Top,
+    /// From above the +X, +Z corner, looking down at 35 degrees (a room overview).
+    Iso,
 }
 
 impl ViewDir {
@@ -25,6 +27,11 @@ impl ViewDir {
             ViewDir::Front => (Vec3::X, Vec3::Y, Vec3::Z),
             ViewDir::Left => (-Vec3::Z, Vec3::Y, Vec3::X),
             ViewDir::Top => (Vec3::X, -Vec3::Z, Vec3::Y),
+            ViewDir::Iso => {
+                let toward = Vec3::new(1.0, 1.0, 1.0).normalize();
+                let right = Vec3::new(1.0, 0.0, -1.0).normalize();
+                (right, toward.cross(right), toward)
+            }
         }
     }
 }
@@ -37,6 +44,19 @@ pub fn render_views(
     colors: Option<&[[u8; 3]]>,
     views: &[ViewDir],
     size: u32,
+) -> RgbImage {
+    render_views_with(vertices, faces, colors, views, size, false)
+}
+
+/// [`render_views`] with back-face culling on or off: culling lets a view look into a room
+/// through the walls that face away from it.
+pub fn render_views_with(
+    vertices: &[Vec3],
+    faces: &[[u32; 3]],
+    colors: Option<&[[u8; 3]]>,
+    views: &[ViewDir],
+    size: u32,
+    cull_back_faces: bool,
 ) -> RgbImage {
     let mut img = RgbImage::from_pixel(size * views.len() as u32, size, Rgb([245, 245, 248]));
     if vertices.is_empty() {
@@ -63,7 +83,7 @@ pub fn render_views(
             let [a, b, c] = f.map(|i| vertices[i as usize]);
             let n = (b - a).cross(c - a);
             let len = n.length();
-            if len < 1e-12 {
+            if len < 1e-12 || (cull_back_faces && n.dot(toward) < 0.0) {
                 continue;
             }
             let shade = 0.25 + 0.75 * (n / len).dot(toward).abs();

@@ -17,8 +17,11 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
-    /// Open the editor (the default when no command is given).
-    Editor,
+    /// Open the editor (the default when no command is given) on a scene, the demo room if none.
+    Editor {
+        /// An .obj, .gltf or .glb scene.
+        scene: Option<std::path::PathBuf>,
+    },
     /// Inspect, pose and convert body models.
     #[command(subcommand)]
     Body(body::BodyCommand),
@@ -27,6 +30,15 @@ enum Command {
     /// Inspect scenes.
     #[command(subcommand)]
     Scene(scene::SceneCommand),
+    /// Rebuild the bundled demo room (assets/scenes/demo_room.glb).
+    DemoRoom {
+        /// Where to write it.
+        #[arg(long, default_value = "assets/scenes/demo_room.glb")]
+        out: std::path::PathBuf,
+        /// Also write an overview picture.
+        #[arg(long)]
+        preview: Option<std::path::PathBuf>,
+    },
 }
 
 /// Runs the CLI and turns errors into messages and exit codes.
@@ -46,20 +58,22 @@ pub fn main() -> ExitCode {
 
 fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
-        None | Some(Command::Editor) => editor(),
+        None => editor(None),
+        Some(Command::Editor { scene }) => editor(scene),
         Some(Command::Body(cmd)) => body::run(cmd),
         Some(Command::Poses) => body::list_poses(),
         Some(Command::Scene(cmd)) => scene::run(cmd),
+        Some(Command::DemoRoom { out, preview }) => scene::demo_room(&out, preview.as_deref()),
     }
 }
 
 #[cfg(feature = "editor")]
-fn editor() -> anyhow::Result<()> {
-    crate::ui::run()
+fn editor(scene: Option<std::path::PathBuf>) -> anyhow::Result<()> {
+    crate::ui::run(scene)
 }
 
 #[cfg(not(feature = "editor"))]
-fn editor() -> anyhow::Result<()> {
+fn editor(_scene: Option<std::path::PathBuf>) -> anyhow::Result<()> {
     anyhow::bail!(
         "this build has no editor (built without the `editor` feature); see `posa --help`"
     )

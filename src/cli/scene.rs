@@ -87,3 +87,31 @@ pub fn run(cmd: SceneCommand) -> anyhow::Result<()> {
         }
     }
 }
+
+/// Writes the demo room and, if asked, an overview picture coloured by the parts' base colours.
+pub fn demo_room(out: &std::path::Path, preview: Option<&std::path::Path>) -> anyhow::Result<()> {
+    let parts = posa::demo_room::demo_room();
+    if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
+    posa::export::write_glb(out, &parts).with_context(|| format!("writing {}", out.display()))?;
+    let tris: usize = parts.iter().map(|p| p.triangles.len()).sum();
+    println!("wrote {} ({} parts, {} triangles)", out.display(), parts.len(), tris);
+    if let Some(png) = preview {
+        let mut v = Vec::new();
+        let mut f = Vec::new();
+        let mut c = Vec::new();
+        for p in &parts {
+            let base = v.len() as u32;
+            v.extend_from_slice(&p.positions);
+            f.extend(p.triangles.iter().map(|t| t.map(|i| i + base)));
+            let srgb = p.base_color.map(|x| (x.clamp(0.0, 1.0).powf(1.0 / 2.2) * 255.0) as u8);
+            c.extend(std::iter::repeat_n([srgb[0], srgb[1], srgb[2]], p.positions.len()));
+        }
+        use posa::render::{ViewDir, render_views_with};
+        let img = render_views_with(&v, &f, Some(&c), &[ViewDir::Iso, ViewDir::Top], 700, true);
+        img.save(png).with_context(|| format!("writing {}", png.display()))?;
+        println!("wrote {}", png.display());
+    }
+    Ok(())
+}

@@ -38,6 +38,7 @@ pub(crate) fn read(
         });
     };
     let mut stack: Vec<(gltf::Node, Mat4)> = scene.nodes().map(|n| (n, Mat4::IDENTITY)).collect();
+    stack.reverse(); // depth first in file order: children are pushed in reverse too
     let mut visited = 0usize;
     while let Some((node, parent)) = stack.pop() {
         visited += 1;
@@ -45,7 +46,8 @@ pub(crate) fn read(
             return Err(parse("the node hierarchy does not end (a cycle?)".into()));
         }
         let world = parent * Mat4::from_cols_array_2d(&node.transform().matrix());
-        for child in node.children() {
+        let children: Vec<_> = node.children().collect();
+        for child in children.into_iter().rev() {
             stack.push((child, world));
         }
         let Some(mesh) = node.mesh() else { continue };
