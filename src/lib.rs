@@ -24,3 +24,4 @@ pub mod npz;
 pub mod pose;
 pub mod render;
 pub mod scene;
+pub mod sdf;

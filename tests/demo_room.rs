@@ -62,3 +62,24 @@ fn surfaces_are_where_bodies_rest() {
     let h = bvh.ray_cast(Vec3::new(3.0, 1.5, 2.2), Vec3::X, 10.0).unwrap();
     assert_eq!(CLASSES[scene.triangle_label(h.triangle as usize) as usize], "wall");
 }
+
+#[test]
+fn the_demo_room_field_has_an_exact_floor_and_solid_furniture() {
+    use posa::sdf::{Sdf, SdfSettings};
+    let scene = room();
+    let bvh = TriangleBvh::build(&scene.vertices, &scene.triangles);
+    let sdf = Sdf::build(&scene, &bvh, SdfSettings::default(), &|_| true).unwrap();
+    // the floor is open (nothing below it) but it is the ground: exact above, solid below
+    let above = sdf.value(Vec3::new(3.0, 0.01, 2.4));
+    assert!((above - 0.01).abs() < 2e-3, "1 cm above the floor reads {above}");
+    assert!(sdf.value(Vec3::new(3.0, -0.01, 2.4)) < 0.0);
+    // inside the mattress, the sofa seat and the cabinet
+    assert!(sdf.value(Vec3::new(1.2, 0.5, 1.2)) < -0.05);
+    assert!(sdf.value(Vec3::new(3.2, 0.22, 3.9)) < -0.08, "inside the sofa base");
+    assert!(sdf.value(Vec3::new(5.72, 0.45, 0.9)) < -0.1);
+    // the air of the room
+    assert!(sdf.value(Vec3::new(3.0, 1.5, 2.4)) > 0.5);
+    // and 1 cm above the mattress top (y = 0.6) is free, close to 0.01
+    let v = sdf.value(Vec3::new(1.2, 0.61, 1.2));
+    assert!((0.0..0.02).contains(&v), "{v}");
+}

@@ -30,6 +30,16 @@ enum Command {
     /// Inspect scenes.
     #[command(subcommand)]
     Scene(scene::SceneCommand),
+    /// Build a scene's signed distance field and report its grid, time and inside share.
+    Sdf {
+        /// An .obj, .gltf or .glb scene.
+        scene: std::path::PathBuf,
+        /// Grid spacing in metres.
+        #[arg(long, default_value_t = 0.02)]
+        voxel: f32,
+        #[command(flatten)]
+        import: scene::ImportArgs,
+    },
     /// Rebuild the bundled demo room (assets/scenes/demo_room.glb).
     DemoRoom {
         /// Where to write it.
@@ -63,6 +73,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Some(Command::Body(cmd)) => body::run(cmd),
         Some(Command::Poses) => body::list_poses(),
         Some(Command::Scene(cmd)) => scene::run(cmd),
+        Some(Command::Sdf { scene: path, voxel, import }) => scene::sdf(&path, &import, voxel),
         Some(Command::DemoRoom { out, preview }) => scene::demo_room(&out, preview.as_deref()),
     }
 }

@@ -57,6 +57,57 @@ impl ImportArgs {
     }
 }
 
+/// `posa sdf`: builds a scene's signed distance field with a progress bar and reports it.
+pub fn sdf(scene: &std::path::Path, import: &ImportArgs, voxel: f32) -> anyhow::Result<()> {
+    use posa::bvh::TriangleBvh;
+    use posa::sdf::{Sdf, SdfSettings};
+    let t0 = std::time::Instant::now();
+    let s = Scene::import(scene, &import.options()?)
+        .with_context(|| format!("importing {}", scene.display()))?;
+    for w in &s.warnings {
+        eprintln!("warning: {w}");
+    }
+    let bvh = TriangleBvh::build(&s.vertices, &s.triangles);
+    let t_bvh = t0.elapsed();
+    let bar = indicatif::ProgressBar::new(1000);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("SDF {bar:40} {percent:>3}% {elapsed} (eta {eta})")
+            .expect("a valid template"),
+    );
+    let t1 = std::time::Instant::now();
+    let settings = SdfSettings { voxel, ..Default::default() };
+    let field = Sdf::build(&s, &bvh, settings, &|f| {
+        bar.set_position((f * 1000.0) as u64);
+        true
+    })
+    .with_context(|| format!("building the SDF of {}", scene.display()))?;
+    bar.finish_and_clear();
+    let secs = t1.elapsed().as_secs_f64();
+    println!(
+        "scene:    {} ({} triangles, BVH {:.2} s)",
+        scene.display(),
+        s.triangles.len(),
+        t_bvh.as_secs_f64()
+    );
+    println!(
+        "grid:     {} x {} x {} = {} points at {} m, origin [{:.3}, {:.3}, {:.3}]",
+        field.dims.x,
+        field.dims.y,
+        field.dims.z,
+        field.len(),
+        field.voxel,
+        field.origin.x,
+        field.origin.y,
+        field.origin.z
+    );
+    println!(
+        "time:     {secs:.2} s ({:.2} s per million points)",
+        secs / (field.len() as f64 / 1e6)
+    );
+    println!("inside:   {:.1}% of the points", field.inside_fraction() * 100.0);
+    Ok(())
+}
+
 pub fn run(cmd: SceneCommand) -> anyhow::Result<()> {
     match cmd {
         SceneCommand::Info { scene, import } => {

@@ -1,0 +1,377 @@
+//! A signed distance field over a scene: a regular grid of signed distances (metres) and the
+//! class of the nearest surface, sampled trilinearly with an analytic gradient.
+//!
+//! ## The sign rule, for rooms
+//! Real rooms are open meshes with flipped normals and thin sheets, so neither normals, winding
+//! numbers nor ray parity can say what is inside (on a closed room shell the last two call the air
+//! inside). The rule here uses connectivity instead:
+//! 1. Every grid point closer than half a voxel diagonal to a triangle is a *barrier*: no step
+//!    between 6-neighbours can cross a surface without touching one.
+//! 2. The other points split into 6-connected components; the largest is the room's open
+//!    interior, **free space** (positive). Every other component is enclosed (negative): the
+//!    inside of closed furniture, of furniture closed by the wall or floor it stands against (scans
+//!    have no backs or bottoms), and the space beyond the room's walls.
+//! 3. A barrier point takes the side of the first non-barrier point found stepping away from its
+//!    nearest surface point.
+//! 4. A triangle with free space on both sides is a *sheet* (a single-sheet table top, a wall
+//!    of an open room): it is given a thickness (default 3 cm), so free points near it read
+//!    `d - t/2` and a point 1 cm under a table top is inside; nothing passes through.
+//! 5. Level surfaces labelled floor are the ground: below them is inside, above them the
+//!    distance is exact (no thickness), so that feet rest on the floor, not 1.5 cm above it.
+//!
+//! Distances are exact (nearest triangle from the BVH) at every grid point; each query is bounded
+//! by the previous point's distance plus one voxel, which makes the sweep cheap.
+
+use crate::bvh::TriangleBvh;
+use crate::scene::Scene;
+use glam::{IVec3, UVec3, Vec3};
+use rayon::prelude::*;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+
+/// How to build a field.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SdfSettings {
+    /// Grid spacing (metres).
+    pub voxel: f32,
+    /// Margin added around the scene's bounds (metres).
+    pub padding: f32,
+    /// Thickness given to sheets (surfaces with free space on both sides), metres.
+    pub sheet_thickness: f32,
+}
+
+impl Default for SdfSettings {
+    fn default() -> Self {
+        Self { voxel: 0.02, padding: 0.1, sheet_thickness: 0.03 }
+    }
+}
+
+/// An error building a field.
+#[derive(Debug, thiserror::Error)]
+pub enum SdfError {
+    /// The settings cannot make a grid.
+    #[error("SDF settings: {0}")]
+    Settings(String),
+    /// The grid would be too large.
+    #[error(
+        "the SDF grid would have {points} points ({dims:?}); use a larger voxel (limit {limit})"
+    )]
+    TooLarge {
+        /// Points the grid would have.
+        points: u64,
+        /// Its dimensions.
+        dims: [u64; 3],
+        /// The most points allowed.
+        limit: u64,
+    },
+    /// The build was cancelled through the progress callback.
+    #[error("the SDF build was cancelled")]
+    Cancelled,
+    /// The scene has no triangles.
+    #[error("the scene has no triangles")]
+    Empty,
+}
+
+/// The most grid points a field may have (400 M points is 2 GB of f32 + labels).
+pub const MAX_POINTS: u64 = 400_000_000;
+
+/// A signed distance field with a label grid.
+#[derive(Debug, Clone)]
+pub struct Sdf {
+    /// The position of grid point (0, 0, 0).
+    pub origin: Vec3,
+    /// Grid spacing.
+    pub voxel: f32,
+    /// Points along x, y, z.
+    pub dims: UVec3,
+    /// Signed distances, x fastest.
+    pub values: Vec<f32>,
+    /// Class of the nearest surface at each point.
+    pub labels: Vec<u8>,
+    /// The settings it was built with.
+    pub settings: SdfSettings,
+}
+
+impl Sdf {
+    /// Builds the field for a scene. `progress` gets the fraction done and returns `false` to
+    /// cancel. Runs in parallel on rayon's pool.
+    pub fn build(
+        scene: &Scene,
+        bvh: &TriangleBvh,
+        settings: SdfSettings,
+        progress: &(dyn Fn(f32) -> bool + Sync),
+    ) -> Result<Sdf, SdfError> {
+        if scene.triangles.is_empty() || bvh.is_empty() {
+            return Err(SdfError::Empty);
+        }
+        let h = settings.voxel;
+        if !(h.is_finite() && h > 1e-4) {
+            return Err(SdfError::Settings(format!("voxel {h} m is not a usable size")));
+        }
+        if !(settings.padding.is_finite() && settings.padding >= 0.0) {
+            return Err(SdfError::Settings(format!("padding {} m", settings.padding)));
+        }
+        let (lo, hi) = scene.bounds();
+        let origin = lo - Vec3::splat(settings.padding);
+        let ext = hi + Vec3::splat(settings.padding) - origin;
+        let d = (ext / h).ceil().as_u64vec3() + glam::U64Vec3::ONE;
+        let points = d.x.saturating_mul(d.y).saturating_mul(d.z);
+        if points > MAX_POINTS {
+            return Err(SdfError::TooLarge { points, dims: d.to_array(), limit: MAX_POINTS });
+        }
+        let dims = UVec3::new(d.x as u32, d.y as u32, d.z as u32);
+        let n = points as usize;
+        let (nx, ny, nz) = (dims.x as usize, dims.y as usize, dims.z as usize);
+
+        // 1. exact unsigned distance and nearest triangle, row by row (x fastest)
+        let mut dist = vec![0f32; n];
+        let mut nearest_tri = vec![0u32; n];
+        let mut nearest_pt = vec![Vec3::ZERO; n];
+        let done = AtomicUsize::new(0);
+        let cancelled = AtomicBool::new(false);
+        let rows = ny * nz;
+        dist.par_chunks_mut(nx)
+            .zip(nearest_tri.par_chunks_mut(nx))
+            .zip(nearest_pt.par_chunks_mut(nx))
+            .enumerate()
+            .try_for_each(|(row, ((dr, tr), pr))| {
+                if cancelled.load(Ordering::Relaxed) {
+                    return Err(());
+                }
+                let (y, z) = (row % ny, row / ny);
+                let mut bound = f32::INFINITY;
+                for x in 0..nx {
+                    let p = origin + Vec3::new(x as f32, y as f32, z as f32) * h;
+                    // the distance changes by at most one voxel between neighbours
+                    let q = bvh
+                        .nearest(p, bound * 1.0001 + 1e-6)
+                        .or_else(|| bvh.nearest(p, f32::INFINITY))
+                        .expect("the BVH has triangles");
+                    dr[x] = q.distance;
+                    tr[x] = q.triangle;
+                    pr[x] = q.point;
+                    bound = q.distance + h;
+                }
+                let k = done.fetch_add(1, Ordering::Relaxed) + 1;
+                if k % 64 == 0 && !progress(0.9 * k as f32 / rows as f32) {
+                    cancelled.store(true, Ordering::Relaxed);
+                    return Err(());
+                }
+                Ok(())
+            })
+            .map_err(|_| SdfError::Cancelled)?;
+
+        // 2. components of non-barrier points; the largest is free space
+        let barrier_d = 0.5 * h * 3f32.sqrt() + 1e-6;
+        const BARRIER: u32 = u32::MAX;
+        const UNSEEN: u32 = u32::MAX - 1;
+        let mut comp: Vec<u32> =
+            dist.iter().map(|&d| if d < barrier_d { BARRIER } else { UNSEEN }).collect();
+        let idx = |x: usize, y: usize, z: usize| x + nx * (y + ny * z);
+        let mut sizes: Vec<usize> = Vec::new();
+        let mut queue: Vec<usize> = Vec::new();
+        for start in 0..n {
+            if comp[start] != UNSEEN {
+                continue;
+            }
+            let id = sizes.len() as u32;
+            comp[start] = id;
+            queue.push(start);
+            let mut size = 0;
+            while let Some(i) = queue.pop() {
+                size += 1;
+                let (x, y, z) = (i % nx, (i / nx) % ny, i / (nx * ny));
+                let mut visit = |j: usize| {
+                    if comp[j] == UNSEEN {
+                        comp[j] = id;
+                        queue.push(j);
+                    }
+                };
+                if x > 0 {
+                    visit(i - 1)
+                }
+                if x + 1 < nx {
+                    visit(i + 1)
+                }
+                if y > 0 {
+                    visit(i - nx)
+                }
+                if y + 1 < ny {
+                    visit(i + nx)
+                }
+                if z > 0 {
+                    visit(i - nx * ny)
+                }
+                if z + 1 < nz {
+                    visit(i + nx * ny)
+                }
+            }
+            sizes.push(size);
+        }
+        if !progress(0.93) {
+            return Err(SdfError::Cancelled);
+        }
+        let free_id = sizes.iter().enumerate().max_by_key(|(_, s)| **s).map(|(i, _)| i as u32);
+        let grid_of = |p: Vec3| -> Option<usize> {
+            let g = ((p - origin) / h).round().as_ivec3();
+            if g.cmplt(IVec3::ZERO).any() || g.cmpge(dims.as_ivec3()).any() {
+                None
+            } else {
+                Some(idx(g.x as usize, g.y as usize, g.z as usize))
+            }
+        };
+        // free (true) or enclosed (false) at a point, stepping along `dir` past barriers
+        let side_along = |p: Vec3, dir: Vec3| -> Option<bool> {
+            for k in 1..=4 {
+                let i = grid_of(p + dir * (h * k as f32))?;
+                if comp[i] != BARRIER {
+                    return Some(Some(comp[i]) == free_id);
+                }
+            }
+            None
+        };
+
+        // 3. every point's side
+        let free: Vec<bool> = (0..n)
+            .into_par_iter()
+            .map(|i| {
+                if comp[i] != BARRIER {
+                    return Some(comp[i]) == free_id;
+                }
+                let (x, y, z) = (i % nx, (i / nx) % ny, i / (nx * ny));
+                let p = origin + Vec3::new(x as f32, y as f32, z as f32) * h;
+                match (p - nearest_pt[i]).try_normalize() {
+                    Some(dir) => side_along(p, dir).unwrap_or(true),
+                    None => true,
+                }
+            })
+            .collect();
+        if !progress(0.97) {
+            return Err(SdfError::Cancelled);
+        }
+
+        // 4. sheets: free space on both sides of a triangle
+        let side_free = |p: Vec3, dir: Vec3| -> bool {
+            match grid_of(p + dir * (1.5 * h)) {
+                Some(i) if comp[i] != BARRIER => Some(comp[i]) == free_id,
+                Some(_) => side_along(p + dir * (1.5 * h), dir).unwrap_or(true),
+                None => true,
+            }
+        };
+        let sheet: Vec<bool> = scene
+            .triangles
+            .par_iter()
+            .map(|t| {
+                let [a, b, c] = t.map(|i| scene.vertices[i as usize]);
+                let Some(nrm) = (b - a).cross(c - a).try_normalize() else { return false };
+                let centre = (a + b + c) / 3.0;
+                side_free(centre, nrm) && side_free(centre, -nrm)
+            })
+            .collect();
+        // 5. floors are the ground: one-sided, solid below, exact above (no sheet thickness)
+        let floor = crate::scene::labels::class_id("floor").expect("a class");
+        let ground: Vec<bool> = scene
+            .triangles
+            .par_iter()
+            .enumerate()
+            .map(|(t, tri)| {
+                let [a, b, c] = tri.map(|i| scene.vertices[i as usize]);
+                let level = (b - a).cross(c - a).try_normalize().is_some_and(|n| n.y.abs() > 0.7);
+                level && scene.triangle_label(t) == floor
+            })
+            .collect();
+        let half_t = 0.5 * settings.sheet_thickness;
+        let values: Vec<f32> = (0..n)
+            .into_par_iter()
+            .map(|i| {
+                let d = dist[i];
+                let t = nearest_tri[i] as usize;
+                if free[i] && ground[t] {
+                    let y = origin.y + ((i / nx) % ny) as f32 * h;
+                    if y >= nearest_pt[i].y - 1e-6 { d } else { -d }
+                } else if free[i] {
+                    if sheet[t] { d - half_t } else { d }
+                } else {
+                    -d
+                }
+            })
+            .collect();
+        let labels = nearest_tri.par_iter().map(|&t| scene.triangle_label(t as usize)).collect();
+        progress(1.0);
+        Ok(Sdf { origin, voxel: h, dims, values, labels, settings })
+    }
+
+    /// The number of grid points.
+    pub fn len(&self) -> usize {
+        self.values.len()
+    }
+
+    /// Whether the grid is empty.
+    pub fn is_empty(&self) -> bool {
+        self.values.is_empty()
+    }
+
+    /// The position of grid point `(x, y, z)`.
+    pub fn point(&self, x: u32, y: u32, z: u32) -> Vec3 {
+        self.origin + Vec3::new(x as f32, y as f32, z as f32) * self.voxel
+    }
+
+    #[inline]
+    fn at(&self, x: usize, y: usize, z: usize) -> f32 {
+        self.values[x + self.dims.x as usize * (y + self.dims.y as usize * z)]
+    }
+
+    /// Trilinear value and its analytic gradient at `p`, clamped to the grid's borders.
+    pub fn value_and_gradient(&self, p: Vec3) -> (f32, Vec3) {
+        let max = (self.dims - UVec3::ONE).as_vec3();
+        let g = ((p - self.origin) / self.voxel).clamp(Vec3::ZERO, max);
+        let i = g.floor().min(max - Vec3::ONE).max(Vec3::ZERO);
+        let f = g - i;
+        let (x, y, z) = (i.x as usize, i.y as usize, i.z as usize);
+        let (x1, y1, z1) = (
+            (x + 1).min(self.dims.x as usize - 1),
+            (y + 1).min(self.dims.y as usize - 1),
+            (z + 1).min(self.dims.z as usize - 1),
+        );
+        let c000 = self.at(x, y, z);
+        let c100 = self.at(x1, y, z);
+        let c010 = self.at(x, y1, z);
+        let c110 = self.at(x1, y1, z);
+        let c001 = self.at(x, y, z1);
+        let c101 = self.at(x1, y, z1);
+        let c011 = self.at(x, y1, z1);
+        let c111 = self.at(x1, y1, z1);
+        let c00 = c000 + (c100 - c000) * f.x;
+        let c10 = c010 + (c110 - c010) * f.x;
+        let c01 = c001 + (c101 - c001) * f.x;
+        let c11 = c011 + (c111 - c011) * f.x;
+        let c0 = c00 + (c10 - c00) * f.y;
+        let c1 = c01 + (c11 - c01) * f.y;
+        let v = c0 + (c1 - c0) * f.z;
+        let dx = {
+            let a = (c100 - c000) + ((c110 - c010) - (c100 - c000)) * f.y;
+            let b = (c101 - c001) + ((c111 - c011) - (c101 - c001)) * f.y;
+            a + (b - a) * f.z
+        };
+        let dy = (c10 - c00) + ((c11 - c01) - (c10 - c00)) * f.z;
+        let dz = c1 - c0;
+        (v, Vec3::new(dx, dy, dz) / self.voxel)
+    }
+
+    /// The trilinear value at `p` (clamped to the borders).
+    pub fn value(&self, p: Vec3) -> f32 {
+        self.value_and_gradient(p).0
+    }
+
+    /// The class of the nearest surface at the grid point nearest to `p`.
+    pub fn label(&self, p: Vec3) -> u8 {
+        let max = (self.dims - UVec3::ONE).as_vec3();
+        let g = ((p - self.origin) / self.voxel).round().clamp(Vec3::ZERO, max);
+        self.labels[g.x as usize
+            + self.dims.x as usize * (g.y as usize + self.dims.y as usize * g.z as usize)]
+    }
+
+    /// The share of grid points with a negative value.
+    pub fn inside_fraction(&self) -> f32 {
+        self.values.iter().filter(|v| **v < 0.0).count() as f32 / self.values.len().max(1) as f32
+    }
+}

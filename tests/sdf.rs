@@ -1,0 +1,192 @@
+//! The signed distance field on test rooms the tests build: closed furniture (some faces
+//! flipped), a single-sheet table top, an open-backed sofa against a wall, inside a closed room
+//! shell; plus the sampler's gradient.
+
+use glam::Vec3;
+use posa::bvh::TriangleBvh;
+use posa::scene::{ImportOptions, Scene};
+use posa::sdf::{Sdf, SdfSettings};
+use std::fmt::Write;
+
+struct Obj {
+    text: String,
+    n: usize,
+}
+
+impl Obj {
+    fn new() -> Self {
+        Self { text: String::new(), n: 0 }
+    }
+    fn quad(&mut self, c: [Vec3; 4], flip: bool) {
+        for p in c {
+            let _ = writeln!(self.text, "v {} {} {}", p.x, p.y, p.z);
+        }
+        let b = self.n + 1;
+        if flip {
+            let _ = writeln!(self.text, "f {} {} {}\nf {} {} {}", b, b + 2, b + 1, b, b + 3, b + 2);
+        } else {
+            let _ = writeln!(self.text, "f {} {} {}\nf {} {} {}", b, b + 1, b + 2, b, b + 2, b + 3);
+        }
+        self.n += 4;
+    }
+    /// A box's faces; `skip` leaves faces out (0..6: -x +x -y +y -z +z), `flip` flips some.
+    fn boxed(&mut self, name: &str, lo: Vec3, hi: Vec3, skip: &[usize], flip: &[usize]) {
+        let _ = writeln!(self.text, "o {name}");
+        let v = |x: f32, y: f32, z: f32| Vec3::new(x, y, z);
+        let faces = [
+            [v(lo.x, lo.y, lo.z), v(lo.x, lo.y, hi.z), v(lo.x, hi.y, hi.z), v(lo.x, hi.y, lo.z)],
+            [v(hi.x, lo.y, lo.z), v(hi.x, hi.y, lo.z), v(hi.x, hi.y, hi.z), v(hi.x, lo.y, hi.z)],
+            [v(lo.x, lo.y, lo.z), v(hi.x, lo.y, lo.z), v(hi.x, lo.y, hi.z), v(lo.x, lo.y, hi.z)],
+            [v(lo.x, hi.y, lo.z), v(lo.x, hi.y, hi.z), v(hi.x, hi.y, hi.z), v(hi.x, hi.y, lo.z)],
+            [v(lo.x, lo.y, lo.z), v(lo.x, hi.y, lo.z), v(hi.x, hi.y, lo.z), v(hi.x, lo.y, lo.z)],
+            [v(lo.x, lo.y, hi.z), v(hi.x, lo.y, hi.z), v(hi.x, hi.y, hi.z), v(lo.x, hi.y, hi.z)],
+        ];
+        for (k, f) in faces.into_iter().enumerate() {
+            if !skip.contains(&k) {
+                self.quad(f, flip.contains(&k));
+            }
+        }
+    }
+}
+
+const ROOM: Vec3 = Vec3::new(4.0, 2.5, 3.0);
+const CABINET: (Vec3, Vec3) = (Vec3::new(0.5, 0.0, 0.3), Vec3::new(1.3, 0.9, 0.8));
+const BED: (Vec3, Vec3) = (Vec3::new(0.3, 0.0, 1.2), Vec3::new(1.9, 0.5, 2.8));
+const SOFA: (Vec3, Vec3) = (Vec3::new(2.4, 0.0, 2.5), Vec3::new(3.8, 0.8, 2.995));
+const TABLE_Y: f32 = 0.75;
+
+fn test_room(dir: &std::path::Path) -> Scene {
+    let mut o = Obj::new();
+    // the room shell, closed (ceiling included), faces flipped inwards or not: it must not matter
+    o.boxed("room_wall", Vec3::ZERO, ROOM, &[2, 3], &[0, 5]);
+    o.boxed("floor", Vec3::ZERO, Vec3::new(ROOM.x, 0.0, ROOM.z), &[0, 1, 3, 4, 5], &[]);
+    o.boxed("ceiling", Vec3::new(0.0, ROOM.y, 0.0), ROOM, &[0, 1, 2, 4, 5], &[]);
+    o.boxed("cabinet", CABINET.0, CABINET.1, &[], &[]);
+    o.boxed("bed", BED.0, BED.1, &[], &[1, 3, 4]); // some faces flipped
+    o.boxed("sofa", SOFA.0, SOFA.1, &[5], &[]); // open back, flush against the wall at z = 3
+    let _ = writeln!(o.text, "o table_top");
+    o.quad(
+        [
+            Vec3::new(2.0, TABLE_Y, 1.0),
+            Vec3::new(3.0, TABLE_Y, 1.0),
+            Vec3::new(3.0, TABLE_Y, 2.0),
+            Vec3::new(2.0, TABLE_Y, 2.0),
+        ],
+        false,
+    );
+    let p = dir.join("test_room.obj");
+    std::fs::write(&p, &o.text).unwrap();
+    Scene::import(&p, &ImportOptions::default()).unwrap()
+}
+
+fn inside_box(p: Vec3, b: (Vec3, Vec3)) -> bool {
+    p.cmpgt(b.0).all() && p.cmplt(b.1).all()
+}
+
+/// What a point really is: enclosed furniture, or beyond the room's walls, is inside.
+fn truly_inside(p: Vec3) -> bool {
+    !inside_box(p, (Vec3::ZERO, ROOM))
+        || inside_box(p, CABINET)
+        || inside_box(p, BED)
+        || inside_box(p, (SOFA.0, Vec3::new(SOFA.1.x, SOFA.1.y, ROOM.z)))
+}
+
+#[test]
+fn signs_are_right_in_a_room() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = test_room(dir.path());
+    let bvh = TriangleBvh::build(&scene.vertices, &scene.triangles);
+    let settings = SdfSettings { voxel: 0.04, ..Default::default() };
+    let sdf = Sdf::build(&scene, &bvh, settings, &|_| true).unwrap();
+    let (mut checked, mut wrong) = (0usize, 0usize);
+    for z in 0..sdf.dims.z {
+        for y in 0..sdf.dims.y {
+            for x in 0..sdf.dims.x {
+                let p = sdf.point(x, y, z);
+                let d = bvh.nearest(p, f32::INFINITY).unwrap().distance;
+                if d <= sdf.voxel + settings.sheet_thickness {
+                    continue;
+                }
+                checked += 1;
+                let v = sdf.values[(x + sdf.dims.x * (y + sdf.dims.y * z)) as usize];
+                if (v < 0.0) != truly_inside(p) {
+                    wrong += 1;
+                }
+                let sheet = d - 0.5 * settings.sheet_thickness;
+                assert!(
+                    (v.abs() - d).abs() < 1e-4 || (v - sheet).abs() < 1e-4,
+                    "the value is the exact distance, less half a sheet's thickness near sheets"
+                );
+            }
+        }
+    }
+    let right = 1.0 - wrong as f64 / checked as f64;
+    assert!(checked > 100_000, "{checked}");
+    assert!(right >= 0.999, "sign right for {:.4}% of {checked} points", right * 100.0);
+    // the room's air is free, the furniture solid
+    assert!(sdf.value(Vec3::new(2.0, 1.5, 1.5)) > 0.5);
+    assert!(sdf.value(Vec3::new(0.9, 0.45, 0.55)) < -0.2, "inside the cabinet");
+    assert!(sdf.value(Vec3::new(1.1, 0.25, 2.0)) < -0.2, "inside the bed with flipped faces");
+    assert!(sdf.value(Vec3::new(3.1, 0.4, 2.8)) < -0.15, "inside the open-backed sofa");
+    let frac = sdf.inside_fraction();
+    assert!((0.05..0.6).contains(&frac), "{frac}");
+}
+
+#[test]
+fn nothing_passes_through_a_single_sheet_table_top() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = test_room(dir.path());
+    let bvh = TriangleBvh::build(&scene.vertices, &scene.triangles);
+    let sdf =
+        Sdf::build(&scene, &bvh, SdfSettings { voxel: 0.02, ..Default::default() }, &|_| true)
+            .unwrap();
+    for (x, z) in [(2.5, 1.5), (2.1, 1.9), (2.9, 1.1)] {
+        assert!(sdf.value(Vec3::new(x, TABLE_Y - 0.01, z)) < 0.0, "1 cm under the top at {x},{z}");
+        assert!(sdf.value(Vec3::new(x, TABLE_Y + 0.01, z)) < 0.0, "1 cm over the top");
+        assert!(sdf.value(Vec3::new(x, TABLE_Y + 0.1, z)) > 0.05, "free 10 cm above");
+    }
+    // labels come from the nearest surface
+    let table = posa::scene::labels::class_id("table").unwrap();
+    assert_eq!(sdf.label(Vec3::new(2.5, TABLE_Y + 0.03, 1.5)), table);
+    let floor = posa::scene::labels::class_id("floor").unwrap();
+    assert_eq!(sdf.label(Vec3::new(3.0, 0.03, 0.5)), floor);
+}
+
+#[test]
+fn gradient_matches_finite_differences_and_borders_clamp() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = test_room(dir.path());
+    let bvh = TriangleBvh::build(&scene.vertices, &scene.triangles);
+    let sdf =
+        Sdf::build(&scene, &bvh, SdfSettings { voxel: 0.05, ..Default::default() }, &|_| true)
+            .unwrap();
+    let e = 1e-3;
+    for p in [Vec3::new(2.013, 1.27, 1.61), Vec3::new(0.71, 0.33, 2.07), Vec3::new(3.3, 1.9, 0.4)] {
+        let (_, g) = sdf.value_and_gradient(p);
+        let fd = Vec3::new(
+            sdf.value(p + Vec3::X * e) - sdf.value(p - Vec3::X * e),
+            sdf.value(p + Vec3::Y * e) - sdf.value(p - Vec3::Y * e),
+            sdf.value(p + Vec3::Z * e) - sdf.value(p - Vec3::Z * e),
+        ) / (2.0 * e);
+        assert!((g - fd).length() < 1e-2, "{g} vs {fd}");
+    }
+    // far outside the grid the value is the border's, finite
+    let v = sdf.value(Vec3::splat(1e6));
+    assert!(v.is_finite());
+    assert_eq!(v, sdf.value(sdf.point(sdf.dims.x - 1, sdf.dims.y - 1, sdf.dims.z - 1)));
+}
+
+#[test]
+fn builds_can_be_cancelled_and_bad_settings_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = test_room(dir.path());
+    let bvh = TriangleBvh::build(&scene.vertices, &scene.triangles);
+    let r = Sdf::build(&scene, &bvh, SdfSettings::default(), &|f| f < 0.2);
+    assert!(matches!(r, Err(posa::sdf::SdfError::Cancelled)));
+    let r =
+        Sdf::build(&scene, &bvh, SdfSettings { voxel: f32::NAN, ..Default::default() }, &|_| true);
+    assert!(r.unwrap_err().to_string().contains("voxel"));
+    let r =
+        Sdf::build(&scene, &bvh, SdfSettings { voxel: 0.0005, ..Default::default() }, &|_| true);
+    assert!(r.unwrap_err().to_string().contains("larger voxel"));
+}
