@@ -19,6 +19,7 @@ pub mod body;
 pub mod bvh;
 pub mod demo_room;
 pub mod export;
+pub mod features;
 pub mod frame;
 pub mod npz;
 pub mod pose;

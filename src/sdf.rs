@@ -152,7 +152,7 @@ impl Sdf {
                     bound = q.distance + h;
                 }
                 let k = done.fetch_add(1, Ordering::Relaxed) + 1;
-                if k % 64 == 0 && !progress(0.9 * k as f32 / rows as f32) {
+                if k.is_multiple_of(64) && !progress(0.9 * k as f32 / rows as f32) {
                     cancelled.store(true, Ordering::Relaxed);
                     return Err(());
                 }

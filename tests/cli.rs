@@ -101,3 +101,60 @@ fn exports_pass_the_khronos_validator() {
     assert!(o.status.success(), "the validator found errors:\n{report}");
     assert_eq!(report.matches(": 0 errors").count(), files.len(), "{report}");
 }
+
+#[test]
+fn scene_commands_on_the_demo_room() {
+    let room = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/scenes/demo_room.glb");
+    let o = posa(&["scene", "info", room]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.contains("62") && text.contains("mattress") && text.contains("sofa"), "{text}");
+
+    let o = posa(&["sdf", room, "--voxel", "0.05"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        text.contains("grid:") && text.contains("inside:") && text.contains("per million"),
+        "{text}"
+    );
+
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("f.glb");
+    let o = posa(&[
+        "features",
+        "--scene",
+        room,
+        "--pose",
+        "sit_upright",
+        "--at",
+        "3.15,0,3.82,3.14159",
+        "--voxel",
+        "0.04",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.contains("sofa") && text.contains("floor"), "{text}");
+    let (doc, buffers, _) = gltf::import(&out).unwrap();
+    assert_eq!(doc.nodes().count(), 2);
+    for mesh in doc.meshes() {
+        let prim = mesh.primitives().next().unwrap();
+        let reader = prim.reader(|b| Some(&buffers[b.index()]));
+        assert_eq!(reader.read_colors(0).unwrap().into_rgb_u8().count(), 13718);
+    }
+
+    let o = posa(&[
+        "features",
+        "--scene",
+        room,
+        "--pose",
+        "kneel",
+        "--at",
+        "1,2",
+        "--out",
+        "/tmp/x.glb",
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--at takes four"));
+}

@@ -40,6 +40,30 @@ enum Command {
         #[command(flatten)]
         import: scene::ImportArgs,
     },
+    /// Pose a body at a placement in a scene and write its feature map (contact and class) as
+    /// vertex colours.
+    Features {
+        /// An .obj, .gltf or .glb scene.
+        #[arg(long)]
+        scene: std::path::PathBuf,
+        /// A pose from the library or a pose file.
+        #[arg(long)]
+        pose: String,
+        /// Placement: the pelvis above x, z; the lowest point at height y; yaw about +Y (radians).
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true, default_value = "0,0,0,0")]
+        at: Vec<f32>,
+        /// SDF grid spacing (metres).
+        #[arg(long, default_value_t = 0.02)]
+        voxel: f32,
+        /// Where to write the coloured bodies (.glb or .obj).
+        #[arg(long)]
+        out: std::path::PathBuf,
+        /// Also write a picture (contact above, classes below).
+        #[arg(long)]
+        preview: Option<std::path::PathBuf>,
+        #[command(flatten)]
+        import: scene::ImportArgs,
+    },
     /// Rebuild the bundled demo room (assets/scenes/demo_room.glb).
     DemoRoom {
         /// Where to write it.
@@ -73,6 +97,9 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Some(Command::Body(cmd)) => body::run(cmd),
         Some(Command::Poses) => body::list_poses(),
         Some(Command::Scene(cmd)) => scene::run(cmd),
+        Some(Command::Features { scene: path, pose, at, voxel, out, preview, import }) => {
+            scene::features(&path, &import, &pose, &at, voxel, &out, preview.as_deref())
+        }
         Some(Command::Sdf { scene: path, voxel, import }) => scene::sdf(&path, &import, voxel),
         Some(Command::DemoRoom { out, preview }) => scene::demo_room(&out, preview.as_deref()),
     }

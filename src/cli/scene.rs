@@ -166,3 +166,96 @@ pub fn demo_room(out: &std::path::Path, preview: Option<&std::path::Path>) -> an
     }
     Ok(())
 }
+
+/// `posa features`: poses a body at a placement in a scene and writes its feature map as vertex
+/// colours (contact: pink/blue; class: one colour per class) and optionally a picture.
+#[allow(clippy::too_many_arguments)]
+pub fn features(
+    scene_path: &std::path::Path,
+    import: &ImportArgs,
+    pose: &str,
+    at: &[f32],
+    voxel: f32,
+    out: &std::path::Path,
+    preview: Option<&std::path::Path>,
+) -> anyhow::Result<()> {
+    use posa::body::{Body, DefaultBody};
+    use posa::bvh::TriangleBvh;
+    use posa::export::{MeshExport, write_meshes};
+    use posa::features::{class_color, contact_color, exact};
+    use posa::sdf::{Sdf, SdfSettings};
+    if at.len() != 4 || at.iter().any(|v| !v.is_finite()) {
+        anyhow::bail!("--at takes four finite numbers: x,y,z,yaw (metres, radians), got {at:?}");
+    }
+    let s = Scene::import(scene_path, &import.options()?)
+        .with_context(|| format!("importing {}", scene_path.display()))?;
+    let bvh = TriangleBvh::build(&s.vertices, &s.triangles);
+    let sdf = Sdf::build(&s, &bvh, SdfSettings { voxel, ..Default::default() }, &|_| true)?;
+    let body = DefaultBody::bundled()?;
+    let pose = posa::pose::PoseLibrary::bundled()?.resolve(pose)?;
+    let mut params = pose.to_params();
+    let yaw = glam::Quat::from_rotation_y(at[3]);
+    params.global_orient =
+        (yaw * glam::Quat::from_scaled_axis(params.global_orient)).to_scaled_axis();
+    let first = body.pose(&params)?;
+    let lowest = first.vertices.iter().map(|v| v.y).fold(f32::MAX, f32::min);
+    let pelvis = first.body_joints[0];
+    params.transl = glam::Vec3::new(at[0] - pelvis.x, at[1] - lowest, at[2] - pelvis.z);
+    let posed = body.pose(&params)?;
+    let map = exact(&posed.vertices, &s, &bvh, &sdf);
+    let mut touched: Vec<(u8, usize)> = Vec::new();
+    for &c in map.class.iter().filter(|c| **c != 0) {
+        match touched.iter_mut().find(|t| t.0 == c) {
+            Some(t) => t.1 += 1,
+            None => touched.push((c, 1)),
+        }
+    }
+    touched.sort_by_key(|t| std::cmp::Reverse(t.1));
+    let inside = map.distance.iter().filter(|d| **d < 0.0).count();
+    println!(
+        "{}: {} of {} vertices in contact, {} inside the scene",
+        pose.name,
+        map.contact_count(),
+        posed.vertices.len(),
+        inside
+    );
+    for (c, n) in &touched {
+        println!("  {:16} {n} vertices", CLASSES[*c as usize]);
+    }
+    let shift = glam::Vec3::X * 1.0;
+    let contact: Vec<[u8; 3]> = map.contact.iter().map(|c| contact_color(*c)).collect();
+    let class: Vec<[u8; 3]> = map.class.iter().map(|c| class_color(*c)).collect();
+    let extras = serde_json::json!({ "posa": { "pose": pose.name, "params": params } });
+    let meshes = [
+        MeshExport {
+            name: format!("{}_contact", pose.name),
+            positions: posed.vertices.clone(),
+            triangles: body.faces().to_vec(),
+            colors: Some(contact.clone()),
+            base_color: [1.0; 4],
+            extras: Some(extras.clone()),
+        },
+        MeshExport {
+            name: format!("{}_class", pose.name),
+            positions: posed.vertices.iter().map(|v| *v + shift).collect(),
+            triangles: body.faces().to_vec(),
+            colors: Some(class.clone()),
+            base_color: [1.0; 4],
+            extras: Some(extras),
+        },
+    ];
+    write_meshes(out, &meshes).with_context(|| format!("writing {}", out.display()))?;
+    println!("wrote {} (contact colours, and class colours 1 m to the +X side)", out.display());
+    if let Some(png) = preview {
+        use posa::render::{ViewDir, render_views};
+        let views = [ViewDir::Front, ViewDir::Left, ViewDir::Top];
+        let a = render_views(&posed.vertices, body.faces(), Some(&contact), &views, 360);
+        let b = render_views(&posed.vertices, body.faces(), Some(&class), &views, 360);
+        let mut img = image::RgbImage::new(a.width(), a.height() * 2);
+        image::imageops::replace(&mut img, &a, 0, 0);
+        image::imageops::replace(&mut img, &b, 0, a.height() as i64);
+        img.save(png).with_context(|| format!("writing {}", png.display()))?;
+        println!("wrote {}", png.display());
+    }
+    Ok(())
+}

@@ -1,0 +1,59 @@
+//! Feature maps on the demo room: the SDF and the exact (BVH) maps agree within a voxel, and a
+//! body placed sitting on the sofa touches the sofa and the floor and nothing else.
+
+use glam::{Quat, Vec3};
+use posa::body::{Body, DefaultBody};
+use posa::bvh::TriangleBvh;
+use posa::features::{CONTACT_DISTANCE, exact, from_sdf};
+use posa::pose::PoseLibrary;
+use posa::scene::labels::{CLASSES, VOID};
+use posa::scene::{ImportOptions, Scene};
+use posa::sdf::{Sdf, SdfSettings};
+use std::path::Path;
+
+#[test]
+fn sitting_on_the_sofa_touches_sofa_and_floor() {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes/demo_room.glb");
+    let scene = Scene::import(&p, &ImportOptions::default()).unwrap();
+    let bvh = TriangleBvh::build(&scene.vertices, &scene.triangles);
+    let sdf = Sdf::build(&scene, &bvh, SdfSettings::default(), &|_| true).unwrap();
+    let body = DefaultBody::bundled().unwrap();
+    let mut params = PoseLibrary::bundled().unwrap().get("sit_upright").unwrap().to_params();
+    params.global_orient = (Quat::from_rotation_y(std::f32::consts::PI)
+        * Quat::from_scaled_axis(params.global_orient))
+    .to_scaled_axis();
+    let first = body.pose(&params).unwrap();
+    let lowest = first.vertices.iter().map(|v| v.y).fold(f32::MAX, f32::min);
+    let pelvis = first.body_joints[0];
+    params.transl = Vec3::new(3.15 - pelvis.x, -lowest, 3.82 - pelvis.z);
+    let posed = body.pose(&params).unwrap();
+
+    let fast = from_sdf(&posed.vertices, &sdf);
+    let sure = exact(&posed.vertices, &scene, &bvh, &sdf);
+    let mut far = 0;
+    for i in 0..posed.vertices.len() {
+        let (a, b) = (fast.distance[i], sure.distance[i]);
+        if (a - b).abs() > sdf.voxel {
+            // trilinear interpolation bends only near creases of the distance function
+            far += 1;
+        }
+        if !sure.contact[i] {
+            assert_eq!(sure.class[i], VOID, "class 0 where not in contact");
+        }
+        assert_eq!(sure.contact[i], sure.distance[i] < CONTACT_DISTANCE);
+    }
+    assert!(far * 100 < posed.vertices.len(), "{far} vertices differ by more than a voxel");
+
+    let touched: std::collections::BTreeSet<&str> =
+        sure.class.iter().filter(|c| **c != VOID).map(|c| CLASSES[*c as usize]).collect();
+    assert_eq!(touched, ["floor", "sofa"].into_iter().collect(), "{touched:?}");
+    // the soles are on the floor, the buttocks on the seat
+    let j = |n: &str| posed.body_joints[posa::body::smplx_joint_index(n).unwrap()];
+    let near = |p: Vec3, class: &str| {
+        posed.vertices.iter().enumerate().any(|(i, v)| {
+            (*v - p).length() < 0.15 && sure.contact[i] && CLASSES[sure.class[i] as usize] == class
+        })
+    };
+    assert!(near(j("left_foot"), "floor") && near(j("right_foot"), "floor"));
+    assert!(near(j("pelvis") - Vec3::Y * 0.1, "sofa"));
+}
