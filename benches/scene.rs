@@ -1,0 +1,60 @@
+//! Scene hot paths on the demo room: BVH build, SDF build, SDF queries (value + gradient) and the
+//! exact feature map of the full body. Run: `cargo bench --bench scene`.
+
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use glam::Vec3;
+use posa::body::{Body, DefaultBody};
+use posa::bvh::TriangleBvh;
+use posa::pose::PoseLibrary;
+use posa::scene::{ImportOptions, Scene};
+use posa::sdf::{Sdf, SdfSettings};
+use std::hint::black_box;
+use std::path::Path;
+
+fn scene_benches(c: &mut Criterion) {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes/demo_room.glb");
+    let scene = Scene::import(&p, &ImportOptions::default()).unwrap();
+    let bvh = TriangleBvh::build(&scene.vertices, &scene.triangles);
+    let mut g = c.benchmark_group("demo_room");
+    g.sample_size(10);
+    g.bench_function("bvh build (26k triangles)", |b| {
+        b.iter(|| TriangleBvh::build(black_box(&scene.vertices), &scene.triangles))
+    });
+    g.bench_function("sdf build 2 cm (10.3 M points, 2 threads)", |b| {
+        b.iter(|| Sdf::build(&scene, &bvh, SdfSettings::default(), &|_| true).unwrap())
+    });
+    let sdf = Sdf::build(&scene, &bvh, SdfSettings::default(), &|_| true).unwrap();
+    let pts: Vec<Vec3> = (0..1_000_000)
+        .map(|i| {
+            let f = i as f32;
+            Vec3::new((f * 0.618_034) % 6.0, (f * 0.414_213) % 2.6, (f * 0.732_05) % 4.5)
+        })
+        .collect();
+    g.sample_size(20);
+    g.throughput(Throughput::Elements(pts.len() as u64));
+    g.bench_function("sdf value+gradient (1 M points, 1 thread)", |b| {
+        b.iter(|| {
+            let mut acc = 0.0f32;
+            for p in &pts {
+                let (v, gr) = sdf.value_and_gradient(*p);
+                acc += v + gr.x;
+            }
+            black_box(acc)
+        })
+    });
+    let body = DefaultBody::bundled().unwrap();
+    let mut params = PoseLibrary::bundled().unwrap().get("sit_upright").unwrap().to_params();
+    params.transl = Vec3::new(3.15, 0.55, 3.5);
+    let posed = body.pose(&params).unwrap();
+    g.throughput(Throughput::Elements(posed.vertices.len() as u64));
+    g.bench_function("exact feature map, full body (13718 vertices)", |b| {
+        b.iter(|| posa::features::exact(black_box(&posed.vertices), &scene, &bvh, &sdf))
+    });
+    g.bench_function("sdf feature map, full body (13718 vertices)", |b| {
+        b.iter(|| posa::features::from_sdf(black_box(&posed.vertices), &sdf))
+    });
+    g.finish();
+}
+
+criterion_group!(benches, scene_benches);
+criterion_main!(benches);
