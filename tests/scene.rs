@@ -289,3 +289,86 @@ fn ray_casts_match_brute_force() {
     assert!(hits > 30, "{hits}");
     assert!(TriangleBvh::build(&[], &[]).ray_cast(Vec3::ZERO, Vec3::X, 1.0).is_none());
 }
+
+const PLY_ASCII: &str = "ply
+format ascii 1.0
+comment a floor quad and a chair triangle, object ids per face
+element vertex 7
+property float x
+property float y
+property float z
+element face 2
+property list uchar int vertex_indices
+property int object_id
+end_header
+0 0 0
+2 0 0
+2 0 2
+0 0 2
+1 0 1
+1.5 0 1
+1 0.5 1
+4 0 1 2 3 7
+3 4 5 6 12
+";
+
+#[test]
+fn ply_parts_come_from_ids_and_names_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = write(dir.path(), "scan.ply", PLY_ASCII);
+    let s = Scene::import(&p, &ImportOptions::default()).unwrap();
+    assert_eq!(s.parts.len(), 2);
+    assert_eq!(s.triangles.len(), 3, "the quad is fanned into two triangles");
+    assert!(s.parts.iter().all(|p| p.label == posa::scene::labels::UNLABELED));
+    write(dir.path(), "scan.names.json", r#"{"7": "floor", "12": "office_chair"}"#);
+    let s = Scene::import(&p, &ImportOptions::default()).unwrap();
+    assert_eq!(label_of(&s, "floor"), "floor");
+    assert_eq!(label_of(&s, "office_chair"), "chair");
+    assert_eq!(s.parts[1].names, vec!["office_chair", "object_id_12"]);
+}
+
+#[test]
+fn binary_ply_with_per_vertex_labels() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut bytes = b"ply\nformat binary_little_endian 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\nproperty ushort label\nelement face 2\nproperty list uchar uint vertex_indices\nend_header\n".to_vec();
+    for (p, l) in [([0f32, 0., 0.], 3u16), ([1., 0., 0.], 3), ([0., 1., 0.], 3), ([5., 0., 0.], 9)]
+    {
+        for c in p {
+            bytes.extend(c.to_le_bytes());
+        }
+        bytes.extend(l.to_le_bytes());
+    }
+    for f in [[0u32, 1, 2], [3, 1, 2]] {
+        bytes.push(3);
+        for i in f {
+            bytes.extend(i.to_le_bytes());
+        }
+    }
+    let p = dir.path().join("scannet.ply");
+    std::fs::write(&p, &bytes).unwrap();
+    let s = Scene::import(&p, &ImportOptions::default()).unwrap();
+    let names: Vec<&str> = s.parts.iter().map(|p| p.name.as_str()).collect();
+    assert_eq!(names, ["label_3", "label_9"]);
+    assert_eq!(s.vertices.len(), 6, "each part holds the vertices it uses");
+
+    // truncated data and out-of-range indices are errors naming the file
+    let cut = dir.path().join("cut.ply");
+    std::fs::write(&cut, &bytes[..bytes.len() - 7]).unwrap();
+    let e = Scene::import(&cut, &ImportOptions::default()).unwrap_err().to_string();
+    assert!(e.contains("cut.ply"), "{e}");
+    let mut bad = bytes.clone();
+    let n = bad.len();
+    bad[n - 4..].copy_from_slice(&77u32.to_le_bytes());
+    let oob = dir.path().join("oob.ply");
+    std::fs::write(&oob, &bad).unwrap();
+    let e = Scene::import(&oob, &ImportOptions::default()).unwrap_err().to_string();
+    assert!(e.contains("oob.ply") && e.contains("77") && e.contains("out of range"), "{e}");
+    let junk =
+        write(dir.path(), "junk.ply", "ply\nformat ascii 1.0\nelement vertex two\nend_header\n");
+    assert!(
+        Scene::import(&junk, &ImportOptions::default())
+            .unwrap_err()
+            .to_string()
+            .contains("junk.ply")
+    );
+}

@@ -7,6 +7,7 @@
 pub mod gltf_import;
 pub mod labels;
 pub mod obj;
+pub mod ply;
 
 use glam::Vec3;
 use labels::{CLASSES, LabelMap, UNLABELED};
@@ -127,17 +128,18 @@ pub(crate) struct RawPart {
 }
 
 impl Scene {
-    /// Imports OBJ, glTF or GLB by the file's extension.
+    /// Imports OBJ, glTF, GLB or PLY by the file's extension.
     pub fn import(path: &Path, options: &ImportOptions) -> Result<Scene, SceneError> {
         let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
         let (raw, warnings) = match ext.as_deref() {
             Some("obj") => obj::read(path, options)?,
             Some("gltf") | Some("glb") => gltf_import::read(path, options)?,
+            Some("ply") => ply::read(path, options)?,
             other => {
                 return Err(SceneError::Unsupported {
                     path: path.into(),
                     what: format!(
-                        "the extension {:?} (scenes are .obj, .gltf or .glb)",
+                        "the extension {:?} (scenes are .obj, .gltf, .glb or .ply)",
                         other.unwrap_or("")
                     ),
                 });
