@@ -26,3 +26,4 @@ pub mod pose;
 pub mod render;
 pub mod scene;
 pub mod sdf;
+pub mod sdf_cache;

@@ -110,15 +110,22 @@ fn scene_commands_on_the_demo_room() {
     let text = String::from_utf8_lossy(&o.stdout);
     assert!(text.contains("62") && text.contains("mattress") && text.contains("sofa"), "{text}");
 
-    let o = posa(&["sdf", room, "--voxel", "0.05"]);
+    let dir = tempfile::tempdir().unwrap();
+    let copy = dir.path().join("room.glb");
+    std::fs::copy(room, &copy).unwrap();
+    let copy = copy.to_str().unwrap();
+    let o = posa(&["sdf", copy, "--voxel", "0.05"]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let text = String::from_utf8_lossy(&o.stdout);
     assert!(
         text.contains("grid:") && text.contains("inside:") && text.contains("per million"),
         "{text}"
     );
+    assert!(text.contains("saved to") && dir.path().join("room.glb.sdf.npz").exists(), "{text}");
+    let o = posa(&["sdf", copy, "--voxel", "0.05"]);
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.contains("read from the cache"), "{text}");
 
-    let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("f.glb");
     let o = posa(&[
         "features",

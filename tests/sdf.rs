@@ -190,3 +190,36 @@ fn builds_can_be_cancelled_and_bad_settings_refused() {
         Sdf::build(&scene, &bvh, SdfSettings { voxel: 0.0005, ..Default::default() }, &|_| true);
     assert!(r.unwrap_err().to_string().contains("larger voxel"));
 }
+
+#[test]
+fn the_cache_returns_the_same_field_and_rebuilds_when_anything_changes() {
+    use posa::sdf_cache::{CacheOutcome, build_cached};
+    let dir = tempfile::tempdir().unwrap();
+    let mut scene = test_room(dir.path());
+    let bvh = TriangleBvh::build(&scene.vertices, &scene.triangles);
+    let settings = SdfSettings { voxel: 0.05, ..Default::default() };
+    let (a, first) = build_cached(&scene, &bvh, settings, &|_| true).unwrap();
+    let CacheOutcome::Built(path) = first else { panic!("{first:?}") };
+    assert_eq!(path, dir.path().join("test_room.obj.sdf.npz"));
+    let (b, second) = build_cached(&scene, &bvh, settings, &|_| true).unwrap();
+    assert_eq!(second, CacheOutcome::Hit(path.clone()));
+    assert_eq!(
+        (a.values, a.labels, a.dims, a.origin),
+        (b.values.clone(), b.labels.clone(), b.dims, b.origin)
+    );
+    // other settings, a relabelled part, or a corrupt file: built again
+    let coarser = SdfSettings { voxel: 0.06, ..settings };
+    assert!(matches!(
+        build_cached(&scene, &bvh, coarser, &|_| true).unwrap().1,
+        CacheOutcome::Built(_)
+    ));
+    scene.set_part_label(0, posa::scene::labels::class_id("door").unwrap()).unwrap();
+    assert!(matches!(
+        build_cached(&scene, &bvh, coarser, &|_| true).unwrap().1,
+        CacheOutcome::Built(_)
+    ));
+    std::fs::write(&path, b"garbage").unwrap();
+    let (c, third) = build_cached(&scene, &bvh, coarser, &|_| true).unwrap();
+    assert!(matches!(third, CacheOutcome::Built(_)));
+    assert!(c.values.iter().all(|v| v.is_finite()));
+}

@@ -37,6 +37,12 @@ enum Command {
         /// Grid spacing in metres.
         #[arg(long, default_value_t = 0.02)]
         voxel: f32,
+        /// Also write the field to this .npz.
+        #[arg(long)]
+        out: Option<std::path::PathBuf>,
+        /// Build afresh, neither reading nor writing the cache beside the scene.
+        #[arg(long)]
+        no_cache: bool,
         #[command(flatten)]
         import: scene::ImportArgs,
     },
@@ -100,7 +106,9 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Some(Command::Features { scene: path, pose, at, voxel, out, preview, import }) => {
             scene::features(&path, &import, &pose, &at, voxel, &out, preview.as_deref())
         }
-        Some(Command::Sdf { scene: path, voxel, import }) => scene::sdf(&path, &import, voxel),
+        Some(Command::Sdf { scene: path, voxel, out, no_cache, import }) => {
+            scene::sdf(&path, &import, voxel, out.as_deref(), no_cache)
+        }
         Some(Command::DemoRoom { out, preview }) => scene::demo_room(&out, preview.as_deref()),
     }
 }

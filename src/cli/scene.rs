@@ -58,9 +58,16 @@ impl ImportArgs {
 }
 
 /// `posa sdf`: builds a scene's signed distance field with a progress bar and reports it.
-pub fn sdf(scene: &std::path::Path, import: &ImportArgs, voxel: f32) -> anyhow::Result<()> {
+pub fn sdf(
+    scene: &std::path::Path,
+    import: &ImportArgs,
+    voxel: f32,
+    out: Option<&std::path::Path>,
+    no_cache: bool,
+) -> anyhow::Result<()> {
     use posa::bvh::TriangleBvh;
     use posa::sdf::{Sdf, SdfSettings};
+    use posa::sdf_cache::{CacheOutcome, build_cached, cache_key, save};
     let t0 = std::time::Instant::now();
     let s = Scene::import(scene, &import.options()?)
         .with_context(|| format!("importing {}", scene.display()))?;
@@ -76,11 +83,17 @@ pub fn sdf(scene: &std::path::Path, import: &ImportArgs, voxel: f32) -> anyhow::
     );
     let t1 = std::time::Instant::now();
     let settings = SdfSettings { voxel, ..Default::default() };
-    let field = Sdf::build(&s, &bvh, settings, &|f| {
+    let progress = |f: f32| {
         bar.set_position((f * 1000.0) as u64);
         true
-    })
-    .with_context(|| format!("building the SDF of {}", scene.display()))?;
+    };
+    let (field, outcome) = if no_cache {
+        (Sdf::build(&s, &bvh, settings, &progress)?, None)
+    } else {
+        let (f, o) = build_cached(&s, &bvh, settings, &progress)
+            .with_context(|| format!("building the SDF of {}", scene.display()))?;
+        (f, Some(o))
+    };
     bar.finish_and_clear();
     let secs = t1.elapsed().as_secs_f64();
     println!(
@@ -100,11 +113,30 @@ pub fn sdf(scene: &std::path::Path, import: &ImportArgs, voxel: f32) -> anyhow::
         field.origin.y,
         field.origin.z
     );
-    println!(
-        "time:     {secs:.2} s ({:.2} s per million points)",
-        secs / (field.len() as f64 / 1e6)
-    );
+    match &outcome {
+        Some(CacheOutcome::Hit(p)) => {
+            println!("time:     {secs:.2} s (read from the cache {})", p.display())
+        }
+        other => {
+            println!(
+                "time:     {secs:.2} s ({:.2} s per million points)",
+                secs / (field.len() as f64 / 1e6)
+            );
+            match other {
+                Some(CacheOutcome::Built(p)) => println!("cache:    saved to {}", p.display()),
+                Some(CacheOutcome::BuiltUnsaved(e)) => {
+                    eprintln!("warning: the cache was not saved: {e}")
+                }
+                _ => {}
+            }
+        }
+    }
     println!("inside:   {:.1}% of the points", field.inside_fraction() * 100.0);
+    if let Some(out) = out {
+        save(out, cache_key(&s, &settings), &field)
+            .map_err(|e| anyhow::anyhow!("writing {}: {e}", out.display()))?;
+        println!("wrote {}", out.display());
+    }
     Ok(())
 }
 
