@@ -21,6 +21,8 @@ pub mod demo_room;
 pub mod export;
 pub mod features;
 pub mod frame;
+#[doc(hidden)]
+pub mod fuzzing;
 pub mod npz;
 pub mod pose;
 pub mod render;
