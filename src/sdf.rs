@@ -45,6 +45,19 @@ impl Default for SdfSettings {
     }
 }
 
+impl SdfSettings {
+    /// Settings whose voxel gives `dim` points along the scene's longest padded side (PROX and
+    /// PLACE use 256), other settings as `self`.
+    pub fn with_dim(self, scene: &Scene, dim: u32) -> Result<Self, SdfError> {
+        if dim < 2 {
+            return Err(SdfError::Settings(format!("dim {dim}: at least 2 points per side")));
+        }
+        let (lo, hi) = scene.bounds();
+        let longest = (hi - lo + Vec3::splat(2.0 * self.padding)).max_element();
+        Ok(Self { voxel: longest / (dim - 1) as f32, ..self })
+    }
+}
+
 /// An error building a field.
 #[derive(Debug, thiserror::Error)]
 pub enum SdfError {

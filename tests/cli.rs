@@ -125,6 +125,9 @@ fn scene_commands_on_the_demo_room() {
     let o = posa(&["sdf", copy, "--voxel", "0.05"]);
     let text = String::from_utf8_lossy(&o.stdout);
     assert!(text.contains("read from the cache"), "{text}");
+    let o = posa(&["sdf", copy, "--dim", "64", "--no-cache"]);
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.contains("grid:     64 x"), "64 points along the longest side: {text}");
 
     let out = dir.path().join("f.glb");
     let o = posa(&[

@@ -37,6 +37,9 @@ enum Command {
         /// Grid spacing in metres.
         #[arg(long, default_value_t = 0.02)]
         voxel: f32,
+        /// Points along the scene's longest side instead of a voxel size (PROX uses 256).
+        #[arg(long, conflicts_with = "voxel")]
+        dim: Option<u32>,
         /// Also write the field to this .npz.
         #[arg(long)]
         out: Option<std::path::PathBuf>,
@@ -83,6 +86,13 @@ enum Command {
 
 /// Runs the CLI and turns errors into messages and exit codes.
 pub fn main() -> ExitCode {
+    // `posa ... | head` must end quietly when the reader goes away, as Unix tools do, instead
+    // of panicking in println!: restore the default SIGPIPE action that Rust's runtime ignores.
+    #[cfg(unix)]
+    // SAFETY: called once at start-up, before any other thread exists.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     let cli = Cli::parse();
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
@@ -106,8 +116,8 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Some(Command::Features { scene: path, pose, at, voxel, out, preview, import }) => {
             scene::features(&path, &import, &pose, &at, voxel, &out, preview.as_deref())
         }
-        Some(Command::Sdf { scene: path, voxel, out, no_cache, import }) => {
-            scene::sdf(&path, &import, voxel, out.as_deref(), no_cache)
+        Some(Command::Sdf { scene: path, voxel, dim, out, no_cache, import }) => {
+            scene::sdf(&path, &import, voxel, dim, out.as_deref(), no_cache)
         }
         Some(Command::DemoRoom { out, preview }) => scene::demo_room(&out, preview.as_deref()),
     }

@@ -62,6 +62,7 @@ pub fn sdf(
     scene: &std::path::Path,
     import: &ImportArgs,
     voxel: f32,
+    dim: Option<u32>,
     out: Option<&std::path::Path>,
     no_cache: bool,
 ) -> anyhow::Result<()> {
@@ -82,7 +83,10 @@ pub fn sdf(
             .expect("a valid template"),
     );
     let t1 = std::time::Instant::now();
-    let settings = SdfSettings { voxel, ..Default::default() };
+    let mut settings = SdfSettings { voxel, ..Default::default() };
+    if let Some(dim) = dim {
+        settings = settings.with_dim(&s, dim)?;
+    }
     let progress = |f: f32| {
         bar.set_position((f * 1000.0) as u64);
         true
