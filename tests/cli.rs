@@ -133,7 +133,7 @@ fn scene_commands_on_the_demo_room() {
     let o = posa(&[
         "features",
         "--scene",
-        room,
+        copy,
         "--pose",
         "sit_upright",
         "--at",

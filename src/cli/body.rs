@@ -59,7 +59,18 @@ fn load_body(smplx: &Option<PathBuf>) -> anyhow::Result<Box<dyn Body>> {
 pub fn run(cmd: BodyCommand) -> anyhow::Result<()> {
     match cmd {
         BodyCommand::Info { smplx } => {
-            let body = load_body(&smplx)?;
+            // the default body is decoded once and used for the common and its own lines
+            let (smplx_body, bundled);
+            let (body, default): (&dyn Body, Option<&DefaultBody>) = match &smplx {
+                Some(_) => {
+                    smplx_body = load_body(&smplx)?;
+                    (&*smplx_body, None)
+                }
+                None => {
+                    bundled = DefaultBody::bundled().context("loading the bundled default body")?;
+                    (&bundled, Some(&bundled))
+                }
+            };
             let posed = body.pose(&BodyParams::default())?;
             let (lo, hi) = bounds(&posed.vertices);
             println!("body:        {}", body.name());
@@ -79,8 +90,7 @@ pub fn run(cmd: BodyCommand) -> anyhow::Result<()> {
                 "bounds:      [{:.3}, {:.3}, {:.3}] .. [{:.3}, {:.3}, {:.3}]",
                 lo.x, lo.y, lo.z, hi.x, hi.y, hi.z
             );
-            if smplx.is_none() {
-                let d = DefaultBody::bundled()?;
+            if let Some(d) = default {
                 println!(
                     "influences:  {} ({:.2} per vertex)",
                     d.skin().joints.len(),

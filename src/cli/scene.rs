@@ -219,14 +219,20 @@ pub fn features(
     use posa::bvh::TriangleBvh;
     use posa::export::{MeshExport, write_meshes};
     use posa::features::{class_color, contact_color, exact};
-    use posa::sdf::{Sdf, SdfSettings};
+    use posa::sdf::SdfSettings;
     if at.len() != 4 || at.iter().any(|v| !v.is_finite()) {
         anyhow::bail!("--at takes four finite numbers: x,y,z,yaw (metres, radians), got {at:?}");
     }
     let s = Scene::import(scene_path, &import.options()?)
         .with_context(|| format!("importing {}", scene_path.display()))?;
     let bvh = TriangleBvh::build(&s.vertices, &s.triangles);
-    let sdf = Sdf::build(&s, &bvh, SdfSettings { voxel, ..Default::default() }, &|_| true)?;
+    // the same cached field `posa sdf` builds
+    let (sdf, _) = posa::sdf_cache::build_cached(
+        &s,
+        &bvh,
+        SdfSettings { voxel, ..Default::default() },
+        &|_| true,
+    )?;
     let body = DefaultBody::bundled()?;
     let pose = posa::pose::PoseLibrary::bundled()?.resolve(pose)?;
     let mut params = pose.to_params();
