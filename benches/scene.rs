@@ -56,5 +56,48 @@ fn scene_benches(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, scene_benches);
+/// A denser room: the demo room with every triangle split four ways `passes` times, which keeps
+/// the geometry (and the grid) and multiplies the triangle count (1: 104k, 2: 415k).
+fn dense_room(passes: usize) -> Scene {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes/demo_room.glb");
+    let mut scene = Scene::import(&p, &ImportOptions::default()).unwrap();
+    for _ in 0..passes {
+        let mut tris = Vec::with_capacity(scene.triangles.len() * 4);
+        let mut parts = Vec::with_capacity(scene.triangles.len() * 4);
+        for (t, &[a, b, c]) in scene.triangles.iter().enumerate() {
+            let [pa, pb, pc] = [a, b, c].map(|i| scene.vertices[i as usize]);
+            let base = scene.vertices.len() as u32;
+            scene.vertices.extend([(pa + pb) * 0.5, (pb + pc) * 0.5, (pc + pa) * 0.5]);
+            let (ab, bc, ca) = (base, base + 1, base + 2);
+            tris.extend([[a, ab, ca], [ab, b, bc], [ca, bc, c], [ab, bc, ca]]);
+            parts.extend([scene.triangle_part[t]; 4]);
+        }
+        scene.triangles = tris;
+        scene.triangle_part = parts;
+    }
+    scene
+}
+
+fn dense_benches(c: &mut Criterion) {
+    for passes in [1, 2] {
+        dense_bench(c, passes);
+    }
+}
+
+fn dense_bench(c: &mut Criterion, passes: usize) {
+    let scene = dense_room(passes);
+    let n = scene.triangles.len();
+    let bvh = TriangleBvh::build(&scene.vertices, &scene.triangles);
+    let mut g = c.benchmark_group("dense_room");
+    g.sample_size(10);
+    g.bench_function(format!("bvh build ({}k triangles)", n / 1000), |b| {
+        b.iter(|| TriangleBvh::build(black_box(&scene.vertices), &scene.triangles))
+    });
+    g.bench_function(format!("sdf build 2 cm ({}k triangles, 2 threads)", n / 1000), |b| {
+        b.iter(|| Sdf::build(&scene, &bvh, SdfSettings::default(), &|_| true).unwrap())
+    });
+    g.finish();
+}
+
+criterion_group!(benches, scene_benches, dense_benches);
 criterion_main!(benches);
