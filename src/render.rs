@@ -7,6 +7,11 @@
 use glam::{Vec2, Vec3};
 use image::{Rgb, RgbImage};
 
+/// A linear RGBA colour (a material's base colour) as 8-bit sRGB for pictures (gamma 2.2).
+pub fn linear_to_srgb8(c: [f32; 4]) -> [u8; 3] {
+    [c[0], c[1], c[2]].map(|x| (x.clamp(0.0, 1.0).powf(1.0 / 2.2) * 255.0) as u8)
+}
+
 /// A view direction for [`render_views`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ViewDir {

@@ -434,3 +434,20 @@ fn the_asset_can_be_rebuilt_from_the_shared_data() {
     assert_eq!(rebuilt.skin().weights, bundled.skin().weights);
     assert_eq!(rebuilt.meta().smplx_body_joints, bundled.meta().smplx_body_joints);
 }
+
+#[test]
+fn placing_on_the_ground_matches_posing_with_the_returned_parameters() {
+    let b = default_body();
+    let sit = posa::pose::PoseLibrary::bundled().unwrap().get("sit_upright").unwrap().to_params();
+    let at = Vec3::new(1.5, 0.4, -2.0);
+    let (params, placed) = posa::body::place_on_ground(&b, &sit, at, 0.7).unwrap();
+    let again = b.pose(&params).unwrap();
+    for (p, q) in placed.vertices.iter().zip(&again.vertices) {
+        assert!((*p - *q).length() < 1e-5);
+    }
+    let lowest = placed.vertices.iter().map(|v| v.y).fold(f32::MAX, f32::min);
+    assert!((lowest - at.y).abs() < 1e-5);
+    let pelvis = placed.body_joints[0];
+    assert!((pelvis.x - at.x).abs() < 1e-5 && (pelvis.z - at.z).abs() < 1e-5);
+    assert!(posa::body::place_on_ground(&b, &sit, Vec3::NAN, 0.0).is_err());
+}

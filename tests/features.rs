@@ -1,8 +1,8 @@
 //! Feature maps on the demo room: the SDF and the exact (BVH) maps agree within a voxel, and a
 //! body placed sitting on the sofa touches the sofa and the floor and nothing else.
 
-use glam::{Quat, Vec3};
-use posa::body::{Body, DefaultBody};
+use glam::Vec3;
+use posa::body::DefaultBody;
 use posa::bvh::TriangleBvh;
 use posa::features::{CONTACT_DISTANCE, exact, from_sdf};
 use posa::pose::PoseLibrary;
@@ -18,15 +18,14 @@ fn sitting_on_the_sofa_touches_sofa_and_floor() {
     let bvh = TriangleBvh::build(&scene.vertices, &scene.triangles);
     let sdf = Sdf::build(&scene, &bvh, SdfSettings::default(), &|_| true).unwrap();
     let body = DefaultBody::bundled().unwrap();
-    let mut params = PoseLibrary::bundled().unwrap().get("sit_upright").unwrap().to_params();
-    params.global_orient = (Quat::from_rotation_y(std::f32::consts::PI)
-        * Quat::from_scaled_axis(params.global_orient))
-    .to_scaled_axis();
-    let first = body.pose(&params).unwrap();
-    let lowest = first.vertices.iter().map(|v| v.y).fold(f32::MAX, f32::min);
-    let pelvis = first.body_joints[0];
-    params.transl = Vec3::new(3.15 - pelvis.x, -lowest, 3.82 - pelvis.z);
-    let posed = body.pose(&params).unwrap();
+    let params = PoseLibrary::bundled().unwrap().get("sit_upright").unwrap().to_params();
+    let (_, posed) = posa::body::place_on_ground(
+        &body,
+        &params,
+        Vec3::new(3.15, 0.0, 3.82),
+        std::f32::consts::PI,
+    )
+    .unwrap();
 
     let fast = from_sdf(&posed.vertices, &sdf);
     let sure = exact(&posed.vertices, &scene, &bvh, &sdf);

@@ -135,9 +135,9 @@ fn render_room(scene: &Scene) -> Preview {
     let mut colors = vec![[180u8; 3]; scene.vertices.len()];
     for (t, tri) in scene.triangles.iter().enumerate() {
         let b = scene.parts[scene.triangle_part[t] as usize].base_color;
-        let srgb = b.map(|x| (x.clamp(0.0, 1.0).powf(1.0 / 2.2) * 255.0) as u8);
+        let srgb = posa::render::linear_to_srgb8(b);
         for &i in tri {
-            colors[i as usize] = [srgb[0], srgb[1], srgb[2]];
+            colors[i as usize] = srgb;
         }
     }
     let img = render_views_with(

@@ -310,3 +310,34 @@ impl ShapeBasis {
         }));
     }
 }
+
+/// Poses a body standing on a level surface: turns it by `yaw` about +Y (after its own global
+/// orientation), then translates it so that its pelvis is above `at.x, at.z` and its lowest
+/// vertex at height `at.y`. Returns the parameters that reproduce it and the posed body (posed
+/// once; the translation is applied to the result).
+pub fn place_on_ground(
+    body: &dyn Body,
+    params: &BodyParams,
+    at: Vec3,
+    yaw: f32,
+) -> Result<(BodyParams, PosedBody), BodyError> {
+    if !(at.is_finite() && yaw.is_finite()) {
+        return Err(BodyError::Params(format!("placement {at} yaw {yaw} is not finite")));
+    }
+    let mut params = params.clone();
+    params.global_orient = (glam::Quat::from_rotation_y(yaw)
+        * glam::Quat::from_scaled_axis(params.global_orient))
+    .to_scaled_axis();
+    let mut posed = body.pose(&params)?;
+    let lowest = posed.vertices.iter().map(|v| v.y).fold(f32::MAX, f32::min);
+    let pelvis = posed.body_joints[0];
+    let shift = Vec3::new(at.x - pelvis.x, at.y - lowest, at.z - pelvis.z);
+    for v in posed.vertices.iter_mut().chain(&mut posed.joints).chain(&mut posed.body_joints) {
+        *v += shift;
+    }
+    for t in &mut posed.transforms {
+        t.translation += glam::Vec3A::from(shift);
+    }
+    params.transl += shift;
+    Ok((params, posed))
+}

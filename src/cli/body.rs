@@ -2,7 +2,9 @@
 
 use anyhow::Context;
 use clap::Subcommand;
-use posa::body::{Body, BodyParams, DefaultBody, SmplxBody, convert::convert_anny};
+use posa::body::{
+    Body, BodyParams, DefaultBody, SmplxBody, convert::convert_anny, place_on_ground,
+};
 use posa::export::{MeshExport, write_meshes};
 use posa::pose::PoseLibrary;
 use posa::render::{ViewDir, render_views};
@@ -112,17 +114,16 @@ pub fn run(cmd: BodyCommand) -> anyhow::Result<()> {
             let pose = library.resolve(&pose)?;
             let mut params = pose.to_params();
             params.betas = betas;
-            let mut posed = body
-                .pose(&params)
-                .with_context(|| format!("posing {} in `{}`", body.name(), pose.name))?;
-            if ground {
-                let (lo, _) = bounds(&posed.vertices);
-                let pelvis = posed.body_joints[0];
-                let shift = glam::Vec3::new(-pelvis.x, -lo.y, -pelvis.z);
-                posed.vertices.iter_mut().for_each(|v| *v += shift);
-                posed.joints.iter_mut().for_each(|v| *v += shift);
-                params.transl += shift;
-            }
+            let context = || format!("posing {} in `{}`", body.name(), pose.name);
+            let posed = if ground {
+                let (placed, posed) =
+                    place_on_ground(body.as_ref(), &params, glam::Vec3::ZERO, 0.0)
+                        .with_context(context)?;
+                params = placed;
+                posed
+            } else {
+                body.pose(&params).with_context(context)?
+            };
             if let Some(out) = &out {
                 let mesh = MeshExport {
                     name: format!("{}_{}", body.name(), pose.name),

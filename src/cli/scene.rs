@@ -185,6 +185,7 @@ pub fn demo_room(out: &std::path::Path, preview: Option<&std::path::Path>) -> an
     let tris: usize = parts.iter().map(|p| p.triangles.len()).sum();
     println!("wrote {} ({} parts, {} triangles)", out.display(), parts.len(), tris);
     if let Some(png) = preview {
+        use posa::render::linear_to_srgb8;
         let mut v = Vec::new();
         let mut f = Vec::new();
         let mut c = Vec::new();
@@ -192,8 +193,7 @@ pub fn demo_room(out: &std::path::Path, preview: Option<&std::path::Path>) -> an
             let base = v.len() as u32;
             v.extend_from_slice(&p.positions);
             f.extend(p.triangles.iter().map(|t| t.map(|i| i + base)));
-            let srgb = p.base_color.map(|x| (x.clamp(0.0, 1.0).powf(1.0 / 2.2) * 255.0) as u8);
-            c.extend(std::iter::repeat_n([srgb[0], srgb[1], srgb[2]], p.positions.len()));
+            c.extend(std::iter::repeat_n(linear_to_srgb8(p.base_color), p.positions.len()));
         }
         use posa::render::{ViewDir, render_views_with};
         let img = render_views_with(&v, &f, Some(&c), &[ViewDir::Iso, ViewDir::Top], 700, true);
@@ -235,15 +235,12 @@ pub fn features(
     )?;
     let body = DefaultBody::bundled()?;
     let pose = posa::pose::PoseLibrary::bundled()?.resolve(pose)?;
-    let mut params = pose.to_params();
-    let yaw = glam::Quat::from_rotation_y(at[3]);
-    params.global_orient =
-        (yaw * glam::Quat::from_scaled_axis(params.global_orient)).to_scaled_axis();
-    let first = body.pose(&params)?;
-    let lowest = first.vertices.iter().map(|v| v.y).fold(f32::MAX, f32::min);
-    let pelvis = first.body_joints[0];
-    params.transl = glam::Vec3::new(at[0] - pelvis.x, at[1] - lowest, at[2] - pelvis.z);
-    let posed = body.pose(&params)?;
+    let (params, posed) = posa::body::place_on_ground(
+        &body,
+        &pose.to_params(),
+        glam::Vec3::new(at[0], at[1], at[2]),
+        at[3],
+    )?;
     let map = exact(&posed.vertices, &s, &bvh, &sdf);
     let mut touched: Vec<(u8, usize)> = Vec::new();
     for &c in map.class.iter().filter(|c| **c != 0) {
