@@ -341,3 +341,44 @@ pub fn place_on_ground(
     params.transl += shift;
     Ok((params, posed))
 }
+
+/// The model's canonical frame for a posed body (REFERENCE.md §1): the rigid transform that
+/// moves the pelvis joint to the origin and removes the rotation about the gravity axis (yaw),
+/// keeping the tilt, so that standing and lying stay different. The yaw is the twist about +Y of
+/// the global orientation (swing-twist decomposition), which is defined for lying bodies too.
+pub fn canonical_frame(global_orient: Vec3, pelvis: Vec3) -> Affine3A {
+    let yaw = yaw_of(global_orient);
+    Affine3A::from_rotation_y(-yaw) * Affine3A::from_translation(-pelvis)
+}
+
+/// The rotation about +Y (radians) in a global orientation (the twist of its swing-twist
+/// decomposition about +Y); 0 where the rotation is a half turn about a level axis.
+pub fn yaw_of(global_orient: Vec3) -> f32 {
+    let q = glam::Quat::from_scaled_axis(global_orient);
+    if q.w.abs() < 1e-6 && q.y.abs() < 1e-6 {
+        return 0.0;
+    }
+    2.0 * q.y.atan2(q.w)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::Quat;
+
+    #[test]
+    fn the_canonical_frame_removes_yaw_and_keeps_tilt() {
+        for (yaw, tilt) in [(0.7f32, -1.4f32), (-2.9, 0.3), (0.0, 1.5), (3.0, -1.57)] {
+            let q = Quat::from_rotation_y(yaw) * Quat::from_rotation_x(tilt);
+            assert!((yaw_of(q.to_scaled_axis()) - yaw).abs() < 1e-4, "{yaw} {tilt}");
+            let pelvis = Vec3::new(1.0, 0.9, -2.0);
+            let f = canonical_frame(q.to_scaled_axis(), pelvis);
+            assert!(f.transform_point3(pelvis).length() < 1e-5);
+            // the body's own forward axis, after canonicalisation, has no sideways (x) part
+            let fwd = f.transform_vector3(q * Vec3::Z);
+            assert!(fwd.x.abs() < 1e-4, "{fwd}");
+            let expected = Quat::from_rotation_x(tilt) * Vec3::Z;
+            assert!((fwd - expected).length() < 1e-4, "{fwd} {expected}");
+        }
+    }
+}
