@@ -23,9 +23,12 @@ pub mod features;
 pub mod frame;
 #[doc(hidden)]
 pub mod fuzzing;
+pub mod mesh;
+pub mod model;
 pub mod npz;
 pub mod pose;
 pub mod render;
 pub mod scene;
 pub mod sdf;
 pub mod sdf_cache;
+pub mod synth;
