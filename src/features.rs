@@ -61,6 +61,15 @@ pub fn exact(vertices: &[Vec3], scene: &Scene, bvh: &TriangleBvh, sdf: &Sdf) -> 
     FeatureMap::from_parts(distance, labels)
 }
 
+/// The colour of a contact probability for pictures: the blue-to-pink ramp of the paper's
+/// figures (0: light blue, 1: pink), sRGB.
+pub fn contact_probability_color(p: f32) -> [u8; 3] {
+    let t = if p.is_finite() { p.clamp(0.0, 1.0) } else { 0.0 };
+    let lo = [150.0, 190.0, 235.0];
+    let hi = [235.0, 40.0, 150.0];
+    std::array::from_fn(|i| (lo[i] + (hi[i] - lo[i]) * t).round() as u8)
+}
+
 /// A colour per class for pictures (class 0, void, is light grey).
 pub fn class_color(class: u8) -> [u8; 3] {
     // the classes people touch most get colours that are easy to tell apart

@@ -1,0 +1,210 @@
+//! Evaluation of a model on held-out examples against two baselines: a per-vertex contact prior
+//! independent of the pose, and the feature map of the nearest training pose.
+//!
+//! Figures per vertex, pooled over all held-out examples: contact precision, recall and F1
+//! (contact where the probability is above one half), and semantic accuracy on the vertices
+//! that truly are in contact (predicted class equals the true class).
+
+use super::ModelError;
+use super::sample::PosaModel;
+use super::train::Examples;
+use burn::prelude::*;
+use glam::Vec3;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+/// Pooled per-vertex scores of one predictor.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct Scores {
+    /// True positives / predicted positives.
+    pub precision: f32,
+    /// True positives / actual positives.
+    pub recall: f32,
+    /// Harmonic mean of precision and recall.
+    pub f1: f32,
+    /// Share of truly-in-contact vertices whose predicted class is the true one.
+    pub semantic_accuracy: f32,
+}
+
+/// Counts that the scores come from.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Counts {
+    tp: u64,
+    fp: u64,
+    fn_: u64,
+    class_right: u64,
+    class_total: u64,
+}
+
+impl Counts {
+    /// Adds one example's prediction against its truth.
+    pub fn add(&mut self, pred_contact: &[bool], pred_class: &[u8], contact: &[u8], class: &[u8]) {
+        for i in 0..contact.len() {
+            let truth = contact[i] != 0;
+            match (pred_contact[i], truth) {
+                (true, true) => self.tp += 1,
+                (true, false) => self.fp += 1,
+                (false, true) => self.fn_ += 1,
+                _ => {}
+            }
+            if truth {
+                self.class_total += 1;
+                self.class_right += u64::from(pred_class[i] == class[i]);
+            }
+        }
+    }
+
+    /// The scores.
+    pub fn scores(&self) -> Scores {
+        let ratio = |a: u64, b: u64| if b == 0 { 0.0 } else { a as f32 / b as f32 };
+        let precision = ratio(self.tp, self.tp + self.fp);
+        let recall = ratio(self.tp, self.tp + self.fn_);
+        let f1 = if precision + recall > 0.0 {
+            2.0 * precision * recall / (precision + recall)
+        } else {
+            0.0
+        };
+        Scores {
+            precision,
+            recall,
+            f1,
+            semantic_accuracy: ratio(self.class_right, self.class_total),
+        }
+    }
+}
+
+/// The figures of a model and the two baselines on one held-out set.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct EvalReport {
+    /// Held-out examples scored.
+    pub examples: usize,
+    /// Sampled maps per example for the model (scores pool over them).
+    pub samples_per_example: usize,
+    /// The model's sampled maps.
+    pub model: Scores,
+    /// Per-vertex contact frequency over the training set (contact where above one half), and
+    /// each vertex's most frequent contact class.
+    pub prior: Scores,
+    /// The feature map of the training example whose canonical body is nearest (L2 over all
+    /// model-level vertices).
+    pub nearest: Scores,
+}
+
+/// The per-vertex prior of a training set: contact frequency and most frequent contact class.
+pub fn contact_prior(train: &Examples<'_>) -> (Vec<f32>, Vec<u8>) {
+    let v = train.vertex_count;
+    let n = train.len();
+    let mut freq = vec![0f32; v];
+    let mut class_counts = vec![[0u32; 42]; v];
+    for e in 0..n {
+        for j in 0..v {
+            if train.contact[e * v + j] != 0 {
+                freq[j] += 1.0;
+                let c = usize::from(train.class[e * v + j]).min(41);
+                class_counts[j][c] += 1;
+            }
+        }
+    }
+    for f in &mut freq {
+        *f /= n.max(1) as f32;
+    }
+    let class = class_counts
+        .iter()
+        .map(|c| (0..42).max_by_key(|&k| (c[k], std::cmp::Reverse(k))).unwrap_or(0) as u8)
+        .collect();
+    (freq, class)
+}
+
+/// For each held-out example, the index of the nearest training example (squared L2 over the
+/// canonical vertices), computed as one matrix product per block.
+pub fn nearest_training(train: &Examples<'_>, held: &Examples<'_>, device: &Device) -> Vec<usize> {
+    let d = train.vertex_count * 3;
+    let (nt, nh) = (train.len(), held.len());
+    if nt == 0 || nh == 0 {
+        return vec![0; nh];
+    }
+    let t = Tensor::<2>::from_data(TensorData::new(train.vertices.to_vec(), [nt, d]), device);
+    let t_sq = t.clone().square().sum_dim(1).reshape([1, nt]);
+    let mut out = Vec::with_capacity(nh);
+    for start in (0..nh).step_by(256) {
+        let end = (start + 256).min(nh);
+        let h = Tensor::<2>::from_data(
+            TensorData::new(held.vertices[start * d..end * d].to_vec(), [end - start, d]),
+            device,
+        );
+        let dist = t_sq.clone() - h.matmul(t.clone().transpose()) * 2.0;
+        let idx = dist.argmin(1).into_data().convert::<i64>();
+        out.extend(idx.try_to_vec::<i64>().unwrap_or_default().into_iter().map(|i| i as usize));
+    }
+    out
+}
+
+/// Scores a model and the two baselines on `held`, with `samples` sampled maps per example
+/// (seeded by `seed` and the example's index).
+pub fn evaluate(
+    model: &PosaModel,
+    train: &Examples<'_>,
+    held: &Examples<'_>,
+    samples: usize,
+    seed: u64,
+) -> Result<EvalReport, ModelError> {
+    let v = held.vertex_count;
+    if held.is_empty() {
+        return Err(ModelError::Data("the held-out set is empty".into()));
+    }
+    if v != model.level_vertices().len() || train.vertex_count != v {
+        return Err(ModelError::Data(format!(
+            "examples have {v} vertices, the model level has {}",
+            model.level_vertices().len()
+        )));
+    }
+    let samples = samples.max(1);
+    let per_example: Vec<Result<Counts, ModelError>> = (0..held.len())
+        .into_par_iter()
+        .map(|e| {
+            let xyz: Vec<Vec3> = held.vertices[e * v * 3..(e + 1) * v * 3]
+                .chunks_exact(3)
+                .map(|c| Vec3::new(c[0], c[1], c[2]))
+                .collect();
+            let maps = model.sample_canonical(&xyz, samples, super::train::mix(seed, e as u64))?;
+            let mut counts = Counts::default();
+            let truth_c = &held.contact[e * v..(e + 1) * v];
+            let truth_s = &held.class[e * v..(e + 1) * v];
+            for m in &maps {
+                let pc: Vec<bool> = m.contact.iter().map(|p| *p > 0.5).collect();
+                counts.add(&pc, &m.class, truth_c, truth_s);
+            }
+            Ok(counts)
+        })
+        .collect();
+    let mut model_counts = Counts::default();
+    for c in per_example {
+        let c = c?;
+        model_counts.tp += c.tp;
+        model_counts.fp += c.fp;
+        model_counts.fn_ += c.fn_;
+        model_counts.class_right += c.class_right;
+        model_counts.class_total += c.class_total;
+    }
+
+    let (freq, prior_class) = contact_prior(train);
+    let prior_contact: Vec<bool> = freq.iter().map(|f| *f > 0.5).collect();
+    let mut prior = Counts::default();
+    let nearest_idx = nearest_training(train, held, &Device::flex());
+    let mut nearest = Counts::default();
+    for e in 0..held.len() {
+        let truth_c = &held.contact[e * v..(e + 1) * v];
+        let truth_s = &held.class[e * v..(e + 1) * v];
+        prior.add(&prior_contact, &prior_class, truth_c, truth_s);
+        let k = nearest_idx[e];
+        let nc: Vec<bool> = train.contact[k * v..(k + 1) * v].iter().map(|c| *c != 0).collect();
+        nearest.add(&nc, &train.class[k * v..(k + 1) * v], truth_c, truth_s);
+    }
+    Ok(EvalReport {
+        examples: held.len(),
+        samples_per_example: samples,
+        model: model_counts.scores(),
+        prior: prior.scores(),
+        nearest: nearest.scores(),
+    })
+}

@@ -1,0 +1,228 @@
+//! Sampling feature maps for a posed body: the one call the editor makes on every drag.
+//!
+//! ```no_run
+//! # use posa::body::{Body, DefaultBody};
+//! # use posa::model::PosaModel;
+//! # let body = DefaultBody::bundled()?;
+//! # let params = posa::pose::PoseLibrary::bundled()?.get("sit_upright").unwrap().to_params();
+//! let posed = body.pose(&params)?;
+//! let maps = PosaModel::bundled()?.sample(&posed, &params, 8, 42)?;
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+
+use super::ModelError;
+use super::cvae::{Cvae, MeshLevels};
+use super::store::{self, ModelHeader};
+use super::train::normal;
+use crate::body::{BodyParams, PosedBody, canonical_frame};
+use crate::mesh::Hierarchy;
+use burn::prelude::*;
+use glam::Vec3;
+use rand::SeedableRng;
+use std::path::Path;
+use std::sync::Arc;
+
+/// The level of the hierarchy the model runs on (~858 vertices on the default body).
+pub const MODEL_LEVEL: usize = 2;
+
+/// The shipped model's weights and header, trained by `posa train` (see
+/// `assets/model/README.md`).
+static BUNDLED_WEIGHTS: &[u8] = include_bytes!("../../assets/model/default/model.bpk");
+static BUNDLED_HEADER: &str = include_str!("../../assets/model/default/model.json");
+const BUNDLED_PATH: &str = "assets/model/default/model.bpk";
+
+/// One sampled feature map on the model level's vertices.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SampledMap {
+    /// Contact probability per vertex.
+    pub contact: Vec<f32>,
+    /// The most likely class per vertex (over all 42, void included).
+    pub class: Vec<u8>,
+}
+
+impl SampledMap {
+    /// Whether vertex `i` is in contact (probability above one half).
+    pub fn in_contact(&self, i: usize) -> bool {
+        self.contact[i] > 0.5
+    }
+
+    /// The class where in contact, void (0) elsewhere: the reference's `x * x_semantics`.
+    pub fn contact_class(&self) -> Vec<u8> {
+        self.class.iter().zip(&self.contact).map(|(&c, &p)| if p > 0.5 { c } else { 0 }).collect()
+    }
+}
+
+/// A trained model with the mesh it runs on.
+#[derive(Debug, Clone)]
+pub struct PosaModel {
+    model: Cvae,
+    header: ModelHeader,
+    mesh: MeshLevels,
+    hierarchy: Arc<Hierarchy>,
+    full_indices: Vec<u32>,
+    device: Device,
+}
+
+impl PosaModel {
+    /// The shipped model of the default body.
+    pub fn bundled() -> Result<Self, ModelError> {
+        let path = Path::new(BUNDLED_PATH);
+        let header = store::read_header(&store::header_path(path), BUNDLED_HEADER)?;
+        let hierarchy = Hierarchy::bundled()
+            .map_err(|e| ModelError::File { path: path.into(), why: e.to_string() })?;
+        Self::from_parts(header, BUNDLED_WEIGHTS.to_vec(), path, hierarchy)
+    }
+
+    /// A weights file (`model.bpk` with its `model.json`) for a body with this hierarchy.
+    pub fn load(weights: &Path, hierarchy: Hierarchy) -> Result<Self, ModelError> {
+        let hp = store::header_path(weights);
+        let text = std::fs::read_to_string(&hp)
+            .map_err(|e| ModelError::Io { path: hp.clone(), source: e })?;
+        let header = store::read_header(&hp, &text)?;
+        let bytes = std::fs::read(weights)
+            .map_err(|e| ModelError::Io { path: weights.into(), source: e })?;
+        Self::from_parts(header, bytes, weights, hierarchy)
+    }
+
+    fn from_parts(
+        header: ModelHeader,
+        bytes: Vec<u8>,
+        path: &Path,
+        hierarchy: Hierarchy,
+    ) -> Result<Self, ModelError> {
+        let level = header.level;
+        if level + 2 >= hierarchy.levels() {
+            return Err(ModelError::File {
+                path: path.into(),
+                why: format!(
+                    "level {level} needs {} levels, the hierarchy has {}",
+                    level + 3,
+                    hierarchy.levels()
+                ),
+            });
+        }
+        let counts: Vec<usize> = (level..level + 3).map(|l| hierarchy.vertex_count(l)).collect();
+        header.check(path, &topology_name(&hierarchy), &counts)?;
+        let device = Device::flex();
+        let model = store::load_bytes(&header, bytes, path, &device)?;
+        let mesh = mesh_levels(&hierarchy, level, &device);
+        let full_indices = hierarchy.full_indices(level);
+        Ok(Self { model, header, mesh, hierarchy: Arc::new(hierarchy), full_indices, device })
+    }
+
+    /// The header: architecture and how it was trained.
+    pub fn header(&self) -> &ModelHeader {
+        &self.header
+    }
+
+    /// The hierarchy the model runs on.
+    pub fn hierarchy(&self) -> &Hierarchy {
+        &self.hierarchy
+    }
+
+    /// The model level's vertices as indices into the full body.
+    pub fn level_vertices(&self) -> &[u32] {
+        &self.full_indices
+    }
+
+    /// The model level's vertices of a posed body in the canonical frame (pelvis at the
+    /// origin, yaw removed), the model's input.
+    pub fn canonical_input(&self, posed: &PosedBody, params: &BodyParams) -> Vec<Vec3> {
+        canonical_level_vertices(posed, params, &self.full_indices)
+    }
+
+    /// `n` feature maps sampled for a posed body (z ~ N(0, I), seeded).
+    pub fn sample(
+        &self,
+        posed: &PosedBody,
+        params: &BodyParams,
+        n: usize,
+        seed: u64,
+    ) -> Result<Vec<SampledMap>, ModelError> {
+        if posed.vertices.len() != self.hierarchy.vertex_count(0) {
+            return Err(ModelError::Data(format!(
+                "the body has {} vertices, the model's hierarchy {}",
+                posed.vertices.len(),
+                self.hierarchy.vertex_count(0)
+            )));
+        }
+        let input = self.canonical_input(posed, params);
+        self.sample_canonical(&input, n, seed)
+    }
+
+    /// `n` feature maps for model-level vertices already in the canonical frame.
+    pub fn sample_canonical(
+        &self,
+        canonical: &[Vec3],
+        n: usize,
+        seed: u64,
+    ) -> Result<Vec<SampledMap>, ModelError> {
+        let v = self.full_indices.len();
+        if canonical.len() != v {
+            return Err(ModelError::Data(format!(
+                "{} vertices, the model level has {v}",
+                canonical.len()
+            )));
+        }
+        if canonical.iter().any(|p| !p.is_finite()) {
+            return Err(ModelError::Data("the body has non-finite vertices".into()));
+        }
+        if n == 0 {
+            return Ok(Vec::new());
+        }
+        let flat: Vec<f32> = canonical.iter().flat_map(|p| p.to_array()).collect();
+        let xyz =
+            Tensor::<3>::from_data(TensorData::new(flat, [1, v, 3]), &self.device).repeat_dim(0, n);
+        let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
+        let z = normal(&mut rng, n, self.model.z_dim(), &self.device);
+        let decoded = self.model.decode(xyz, z, &self.mesh);
+        let contact = decoded.contact_probability().into_data();
+        let class = decoded.class_logits.argmax(2).into_data();
+        let contact =
+            contact.try_to_vec::<f32>().map_err(|e| ModelError::Data(format!("{e:?}")))?;
+        let class = class
+            .convert::<i64>()
+            .try_to_vec::<i64>()
+            .map_err(|e| ModelError::Data(format!("{e:?}")))?;
+        Ok((0..n)
+            .map(|k| SampledMap {
+                contact: contact[k * v..(k + 1) * v].to_vec(),
+                class: class[k * v..(k + 1) * v].iter().map(|&c| c as u8).collect(),
+            })
+            .collect())
+    }
+
+    /// A sampled map carried to every vertex of the full body: contact probability by
+    /// barycentric up-sampling, classes from the dominant model-level vertex.
+    pub fn on_full_body(&self, map: &SampledMap) -> (Vec<f32>, Vec<u8>) {
+        let level = self.header.level;
+        let contact = self.hierarchy.up_to_full(level, &map.contact);
+        let class =
+            self.hierarchy.nearest_to_full(level).iter().map(|&i| map.class[i as usize]).collect();
+        (contact, class)
+    }
+}
+
+/// The model's mesh tensors for a hierarchy, starting at `level`.
+pub fn mesh_levels(hierarchy: &Hierarchy, level: usize, device: &Device) -> MeshLevels {
+    MeshLevels::new(
+        [hierarchy.spirals(level), hierarchy.spirals(level + 1), hierarchy.spirals(level + 2)],
+        [hierarchy.kept(level), hierarchy.kept(level + 1)],
+        device,
+    )
+}
+
+/// The name a model header stores for a hierarchy's topology.
+pub fn topology_name(hierarchy: &Hierarchy) -> String {
+    format!("{:016x}", hierarchy.topology_hash())
+}
+
+/// The selected vertices of a posed body in the canonical frame.
+pub fn canonical_level_vertices(
+    posed: &PosedBody,
+    params: &BodyParams,
+    full_indices: &[u32],
+) -> Vec<Vec3> {
+    let frame = canonical_frame(params.global_orient, posed.body_joints[0]);
+    full_indices.iter().map(|&i| frame.transform_point3(posed.vertices[i as usize])).collect()
+}

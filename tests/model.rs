@@ -1,0 +1,234 @@
+//! The cVAE through its public interface: shapes, a loss that falls when trained, checkpoints
+//! that resume, weights files that round-trip and refuse the wrong topology, bad data refused.
+
+use burn::prelude::*;
+use posa::body::{Body, DefaultBody};
+use posa::mesh::Hierarchy;
+use posa::model::sample::{MODEL_LEVEL, mesh_levels, topology_name};
+use posa::model::store::{self, FORMAT, ModelHeader, VERSION};
+use posa::model::train::{Examples, RunDir, TrainEvent, TrainSettings, Training};
+use posa::model::{CvaeConfig, ModelError, PosaModel};
+use posa::pose::PoseLibrary;
+
+/// A small architecture on the real hierarchy, so that tests train in seconds.
+fn small_config(h: &Hierarchy) -> CvaeConfig {
+    let counts = (MODEL_LEVEL..MODEL_LEVEL + 3).map(|l| h.vertex_count(l)).collect();
+    CvaeConfig::new(counts).with_channels(16).with_hidden(32).with_z_dim(8)
+}
+
+fn header(h: &Hierarchy, config: CvaeConfig) -> ModelHeader {
+    ModelHeader {
+        format: FORMAT.into(),
+        version: VERSION,
+        body: "default".into(),
+        topology: topology_name(h),
+        level: MODEL_LEVEL,
+        config,
+        training: serde_json::Value::Null,
+    }
+}
+
+/// Examples with a learnable rule: the model-level body of a few poses, shifted up and down;
+/// the vertices below a height are in contact with the floor (class 2).
+fn examples(h: &Hierarchy, n: usize) -> (Vec<f32>, Vec<u8>, Vec<u8>) {
+    let body = DefaultBody::bundled().unwrap();
+    let lib = PoseLibrary::bundled().unwrap();
+    let idx = h.full_indices(MODEL_LEVEL);
+    let names = ["stand_arms_down", "sit_upright", "lie_back", "kneel"];
+    let mut vertices = Vec::new();
+    let mut contact = Vec::new();
+    let mut class = Vec::new();
+    for e in 0..n {
+        let params = lib.get(names[e % names.len()]).unwrap().to_params();
+        let posed = body.pose(&params).unwrap();
+        let canon = posa::model::sample::canonical_level_vertices(&posed, &params, &idx);
+        let low = canon.iter().map(|v| v.y).fold(f32::MAX, f32::min);
+        let cut = low + 0.03 + 0.02 * (e % 5) as f32;
+        for v in &canon {
+            vertices.extend(v.to_array());
+            let c = v.y < cut;
+            contact.push(c as u8);
+            class.push(if c { 2 } else { 0 });
+        }
+    }
+    (vertices, contact, class)
+}
+
+#[test]
+fn a_forward_pass_has_the_documented_shapes() {
+    let h = Hierarchy::bundled().unwrap();
+    let device = Device::flex();
+    let config = small_config(&h);
+    let model = config.init(&device);
+    let mesh = mesh_levels(&h, MODEL_LEVEL, &device);
+    let (v, c, s) = examples(&h, 3);
+    let ex = Examples { vertices: &v, contact: &c, class: &s, vertex_count: config.vertices[0] };
+    let (input, contact, one_hot) = ex.batch(&[0, 1, 2], 42, &device);
+    assert_eq!(input.dims(), [3, config.vertices[0], 46]);
+    let eps = Tensor::<2>::zeros([3, 8], &device);
+    let (decoded, mu, logvar) = model.forward(input, eps, &mesh);
+    assert_eq!(decoded.contact_logits.dims(), [3, config.vertices[0]]);
+    assert_eq!(decoded.class_logits.dims(), [3, config.vertices[0], 42]);
+    assert_eq!(mu.dims(), [3, 8]);
+    let terms = posa::model::cvae::loss(&decoded, contact, one_hot, mu, logvar);
+    let total: f32 = terms.total(0.1).into_scalar();
+    assert!(total.is_finite() && total > 0.0);
+}
+
+#[test]
+fn training_lowers_the_loss_and_resumes_from_its_checkpoint() {
+    let h = Hierarchy::bundled().unwrap();
+    let config = small_config(&h);
+    let device = Device::flex();
+    let mesh = mesh_levels(&h, MODEL_LEVEL, &device.clone().autodiff());
+    let (v, c, s) = examples(&h, 48);
+    let (hv, hc, hs) = examples(&h, 8);
+    let vc = config.vertices[0];
+    let dir = tempfile::tempdir().unwrap();
+    let job = |epochs: usize, resume: bool| Training {
+        header: header(&h, config.clone()),
+        mesh: &mesh,
+        train: Examples { vertices: &v, contact: &c, class: &s, vertex_count: vc },
+        valid: Examples { vertices: &hv, contact: &hc, class: &hs, vertex_count: vc },
+        settings: TrainSettings {
+            epochs,
+            batch_size: 16,
+            learning_rate: 3e-3,
+            kl_weight: 0.1,
+            seed: 7,
+        },
+        run: RunDir { dir: dir.path().to_path_buf() },
+        resume,
+    };
+    let mut batches = 0;
+    let first = job(3, false)
+        .run(&device, &mut |e| {
+            if let TrainEvent::Batch { .. } = e {
+                batches += 1;
+            }
+            true
+        })
+        .unwrap();
+    assert_eq!(batches, 9);
+    assert_eq!(first.len(), 3);
+    let resumed = job(12, true).run(&device, &mut |_| true).unwrap();
+    assert_eq!(resumed.len(), 12, "three epochs from the checkpoint, nine more");
+    assert_eq!(resumed[..3], first[..], "a resumed run keeps the earlier epochs' losses");
+    let (a, b) = (resumed[0].train[0], resumed[11].train[0]);
+    assert!(b < 0.7 * a, "training loss {a} -> {b}");
+    assert!(resumed[11].valid[1] < resumed[0].valid[1], "held-out contact BCE falls");
+    let run = RunDir { dir: dir.path().to_path_buf() };
+    let csv = std::fs::read_to_string(run.losses_csv()).unwrap();
+    assert_eq!(csv.lines().count(), 13, "a header and twelve epochs");
+    assert!(image::open(run.losses_png()).is_ok(), "the plot is a picture");
+
+    // the result loads as a model and predicts the rule's floor contacts on a standing body
+    let model = PosaModel::load(&run.weights(), h.clone()).unwrap();
+    let canon: Vec<glam::Vec3> =
+        hv[..vc * 3].chunks(3).map(|p| glam::Vec3::new(p[0], p[1], p[2])).collect();
+    let maps = model.sample_canonical(&canon, 4, 1).unwrap();
+    assert_eq!(maps.len(), 4);
+    assert_eq!(maps[0].contact.len(), vc);
+    let low = canon.iter().map(|p| p.y).fold(f32::MAX, f32::min);
+    let mean = |pred: &dyn Fn(f32) -> bool| {
+        let sel: Vec<usize> = (0..vc).filter(|&i| pred(canon[i].y)).collect();
+        sel.iter().map(|&i| maps[0].contact[i]).sum::<f32>() / sel.len() as f32
+    };
+    let (feet, head) = (mean(&|y| y < low + 0.03), mean(&|y| y > low + 1.2));
+    assert!(feet > head + 0.3, "contact probability feet {feet} vs head {head}");
+    assert_eq!(
+        model.sample_canonical(&canon, 2, 5).unwrap(),
+        model.sample_canonical(&canon, 2, 5).unwrap(),
+        "sampling is seeded"
+    );
+}
+
+#[test]
+fn weights_files_round_trip_and_refuse_what_does_not_fit() {
+    let h = Hierarchy::bundled().unwrap();
+    let config = small_config(&h);
+    let device = Device::flex();
+    device.seed(3);
+    let model = config.init(&device);
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("m.bpk");
+    store::save(&model, &header(&h, config.clone()), &path).unwrap();
+    let counts = config.vertices.clone();
+    let (loaded, _) = store::load(&path, &topology_name(&h), &counts, &device).unwrap();
+    let mesh = mesh_levels(&h, MODEL_LEVEL, &device);
+    let xyz = Tensor::<3>::ones([1, counts[0], 3], &device);
+    let z = Tensor::<2>::ones([1, 8], &device);
+    let a = model.decode(xyz.clone(), z.clone(), &mesh).contact_logits.into_data();
+    let b = loaded.decode(xyz, z, &mesh).contact_logits.into_data();
+    assert_eq!(a, b);
+
+    let err = store::load(&path, "0123456789abcdef", &counts, &device).unwrap_err();
+    assert!(err.to_string().contains("topology"), "{err}");
+    assert!(err.to_string().contains("m.json"), "names the file: {err}");
+
+    let bytes = std::fs::read(&path).unwrap();
+    std::fs::write(&path, &bytes[..bytes.len() / 2]).unwrap();
+    let err = store::load(&path, &topology_name(&h), &counts, &device).unwrap_err();
+    assert!(matches!(err, ModelError::File { .. }), "{err}");
+    assert!(err.to_string().contains("m.bpk"), "{err}");
+
+    let mut bad = header(&h, config);
+    bad.version = 99;
+    std::fs::write(store::header_path(&path), serde_json::to_string(&bad).unwrap()).unwrap();
+    let err = store::load(&path, &topology_name(&h), &counts, &device).unwrap_err();
+    assert!(err.to_string().contains("version 99"), "{err}");
+}
+
+#[test]
+fn bad_training_data_is_refused_with_a_clear_message() {
+    let h = Hierarchy::bundled().unwrap();
+    let config = small_config(&h);
+    let device = Device::flex();
+    let mesh = mesh_levels(&h, MODEL_LEVEL, &device.clone().autodiff());
+    let (mut v, c, mut s) = examples(&h, 4);
+    let vc = config.vertices[0];
+    let dir = tempfile::tempdir().unwrap();
+    let run = |v: &[f32], s: &[u8], vertex_count: usize| {
+        Training {
+            header: header(&h, config.clone()),
+            mesh: &mesh,
+            train: Examples { vertices: v, contact: &c, class: s, vertex_count },
+            valid: Examples { vertices: &[], contact: &[], class: &[], vertex_count },
+            settings: TrainSettings { epochs: 1, ..Default::default() },
+            run: RunDir { dir: dir.path().to_path_buf() },
+            resume: false,
+        }
+        .run(&device, &mut |_| true)
+    };
+    v[vc * 3 + 4] = f32::NAN;
+    let err = run(&v, &s, vc).unwrap_err();
+    assert!(err.to_string().contains("example 1 has a non-finite"), "{err}");
+    v[vc * 3 + 4] = 0.0;
+    s[5] = 42;
+    let err = run(&v, &s, vc).unwrap_err();
+    assert!(err.to_string().contains("class 42"), "{err}");
+    s[5] = 0;
+    let err = run(&v[..(vc - 1) * 3 * 4], &s[..(vc - 1) * 4], vc - 1).unwrap_err();
+    assert!(err.to_string().contains("vertices"), "{err}");
+}
+
+#[test]
+fn the_shipped_model_samples_maps_for_a_posed_body() {
+    let body = DefaultBody::bundled().unwrap();
+    let model = PosaModel::bundled().unwrap();
+    let params = PoseLibrary::bundled().unwrap().get("sit_upright").unwrap().to_params();
+    let posed = body.pose(&params).unwrap();
+    let maps = model.sample(&posed, &params, 3, 11).unwrap();
+    assert_eq!(maps.len(), 3);
+    for m in &maps {
+        assert_eq!(m.contact.len(), model.level_vertices().len());
+        assert!(m.contact.iter().all(|p| (0.0..=1.0).contains(p)));
+        assert!(m.class.iter().all(|c| *c < 42));
+    }
+    let (full, class) = model.on_full_body(&maps[0]);
+    assert_eq!(full.len(), body.vertex_count());
+    assert_eq!(class.len(), body.vertex_count());
+    let mut wrong = posed.clone();
+    wrong.vertices.pop();
+    assert!(model.sample(&wrong, &params, 1, 0).is_err());
+}
