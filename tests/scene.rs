@@ -142,6 +142,17 @@ fn bad_scene_files_give_errors_naming_the_file() {
         write(dir.path(), "big.obj", "o a\nv 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 2 3\nf 1 2 4\n");
     let e = Scene::import(&p, &big).unwrap_err().to_string();
     assert!(e.contains("big.obj") && e.contains("refusing"), "{e}");
+    // a PLY whose header claims 50 M faces is refused from the header, before any payload is
+    // read or allocated (the file itself is a few bytes)
+    let huge = write(
+        dir.path(),
+        "huge.ply",
+        "ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\n\
+         property float y\nproperty float z\nelement face 50000000\n\
+         property list uchar int vertex_indices\nend_header\n",
+    );
+    let e = Scene::import(&huge, &ImportOptions::default()).unwrap_err().to_string();
+    assert!(e.contains("huge.ply") && e.contains("50000000 faces"), "{e}");
 }
 
 fn gltf_json(extensions_required: &str) -> String {

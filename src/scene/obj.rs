@@ -7,8 +7,22 @@ use std::path::Path;
 
 pub(crate) fn read(
     path: &Path,
-    _options: &ImportOptions,
+    options: &ImportOptions,
 ) -> Result<(Vec<RawPart>, Vec<String>), SceneError> {
+    let faces = count_faces(path).map_err(|e| SceneError::Parse {
+        path: path.into(),
+        problem: format!("cannot read: {e}"),
+    })?;
+    if faces > options.max_triangles {
+        return Err(SceneError::Content {
+            path: path.into(),
+            problem: format!(
+                "{faces} faces, more than the limit of {} triangles; refusing to load (raise the \
+                 limit if this machine has the memory)",
+                options.max_triangles
+            ),
+        });
+    }
     let opts = tobj::LoadOptions { triangulate: true, single_index: true, ..Default::default() };
     let (models, materials) = tobj::load_obj(path, &opts).map_err(|e| SceneError::Parse {
         path: path.into(),
@@ -48,4 +62,29 @@ pub(crate) fn read(
         parts.push(RawPart { names, base_color, vertices, triangles });
     }
     Ok((parts, warnings))
+}
+
+/// Counts the face lines (`f ...`) of an OBJ in one streaming pass (about 1 GB/s), so that a
+/// huge file is refused before tobj parses it into memory; every face is at least a triangle.
+fn count_faces(path: &Path) -> std::io::Result<usize> {
+    use std::io::Read;
+    let mut file = std::fs::File::open(path)?;
+    let mut buf = vec![0u8; 1 << 20];
+    let mut count = 0;
+    // the two bytes before the chunk's start; a line start counts as after a newline
+    let (mut prev2, mut prev1) = (b'\n', b'\n');
+    loop {
+        let n = file.read(&mut buf)?;
+        if n == 0 {
+            break;
+        }
+        for &b in &buf[..n] {
+            if prev2 == b'\n' && prev1 == b'f' && (b == b' ' || b == b'\t') {
+                count += 1;
+            }
+            prev2 = prev1;
+            prev1 = b;
+        }
+    }
+    Ok(count)
 }

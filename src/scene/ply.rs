@@ -93,7 +93,7 @@ impl PropertyAccess for PlyFace {
 
 pub(crate) fn read(
     path: &Path,
-    _options: &ImportOptions,
+    options: &ImportOptions,
 ) -> Result<(Vec<RawPart>, Vec<String>), SceneError> {
     let parse = |problem: String| SceneError::Parse { path: path.into(), problem };
     let file = std::fs::File::open(path).map_err(|e| parse(format!("cannot open: {e}")))?;
@@ -101,6 +101,19 @@ pub(crate) fn read(
     let vp = Parser::<PlyVertex>::new();
     let fp = Parser::<PlyFace>::new();
     let header = vp.read_header(&mut reader).map_err(|e| parse(format!("not a PLY file: {e}")))?;
+    // Refuse a huge mesh from its header, before reading (and allocating for) its payload:
+    // every face is at least one triangle.
+    let faces_declared = header.elements.get("face").map_or(0, |e| e.count);
+    if faces_declared > options.max_triangles {
+        return Err(SceneError::Content {
+            path: path.into(),
+            problem: format!(
+                "the header declares {faces_declared} faces, more than the limit of {} \
+                 triangles; refusing to load (raise the limit if this machine has the memory)",
+                options.max_triangles
+            ),
+        });
+    }
     let mut vertices = Vec::new();
     let mut faces = Vec::new();
     for element in header.elements.values() {
