@@ -2,6 +2,7 @@
 //! Errors are `anyhow` here, with context naming what was being done; exit code 1 on failure.
 
 mod body;
+mod hierarchy;
 mod scene;
 
 use clap::{Parser, Subcommand};
@@ -73,6 +74,8 @@ enum Command {
         #[command(flatten)]
         import: scene::ImportArgs,
     },
+    /// Build the body mesh hierarchy of the model (levels, spirals, up/down-sampling) as .npz.
+    Hierarchy(hierarchy::HierarchyArgs),
     /// Rebuild the bundled demo room (assets/scenes/demo_room.glb).
     DemoRoom {
         /// Where to write it.
@@ -120,6 +123,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             scene::sdf(&path, &import, voxel, dim, out.as_deref(), no_cache)
         }
         Some(Command::DemoRoom { out, preview }) => scene::demo_room(&out, preview.as_deref()),
+        Some(Command::Hierarchy(args)) => hierarchy::run(&args),
     }
 }
 
