@@ -209,7 +209,7 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
                 bar.set_message(format!("{loss:.4}"));
             }
             TrainEvent::Epoch(e) => {
-                bar.println(format!(
+                let line = format!(
                     "epoch {:3}: train {:.4} (bce {:.4} ce {:.4} kl {:.2})  held-out {:.4}  \
                      {:.0} s, {:.1} examples/s",
                     e.epoch,
@@ -220,7 +220,9 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
                     e.valid[0],
                     e.seconds,
                     e.examples_per_second
-                ));
+                );
+                // a hidden bar (no terminal) drops println; the epoch lines must still show
+                if bar.is_hidden() { println!("{line}") } else { bar.println(line) }
                 bar.reset();
             }
         }

@@ -1,0 +1,68 @@
+//! The model's hot paths on the real level sizes: sampling feature maps (batch 1 and 50) and
+//! one training step (batch 64). Run: `cargo bench --bench model`.
+
+use burn::optim::{AdamConfig, GradientsParams};
+use burn::prelude::*;
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use posa::mesh::Hierarchy;
+use posa::model::train::{Examples, normal};
+use posa::model::{CvaeConfig, MeshLevels, cvae::loss};
+use rand::SeedableRng;
+
+fn model_benches(c: &mut Criterion) {
+    let h = Hierarchy::bundled().expect("bundled hierarchy");
+    let device = Device::flex();
+    let mesh = MeshLevels::new(
+        [h.spirals(2), h.spirals(3), h.spirals(4)],
+        [h.kept(2), h.kept(3)],
+        &device,
+    );
+    let counts = mesh.vertex_counts();
+    let config = CvaeConfig::new(counts.clone());
+    device.seed(0);
+    let model = config.init(&device);
+    let v = counts[0];
+    let mut rng = rand::rngs::StdRng::seed_from_u64(1);
+    let mut g = c.benchmark_group("model");
+    g.sample_size(20);
+    for batch in [1usize, 50] {
+        let xyz = Tensor::<3>::random([batch, v, 3], burn::tensor::Distribution::Default, &device);
+        g.throughput(Throughput::Elements(batch as u64));
+        g.bench_function(format!("sample {batch} feature map(s), {v} vertices"), |b| {
+            b.iter(|| {
+                let z = normal(&mut rng, batch, config.z_dim, &device);
+                let d = model.decode(xyz.clone(), z, &mesh);
+                d.contact_probability().into_data()
+            })
+        });
+    }
+    // one training step at batch 64 on random data
+    let n = 64;
+    let verts: Vec<f32> =
+        (0..n * v * 3).map(|i| ((i * 7919) % 1000) as f32 / 1000.0 - 0.5).collect();
+    let contact: Vec<u8> = (0..n * v).map(|i| (i % 3 == 0) as u8).collect();
+    let class: Vec<u8> = contact.iter().map(|&c| c * 2).collect();
+    let ex = Examples { vertices: &verts, contact: &contact, class: &class, vertex_count: v };
+    let ad = device.clone().autodiff();
+    let mesh_ad =
+        MeshLevels::new([h.spirals(2), h.spirals(3), h.spirals(4)], [h.kept(2), h.kept(3)], &ad);
+    let mut model = config.init(&ad);
+    let mut optim = AdamConfig::new().init();
+    let idx: Vec<usize> = (0..n).collect();
+    g.sample_size(10);
+    g.throughput(Throughput::Elements(n as u64));
+    g.bench_function("train step, batch 64", |b| {
+        b.iter(|| {
+            let (input, c, oh) = ex.batch(&idx, 42, &ad);
+            let eps = normal(&mut rng, n, config.z_dim, &ad);
+            let (d, mu, lv) = model.forward(input, eps, &mesh_ad);
+            let t = loss(&d, c, oh, mu, lv).total(0.1);
+            let grads = GradientsParams::from_grads(t.backward(), &model);
+            model = optim.step(1e-3, model.clone(), grads);
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, model_benches);
+criterion_main!(benches);
