@@ -47,6 +47,17 @@ fn scene_benches(c: &mut Criterion) {
     params.transl = Vec3::new(3.15, 0.55, 3.5);
     let posed = body.pose(&params).unwrap();
     g.throughput(Throughput::Elements(posed.vertices.len() as u64));
+    // the energy's access pattern: the vertices of one body, neighbours close in memory
+    g.bench_function("sdf value+gradient, body vertices (13718, 1 thread)", |b| {
+        b.iter(|| {
+            let mut acc = 0.0f32;
+            for p in &posed.vertices {
+                let (v, gr) = sdf.value_and_gradient(*p);
+                acc += v + gr.x;
+            }
+            black_box(acc)
+        })
+    });
     g.bench_function("exact feature map, full body (13718 vertices)", |b| {
         b.iter(|| posa::features::exact(black_box(&posed.vertices), &scene, &bvh, &sdf))
     });

@@ -328,31 +328,31 @@ impl Sdf {
         self.origin + Vec3::new(x as f32, y as f32, z as f32) * self.voxel
     }
 
-    #[inline]
-    fn at(&self, x: usize, y: usize, z: usize) -> f32 {
-        self.values[x + self.dims.x as usize * (y + self.dims.y as usize * z)]
-    }
-
     /// Trilinear value and its analytic gradient at `p`, clamped to the grid's borders.
+    #[inline]
     pub fn value_and_gradient(&self, p: Vec3) -> (f32, Vec3) {
+        let (nx, ny, nz) = (self.dims.x as usize, self.dims.y as usize, self.dims.z as usize);
         let max = (self.dims - UVec3::ONE).as_vec3();
         let g = ((p - self.origin) / self.voxel).clamp(Vec3::ZERO, max);
-        let i = g.floor().min(max - Vec3::ONE).max(Vec3::ZERO);
+        // the cell's lower corner, one below the last point so that the cell is inside
+        let i = g.floor().min((max - Vec3::ONE).max(Vec3::ZERO));
         let f = g - i;
         let (x, y, z) = (i.x as usize, i.y as usize, i.z as usize);
-        let (x1, y1, z1) = (
-            (x + 1).min(self.dims.x as usize - 1),
-            (y + 1).min(self.dims.y as usize - 1),
-            (z + 1).min(self.dims.z as usize - 1),
-        );
-        let c000 = self.at(x, y, z);
-        let c100 = self.at(x1, y, z);
-        let c010 = self.at(x, y1, z);
-        let c110 = self.at(x1, y1, z);
-        let c001 = self.at(x, y, z1);
-        let c101 = self.at(x1, y, z1);
-        let c011 = self.at(x, y1, z1);
-        let c111 = self.at(x1, y1, z1);
+        // strides to the cell's far corners (0 along an axis with a single point)
+        let sx = usize::from(nx > 1);
+        let sy = if ny > 1 { nx } else { 0 };
+        let sz = if nz > 1 { nx * ny } else { 0 };
+        let base = x + nx * (y + ny * z);
+        // one bounds check for the whole cell
+        let c = &self.values[base..=base + sx + sy + sz];
+        let c000 = c[0];
+        let c100 = c[sx];
+        let c010 = c[sy];
+        let c110 = c[sx + sy];
+        let c001 = c[sz];
+        let c101 = c[sx + sz];
+        let c011 = c[sy + sz];
+        let c111 = c[sx + sy + sz];
         let c00 = c000 + (c100 - c000) * f.x;
         let c10 = c010 + (c110 - c010) * f.x;
         let c01 = c001 + (c101 - c001) * f.x;
