@@ -232,3 +232,39 @@ fn the_shipped_model_samples_maps_for_a_posed_body() {
     wrong.vertices.pop();
     assert!(model.sample(&wrong, &params, 1, 0).is_err());
 }
+
+#[test]
+fn a_loss_that_turns_nan_stops_training_and_keeps_the_last_good_checkpoint() {
+    let h = Hierarchy::bundled().unwrap();
+    let config = small_config(&h);
+    let device = Device::flex();
+    let mesh = mesh_levels(&h, MODEL_LEVEL, &device.clone().autodiff());
+    let (v, c, s) = examples(&h, 16);
+    let vc = config.vertices[0];
+    let dir = tempfile::tempdir().unwrap();
+    let job = |epochs: usize, learning_rate: f64| Training {
+        header: header(&h, config.clone()),
+        mesh: &mesh,
+        train: Examples { vertices: &v, contact: &c, class: &s, vertex_count: vc },
+        valid: Examples { vertices: &[], contact: &[], class: &[], vertex_count: vc },
+        settings: TrainSettings { epochs, batch_size: 4, learning_rate, kl_weight: 0.1, seed: 1 },
+        run: RunDir { dir: dir.path().to_path_buf() },
+        resume: true,
+    };
+    job(1, 1e-3).run(&device, &mut |_| true).unwrap();
+    // an absurd learning rate blows the weights up within a few steps of epoch 2
+    let err = job(2, 1e30).run(&device, &mut |_| true).unwrap_err();
+    match &err {
+        ModelError::NanLoss { epoch, batch, checkpoint } => {
+            assert_eq!(*epoch, 2);
+            assert!(*batch >= 1);
+            assert!(checkpoint.exists(), "{}", checkpoint.display());
+        }
+        other => panic!("expected a NaN-loss error, got {other}"),
+    }
+    assert!(err.to_string().contains("batch"), "{err}");
+    // the checkpoint is the good epoch-1 model: resuming with a sane rate goes on from it
+    let losses = job(2, 1e-3).run(&device, &mut |_| true).unwrap();
+    assert_eq!(losses.len(), 2);
+    assert!(losses.iter().all(|e| e.train.iter().all(|v| v.is_finite())));
+}
