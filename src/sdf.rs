@@ -82,6 +82,9 @@ pub enum SdfError {
     /// The scene has no triangles.
     #[error("the scene has no triangles")]
     Empty,
+    /// The labels cannot be updated in place; the field must be built again.
+    #[error("the SDF must be rebuilt: {0}")]
+    NeedsRebuild(String),
 }
 
 /// The most grid points a field may have (400 M points is 2 GB of f32 + labels).
@@ -100,6 +103,12 @@ pub struct Sdf {
     pub values: Vec<f32>,
     /// Class of the nearest surface at each point.
     pub labels: Vec<u8>,
+    /// The scene part of the nearest triangle at each point, so that relabelling a part
+    /// updates `labels` without a rebuild ([`Sdf::relabel`]); empty for fields made elsewhere.
+    pub parts: Vec<u32>,
+    /// The parts labelled floor when the field was built, ascending: floors are one-sided
+    /// ground (rule 5), so a part that becomes or stops being floor changes distances.
+    pub ground_parts: Vec<u32>,
     /// The settings it was built with.
     pub settings: SdfSettings,
 }
@@ -308,9 +317,20 @@ impl Sdf {
                 }
             })
             .collect();
-        let labels = nearest_tri.par_iter().map(|&t| scene.triangle_label(t as usize)).collect();
+        let parts: Vec<u32> =
+            nearest_tri.par_iter().map(|&t| scene.triangle_part[t as usize]).collect();
+        let labels = part_labels(scene, &parts);
         progress(1.0);
-        Ok(Sdf { origin, voxel: h, dims, values, labels, settings })
+        Ok(Sdf {
+            origin,
+            voxel: h,
+            dims,
+            values,
+            labels,
+            parts,
+            ground_parts: ground_parts(scene),
+            settings,
+        })
     }
 
     /// The number of grid points.
@@ -383,8 +403,43 @@ impl Sdf {
             + self.dims.x as usize * (g.y as usize + self.dims.y as usize * g.z as usize)]
     }
 
+    /// Updates the label grid after parts of `scene` were relabelled (the editor's painting),
+    /// in one pass over the part grid instead of a rebuild. Refused (the field must be built
+    /// again) when the field has no part grid, belongs to another scene, or a part became or
+    /// stopped being floor, which changes distances, not only labels.
+    pub fn relabel(&mut self, scene: &Scene) -> Result<(), SdfError> {
+        if self.parts.len() != self.values.len() {
+            return Err(SdfError::NeedsRebuild("the field has no part grid".into()));
+        }
+        let n = scene.parts.len() as u32;
+        if self.parts.par_iter().any(|&p| p >= n) {
+            return Err(SdfError::NeedsRebuild(format!(
+                "the field names parts the scene ({n} parts) does not have"
+            )));
+        }
+        if ground_parts(scene) != self.ground_parts {
+            return Err(SdfError::NeedsRebuild(
+                "a part became or stopped being floor, which changes the distances".into(),
+            ));
+        }
+        self.labels = part_labels(scene, &self.parts);
+        Ok(())
+    }
+
     /// The share of grid points with a negative value.
     pub fn inside_fraction(&self) -> f32 {
         self.values.iter().filter(|v| **v < 0.0).count() as f32 / self.values.len().max(1) as f32
     }
+}
+
+/// The label grid of a part grid.
+fn part_labels(scene: &Scene, parts: &[u32]) -> Vec<u8> {
+    let labels: Vec<u8> = scene.parts.iter().map(|p| p.label).collect();
+    parts.par_iter().map(|&p| labels.get(p as usize).copied().unwrap_or(0)).collect()
+}
+
+/// The parts labelled floor, ascending.
+pub(crate) fn ground_parts(scene: &Scene) -> Vec<u32> {
+    let floor = crate::scene::labels::class_id("floor").expect("a class");
+    (0..scene.parts.len() as u32).filter(|&p| scene.parts[p as usize].label == floor).collect()
 }

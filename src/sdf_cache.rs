@@ -1,6 +1,8 @@
 //! The SDF's disk cache: a compressed `.npz` beside the scene (`room.glb` -> `room.glb.sdf.npz`),
 //! or in the user's cache folder when the scene's folder is read-only, keyed by a hash of the
-//! mesh, its labels and the settings. A second load of the same scene is a file read.
+//! mesh, its floor parts and the settings. A second load of the same scene is a file read. The
+//! label grid is not stored: it is derived from the stored part grid and the scene's current
+//! labels, so relabelling a part (other than to or from floor) still hits the cache.
 
 use crate::bvh::TriangleBvh;
 use crate::npz::Npz;
@@ -11,7 +13,7 @@ use ndarray::{Array1, Array3};
 use std::path::{Path, PathBuf};
 
 /// The cache format's version; bump it when the field's meaning changes.
-const VERSION: u64 = 2;
+const VERSION: u64 = 3;
 
 /// Where a field came from.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -43,9 +45,8 @@ pub fn cache_key(scene: &Scene, settings: &SdfSettings) -> u64 {
     h.bytes(&VERSION.to_le_bytes());
     h.bytes(bytemuck::cast_slice(&scene.vertices));
     h.bytes(bytemuck::cast_slice(&scene.triangles));
-    for (t, _) in scene.triangles.iter().enumerate() {
-        h.bytes(&[scene.triangle_label(t)]);
-    }
+    h.bytes(bytemuck::cast_slice(&scene.triangle_part));
+    h.bytes(bytemuck::cast_slice(&crate::sdf::ground_parts(scene)));
     for v in [settings.voxel, settings.padding, settings.sheet_thickness] {
         h.bytes(&v.to_le_bytes());
     }
@@ -75,8 +76,9 @@ pub fn cache_path(scene_path: &Path) -> PathBuf {
     base.join("posa").join(name)
 }
 
-/// Reads a cached field if the file exists and holds the field for `key`.
-pub fn load(path: &Path, key: u64) -> Option<Sdf> {
+/// Reads a cached field if the file exists and holds the field for `key` (the scene's), with
+/// its labels from the scene's current part labels.
+pub fn load(path: &Path, key: u64, scene: &Scene) -> Option<Sdf> {
     let mut npz = Npz::open(path).ok()?;
     let meta = npz.f32("meta", &[Some(10)]).ok()?;
     let stored = npz.i64("key", &[Some(2)]).ok()?;
@@ -87,16 +89,24 @@ pub fn load(path: &Path, key: u64) -> Option<Sdf> {
     let dims = UVec3::new(meta[[4]] as u32, meta[[5]] as u32, meta[[6]] as u32);
     let shape = [Some(dims.z as usize), Some(dims.y as usize), Some(dims.x as usize)];
     let values = npz.f32("values", &shape).ok()?.into_raw_vec_and_offset().0;
-    let labels: Vec<u8> =
-        npz.i64("labels", &shape).ok()?.iter().map(|&l| l.clamp(0, 41) as u8).collect();
-    Some(Sdf {
+    let parts: Vec<u32> = npz
+        .i64("parts", &shape)
+        .ok()?
+        .iter()
+        .map(|&p| p.clamp(0, u32::MAX as i64) as u32)
+        .collect();
+    let mut sdf = Sdf {
         origin: Vec3::new(meta[[0]], meta[[1]], meta[[2]]),
         voxel: meta[[3]],
         dims,
+        labels: vec![0; values.len()],
         values,
-        labels,
+        parts,
+        ground_parts: crate::sdf::ground_parts(scene),
         settings: SdfSettings { voxel: meta[[7]], padding: meta[[8]], sheet_thickness: meta[[9]] },
-    })
+    };
+    sdf.relabel(scene).ok()?;
+    Some(sdf)
 }
 
 /// Writes a field to the cache file, atomically.
@@ -107,7 +117,7 @@ pub fn save(path: &Path, key: u64, sdf: &Sdf) -> Result<(), String> {
     let d = sdf.dims;
     let shape = (d.z as usize, d.y as usize, d.x as usize);
     let values = Array3::from_shape_vec(shape, sdf.values.clone()).map_err(|e| e.to_string())?;
-    let labels = Array3::from_shape_vec(shape, sdf.labels.clone()).map_err(|e| e.to_string())?;
+    let parts = Array3::from_shape_vec(shape, sdf.parts.clone()).map_err(|e| e.to_string())?;
     let s = sdf.settings;
     let meta = Array1::from(vec![
         sdf.origin.x,
@@ -130,7 +140,7 @@ pub fn save(path: &Path, key: u64, sdf: &Sdf) -> Result<(), String> {
             z.add_array("meta", &meta).map_err(e)?;
             z.add_array("key", &key).map_err(e)?;
             z.add_array("values", &values).map_err(e)?;
-            z.add_array("labels", &labels).map_err(e)?;
+            z.add_array("parts", &parts).map_err(e)?;
             z.finish().map_err(e)?;
         }
         w.write_all(&buf.into_inner())
@@ -147,7 +157,7 @@ pub fn build_cached(
 ) -> Result<(Sdf, CacheOutcome), SdfError> {
     let key = cache_key(scene, &settings);
     let path = cache_path(&scene.path);
-    if let Some(sdf) = load(&path, key) {
+    if let Some(sdf) = load(&path, key, scene) {
         progress(1.0);
         return Ok((sdf, CacheOutcome::Hit(path)));
     }

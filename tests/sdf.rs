@@ -213,7 +213,16 @@ fn the_cache_returns_the_same_field_and_rebuilds_when_anything_changes() {
         build_cached(&scene, &bvh, coarser, &|_| true).unwrap().1,
         CacheOutcome::Built(_)
     ));
-    scene.set_part_label(0, posa::scene::labels::class_id("door").unwrap()).unwrap();
+    // relabelling a part hits the cache with the new labels; making a part floor rebuilds
+    let door = posa::scene::labels::class_id("door").unwrap();
+    let part = (0..scene.parts.len()).find(|&p| scene.parts[p].label != 2).unwrap();
+    scene.set_part_label(part, door).unwrap();
+    let (relabelled, outcome) = build_cached(&scene, &bvh, coarser, &|_| true).unwrap();
+    assert!(matches!(outcome, CacheOutcome::Hit(_)), "{outcome:?}");
+    let fresh = Sdf::build(&scene, &bvh, coarser, &|_| true).unwrap();
+    assert_eq!(relabelled.labels, fresh.labels);
+    assert!(relabelled.labels.contains(&door));
+    scene.set_part_label(part, 2).unwrap();
     assert!(matches!(
         build_cached(&scene, &bvh, coarser, &|_| true).unwrap().1,
         CacheOutcome::Built(_)
@@ -222,4 +231,27 @@ fn the_cache_returns_the_same_field_and_rebuilds_when_anything_changes() {
     let (c, third) = build_cached(&scene, &bvh, coarser, &|_| true).unwrap();
     assert!(matches!(third, CacheOutcome::Built(_)));
     assert!(c.values.iter().all(|v| v.is_finite()));
+}
+
+#[test]
+fn relabelling_a_part_updates_the_label_grid_without_a_rebuild() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut scene = test_room(dir.path());
+    let bvh = TriangleBvh::build(&scene.vertices, &scene.triangles);
+    let settings = SdfSettings { voxel: 0.05, ..Default::default() };
+    let mut sdf = Sdf::build(&scene, &bvh, settings, &|_| true).unwrap();
+    let table = posa::scene::labels::class_id("table").unwrap();
+    let desk = (0..scene.parts.len()).find(|&p| scene.parts[p].label == table).unwrap();
+    let stool = posa::scene::labels::class_id("stool").unwrap();
+    scene.set_part_label(desk, stool).unwrap();
+    let before = sdf.values.clone();
+    sdf.relabel(&scene).unwrap();
+    let fresh = Sdf::build(&scene, &bvh, settings, &|_| true).unwrap();
+    assert_eq!(sdf.labels, fresh.labels, "the same labels as a fresh build");
+    assert_eq!(sdf.values, before, "distances untouched");
+    assert!(!sdf.labels.contains(&table) || scene.parts.iter().any(|p| p.label == table));
+    // a part that becomes floor changes distances: refused, with the reason
+    scene.set_part_label(desk, 2).unwrap();
+    let err = sdf.relabel(&scene).unwrap_err().to_string();
+    assert!(err.contains("floor") && err.contains("rebuilt"), "{err}");
 }
