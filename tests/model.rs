@@ -267,4 +267,13 @@ fn a_loss_that_turns_nan_stops_training_and_keeps_the_last_good_checkpoint() {
     let losses = job(2, 1e-3).run(&device, &mut |_| true).unwrap();
     assert_eq!(losses.len(), 2);
     assert!(losses.iter().all(|e| e.train.iter().all(|v| v.is_finite())));
+    // a corrupt checkpoint is an error naming the file, not a panic
+    for file in ["optim.bpk", "model.bpk", "state.json"] {
+        let path = dir.path().join("checkpoint").join(file);
+        let good = std::fs::read(&path).unwrap();
+        std::fs::write(&path, &good[..good.len() / 3]).unwrap();
+        let err = job(3, 1e-3).run(&device, &mut |_| true).unwrap_err();
+        assert!(err.to_string().contains(file), "{file}: {err}");
+        std::fs::write(&path, good).unwrap();
+    }
 }
