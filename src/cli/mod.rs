@@ -4,6 +4,7 @@
 mod body;
 mod hierarchy;
 mod scene;
+mod synth;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -76,6 +77,8 @@ enum Command {
     },
     /// Build the body mesh hierarchy of the model (levels, spirals, up/down-sampling) as .npz.
     Hierarchy(hierarchy::HierarchyArgs),
+    /// Generate the synthetic interaction dataset (or import real frames into its format).
+    Synth(synth::SynthArgs),
     /// Rebuild the bundled demo room (assets/scenes/demo_room.glb).
     DemoRoom {
         /// Where to write it.
@@ -123,6 +126,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             scene::sdf(&path, &import, voxel, dim, out.as_deref(), no_cache)
         }
         Some(Command::DemoRoom { out, preview }) => scene::demo_room(&out, preview.as_deref()),
+        Some(Command::Synth(args)) => synth::run(&args),
         Some(Command::Hierarchy(args)) => hierarchy::run(&args),
     }
 }
