@@ -3,6 +3,7 @@
 
 mod body;
 mod hierarchy;
+mod model;
 mod scene;
 mod synth;
 
@@ -77,6 +78,13 @@ enum Command {
     },
     /// Build the body mesh hierarchy of the model (levels, spirals, up/down-sampling) as .npz.
     Hierarchy(hierarchy::HierarchyArgs),
+    /// Train the cVAE on a dataset: progress, losses (CSV, PNG), checkpoints, resume.
+    Train(model::TrainArgs),
+    /// Sample feature maps for a pose with the model and write them side by side (contact and
+    /// class colours).
+    Sample(model::SampleArgs),
+    /// Score the model and two baselines on a dataset's held-out split.
+    EvalModel(model::EvalArgs),
     /// Generate the synthetic interaction dataset (or import real frames into its format).
     Synth(synth::SynthArgs),
     /// Rebuild the bundled demo room (assets/scenes/demo_room.glb).
@@ -128,6 +136,9 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Some(Command::DemoRoom { out, preview }) => scene::demo_room(&out, preview.as_deref()),
         Some(Command::Synth(args)) => synth::run(&args),
         Some(Command::Hierarchy(args)) => hierarchy::run(&args),
+        Some(Command::Train(args)) => model::train(&args),
+        Some(Command::Sample(args)) => model::sample(&args),
+        Some(Command::EvalModel(args)) => model::eval(&args),
     }
 }
 
