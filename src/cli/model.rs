@@ -222,7 +222,11 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
                     e.examples_per_second
                 );
                 // a hidden bar (no terminal) drops println; the epoch lines must still show
-                if bar.is_hidden() { println!("{line}") } else { bar.println(line) }
+                if bar.is_hidden() {
+                    println!("{line}")
+                } else {
+                    bar.println(line)
+                }
                 bar.reset();
             }
         }

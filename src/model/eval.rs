@@ -192,11 +192,10 @@ pub fn evaluate(
     let mut prior = Counts::default();
     let nearest_idx = nearest_training(train, held, &Device::flex());
     let mut nearest = Counts::default();
-    for e in 0..held.len() {
+    for (e, &k) in nearest_idx.iter().enumerate() {
         let truth_c = &held.contact[e * v..(e + 1) * v];
         let truth_s = &held.class[e * v..(e + 1) * v];
         prior.add(&prior_contact, &prior_class, truth_c, truth_s);
-        let k = nearest_idx[e];
         let nc: Vec<bool> = train.contact[k * v..(k + 1) * v].iter().map(|c| *c != 0).collect();
         nearest.add(&nc, &train.class[k * v..(k + 1) * v], truth_c, truth_s);
     }

@@ -17,6 +17,9 @@ fn register_font() {
     });
 }
 
+/// A plotted line: its legend, colour and value per epoch.
+type Series = (&'static str, RGBColor, Box<dyn Fn(&EpochLosses) -> f32>);
+
 /// Draws training and held-out total loss, and the three training terms, against the epoch.
 pub fn plot_losses(path: &Path, losses: &[EpochLosses]) -> Result<(), ModelError> {
     register_font();
@@ -26,7 +29,7 @@ pub fn plot_losses(path: &Path, losses: &[EpochLosses]) -> Result<(), ModelError
     {
         let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
         root.fill(&WHITE).map_err(|e| bad(e.to_string()))?;
-        let series: [(&str, RGBColor, Box<dyn Fn(&EpochLosses) -> f32>); 5] = [
+        let series: [Series; 5] = [
             ("train total", RGBColor(20, 20, 20), Box::new(|e| e.train[0])),
             ("held-out total", RGBColor(200, 30, 30), Box::new(|e| e.valid[0])),
             ("train contact BCE", RGBColor(30, 90, 200), Box::new(|e| e.train[1])),

@@ -90,7 +90,10 @@ pub struct VertexGroupNorm {
 impl VertexGroupNorm {
     /// A norm over `channels` channels in `groups` groups.
     pub fn new(groups: usize, channels: usize, device: &Device) -> Self {
-        assert!(groups > 0 && channels % groups == 0, "{channels} channels in {groups} groups");
+        assert!(
+            groups > 0 && channels.is_multiple_of(groups),
+            "{channels} channels in {groups} groups"
+        );
         Self {
             gamma: Param::from_tensor(Tensor::ones([channels], device)),
             beta: Param::from_tensor(Tensor::zeros([channels], device)),

@@ -265,7 +265,11 @@ impl Training<'_> {
             return Err(ModelError::Data("the training set is empty".into()));
         }
         let s = &self.settings;
-        if s.batch_size == 0 || !(s.learning_rate > 0.0) || !s.kl_weight.is_finite() {
+        if s.batch_size == 0
+            || s.learning_rate.is_nan()
+            || s.learning_rate <= 0.0
+            || !s.kl_weight.is_finite()
+        {
             return Err(ModelError::Data(format!("unusable settings {s:?}")));
         }
         let device = device.clone().autodiff();
