@@ -129,16 +129,42 @@ fn cluttered_room() -> Scene {
 fn icosahedron() -> (Vec<Vec3>, Vec<[u32; 3]>) {
     let g = (1.0 + 5f32.sqrt()) / 2.0;
     let v = [
-        (-1.0, g, 0.0), (1.0, g, 0.0), (-1.0, -g, 0.0), (1.0, -g, 0.0),
-        (0.0, -1.0, g), (0.0, 1.0, g), (0.0, -1.0, -g), (0.0, 1.0, -g),
-        (g, 0.0, -1.0), (g, 0.0, 1.0), (-g, 0.0, -1.0), (-g, 0.0, 1.0),
+        (-1.0, g, 0.0),
+        (1.0, g, 0.0),
+        (-1.0, -g, 0.0),
+        (1.0, -g, 0.0),
+        (0.0, -1.0, g),
+        (0.0, 1.0, g),
+        (0.0, -1.0, -g),
+        (0.0, 1.0, -g),
+        (g, 0.0, -1.0),
+        (g, 0.0, 1.0),
+        (-g, 0.0, -1.0),
+        (-g, 0.0, 1.0),
     ]
     .map(|(x, y, z)| Vec3::new(x, y, z).normalize())
     .to_vec();
     let t = vec![
-        [0, 11, 5], [0, 5, 1], [0, 1, 7], [0, 7, 10], [0, 10, 11], [1, 5, 9], [5, 11, 4],
-        [11, 10, 2], [10, 7, 6], [7, 1, 8], [3, 9, 4], [3, 4, 2], [3, 2, 6], [3, 6, 8],
-        [3, 8, 9], [4, 9, 5], [2, 4, 11], [6, 2, 10], [8, 6, 7], [9, 8, 1],
+        [0, 11, 5],
+        [0, 5, 1],
+        [0, 1, 7],
+        [0, 7, 10],
+        [0, 10, 11],
+        [1, 5, 9],
+        [5, 11, 4],
+        [11, 10, 2],
+        [10, 7, 6],
+        [7, 1, 8],
+        [3, 9, 4],
+        [3, 4, 2],
+        [3, 2, 6],
+        [3, 6, 8],
+        [3, 8, 9],
+        [4, 9, 5],
+        [2, 4, 11],
+        [6, 2, 10],
+        [8, 6, 7],
+        [9, 8, 1],
     ];
     (v, t)
 }
@@ -166,9 +192,10 @@ fn cluttered_bench(c: &mut Criterion) {
     let bvh = TriangleBvh::build(&scene.vertices, &scene.triangles);
     let mut g = c.benchmark_group("cluttered_room");
     g.sample_size(10);
-    g.bench_function(format!("sdf build 2 cm ({}k distinct triangles, 2 threads)", n / 1000), |b| {
-        b.iter(|| Sdf::build(&scene, &bvh, SdfSettings::default(), &|_| true).unwrap())
-    });
+    g.bench_function(
+        format!("sdf build 2 cm ({}k distinct triangles, 2 threads)", n / 1000),
+        |b| b.iter(|| Sdf::build(&scene, &bvh, SdfSettings::default(), &|_| true).unwrap()),
+    );
     g.finish();
 }
 
