@@ -36,7 +36,8 @@ const BUNDLED_PATH: &str = "assets/model/default/model.bpk";
 pub struct SampledMap {
     /// Contact probability per vertex.
     pub contact: Vec<f32>,
-    /// The most likely class per vertex (over all 42, void included).
+    /// The most likely contact class per vertex (the best of classes 1..42: void excluded, as
+    /// a class only means something where the vertex is in contact).
     pub class: Vec<u8>,
 }
 
@@ -177,7 +178,10 @@ impl PosaModel {
         let z = normal(&mut rng, n, self.model.z_dim(), &self.device);
         let decoded = self.model.decode(xyz, z, &self.mesh);
         let contact = decoded.contact_probability().into_data();
-        let class = decoded.class_logits.argmax(2).into_data();
+        // the class of a contact: the most likely non-void class (void is what a vertex out of
+        // contact has, so it would win wherever the seat could be a chair, a sofa or a stool)
+        let classes = decoded.class_logits.dims()[2];
+        let class = (decoded.class_logits.slice([0..n, 0..v, 1..classes]).argmax(2) + 1).into_data();
         let contact =
             contact.try_to_vec::<f32>().map_err(|e| ModelError::Data(format!("{e:?}")))?;
         let class = class

@@ -1,0 +1,79 @@
+//! Sanity of the shipped model, with sampled maps: standing -> feet on the floor, head never in
+//! contact; sitting upright -> buttocks and thighs on a seat class, feet on the floor; lying on
+//! the back -> the back on a bed, sofa or the floor.
+
+use posa::body::{Body, DefaultBody};
+use posa::model::{PosaModel, SampledMap};
+use posa::pose::PoseLibrary;
+use posa::scene::labels::class_id;
+use posa::synth::{Region, body_regions};
+
+const SAMPLES: usize = 20;
+
+struct Fixture {
+    model: PosaModel,
+    /// The region of each model-level vertex.
+    region: Vec<Region>,
+}
+
+fn fixture() -> Fixture {
+    let body = DefaultBody::bundled().unwrap();
+    let model = PosaModel::bundled().unwrap();
+    let regions = body_regions(&body).unwrap();
+    let region = model.level_vertices().iter().map(|&i| regions.region[i as usize]).collect();
+    Fixture { model, region }
+}
+
+fn maps(f: &Fixture, pose: &str) -> Vec<SampledMap> {
+    let body = DefaultBody::bundled().unwrap();
+    let params = PoseLibrary::bundled().unwrap().get(pose).unwrap().to_params();
+    let posed = body.pose(&params).unwrap();
+    f.model.sample(&posed, &params, SAMPLES, 2026).unwrap()
+}
+
+/// The share of a region's vertices in contact with one of `classes` in a map.
+fn share(f: &Fixture, m: &SampledMap, regions: &[Region], classes: &[u8]) -> f32 {
+    let idx: Vec<usize> = (0..f.region.len()).filter(|&i| regions.contains(&f.region[i])).collect();
+    let hit = idx.iter().filter(|&&i| m.in_contact(i) && classes.contains(&m.class[i])).count();
+    hit as f32 / idx.len().max(1) as f32
+}
+
+fn count(maps: &[SampledMap], pred: impl Fn(&SampledMap) -> bool) -> usize {
+    maps.iter().filter(|m| pred(m)).count()
+}
+
+fn ids(names: &[&str]) -> Vec<u8> {
+    names.iter().map(|n| class_id(n).unwrap()).collect()
+}
+
+#[test]
+fn standing_feet_touch_the_floor_and_the_head_never_does() {
+    let f = fixture();
+    let floor = ids(&["floor"]);
+    let maps = maps(&f, "stand_arms_down");
+    let feet = count(&maps, |m| share(&f, m, &[Region::Foot], &floor) > 0.3);
+    assert!(feet >= SAMPLES * 8 / 10, "feet on the floor in {feet} of {SAMPLES} samples");
+    let all: Vec<u8> = (1..42).collect();
+    let head = count(&maps, |m| share(&f, m, &[Region::Head], &all) > 0.0);
+    assert_eq!(head, 0, "the head touches something in {head} samples");
+}
+
+#[test]
+fn sitting_upright_rests_on_a_seat_with_the_feet_on_the_floor() {
+    let f = fixture();
+    let seats = ids(&["chair", "stool", "sofa", "bed", "toilet", "seating"]);
+    let maps = maps(&f, "sit_upright");
+    let seated = count(&maps, |m| share(&f, m, &[Region::Buttocks, Region::Thigh], &seats) > 0.15);
+    assert!(seated >= SAMPLES * 7 / 10, "buttocks and thighs on a seat in {seated} samples");
+    let feet = count(&maps, |m| share(&f, m, &[Region::Foot], &ids(&["floor"])) > 0.3);
+    assert!(feet >= SAMPLES * 7 / 10, "feet on the floor in {feet} samples");
+}
+
+#[test]
+fn lying_on_the_back_rests_the_back_on_a_bed_a_sofa_or_the_floor() {
+    let f = fixture();
+    let under = ids(&["bed", "sofa", "floor"]);
+    let maps = maps(&f, "lie_back");
+    let back = count(&maps, |m| share(&f, m, &[Region::TorsoBack, Region::Buttocks], &under) > 0.2);
+    assert!(back >= SAMPLES * 7 / 10, "the back rests on bed, sofa or floor in {back} samples");
+}
