@@ -181,7 +181,8 @@ impl PosaModel {
         // the class of a contact: the most likely non-void class (void is what a vertex out of
         // contact has, so it would win wherever the seat could be a chair, a sofa or a stool)
         let classes = decoded.class_logits.dims()[2];
-        let class = (decoded.class_logits.slice([0..n, 0..v, 1..classes]).argmax(2) + 1).into_data();
+        let class =
+            (decoded.class_logits.slice([0..n, 0..v, 1..classes]).argmax(2) + 1).into_data();
         let contact =
             contact.try_to_vec::<f32>().map_err(|e| ModelError::Data(format!("{e:?}")))?;
         let class = class
