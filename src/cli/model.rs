@@ -124,21 +124,18 @@ impl Split {
     }
 
     fn train(&self) -> Examples<'_> {
-        Examples {
-            vertices: &self.train.0,
-            contact: &self.train.1,
-            class: &self.train.2,
-            vertex_count: self.vertex_count,
-        }
+        self.examples(&self.train)
     }
 
     fn held(&self) -> Examples<'_> {
-        Examples {
-            vertices: &self.held.0,
-            contact: &self.held.1,
-            class: &self.held.2,
-            vertex_count: self.vertex_count,
-        }
+        self.examples(&self.held)
+    }
+
+    fn examples<'a>(
+        &self,
+        (vertices, contact, class): &'a (Vec<f32>, Vec<u8>, Vec<u8>),
+    ) -> Examples<'a> {
+        Examples { vertices, contact, class, vertex_count: self.vertex_count }
     }
 }
 
