@@ -2,17 +2,71 @@
 //! triangle primitive a part named by its node, mesh and material, base colours from the
 //! materials. Compressed geometry (Draco, meshopt) is refused with a clear error; images are not
 //! decoded (only geometry and colours are needed).
+//!
+//! posa's own exports (`crate::export`) mark their nodes with `{"posa": {"kind": ...}}` extras:
+//! nodes of kind `"body"` are skipped with their subtree, so that reopening a populated scene
+//! gives the room alone, and a `"scene_part"` whose label was set by hand keeps it.
 
+use super::labels::class_id;
 use super::{ImportOptions, RawPart, SceneError};
 use glam::{Mat4, Vec3};
 use std::path::Path;
 
 const REFUSED: [&str; 2] = ["KHR_draco_mesh_compression", "EXT_meshopt_compression"];
 
+/// A node's extras when they are a JSON object with a `posa` object: `(extras, extras.posa)`.
+pub(crate) fn posa_extras(node: &gltf::Node) -> Option<(serde_json::Value, serde_json::Value)> {
+    let raw = node.extras().as_ref()?;
+    let extras: serde_json::Value = serde_json::from_str(raw.get()).ok()?;
+    let posa = extras.get("posa").filter(|p| p.is_object())?.clone();
+    Some((extras, posa))
+}
+
+/// Refuses buffer URIs the `gltf` crate cannot decode (it would panic on a percent-encoding
+/// that is not UTF-8).
+pub(crate) fn check_buffer_uris(doc: &gltf::Document) -> Result<(), String> {
+    for b in doc.buffers() {
+        if let gltf::buffer::Source::Uri(uri) = b.source()
+            && !uri.contains(':')
+        {
+            let bytes = uri.as_bytes();
+            let mut decoded = Vec::with_capacity(bytes.len());
+            let mut i = 0;
+            while i < bytes.len() {
+                let hex = |c: u8| (c as char).to_digit(16);
+                match (
+                    bytes[i],
+                    bytes.get(i + 1).and_then(|&c| hex(c)),
+                    bytes.get(i + 2).and_then(|&c| hex(c)),
+                ) {
+                    (b'%', Some(h), Some(l)) => {
+                        decoded.push((h * 16 + l) as u8);
+                        i += 3;
+                    }
+                    (c, _, _) => {
+                        decoded.push(c);
+                        i += 1;
+                    }
+                }
+            }
+            if std::str::from_utf8(&decoded).is_err() {
+                return Err(format!(
+                    "buffer {}: the uri {uri:?} is not UTF-8 once decoded",
+                    b.index()
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Reads the parts, a hand-set class for each part where its `posa` extras keep one, and
+/// warnings.
+#[allow(clippy::type_complexity)]
 pub(crate) fn read(
     path: &Path,
     _options: &ImportOptions,
-) -> Result<(Vec<RawPart>, Vec<String>), SceneError> {
+) -> Result<(Vec<RawPart>, Vec<Option<u8>>, Vec<String>), SceneError> {
     let parse = |problem: String| SceneError::Parse { path: path.into(), problem };
     let gltf = gltf::Gltf::open(path).map_err(|e| parse(format!("not a readable glTF: {e}")))?;
     for ext in gltf.document.extensions_required() {
@@ -25,10 +79,12 @@ pub(crate) fn read(
             });
         }
     }
+    check_buffer_uris(&gltf.document).map_err(parse)?;
     let base = path.parent().unwrap_or(Path::new("."));
     let buffers = gltf::import_buffers(&gltf.document, Some(base), gltf.blob.clone())
         .map_err(|e| parse(format!("cannot load its buffers: {e}")))?;
     let mut parts = Vec::new();
+    let mut overrides = Vec::new();
     let mut warnings = Vec::new();
     let scene = gltf.document.default_scene().or_else(|| gltf.document.scenes().next());
     let Some(scene) = scene else {
@@ -46,6 +102,15 @@ pub(crate) fn read(
             return Err(parse("the node hierarchy does not end (a cycle?)".into()));
         }
         let world = parent * Mat4::from_cols_array_2d(&node.transform().matrix());
+        let posa = posa_extras(&node).map(|(_, p)| p);
+        let kind = posa.as_ref().and_then(|p| p.get("kind")).and_then(|k| k.as_str());
+        if kind == Some("body") {
+            continue; // a body placed in a populated scene: not part of the room
+        }
+        let (label_override, extra_names) = match (kind, &posa) {
+            (Some("scene_part"), Some(p)) => scene_part_extras(&node, p, &mut warnings),
+            _ => (None, Vec::new()),
+        };
         let children: Vec<_> = node.children().collect();
         for child in children.into_iter().rev() {
             stack.push((child, world));
@@ -89,8 +154,14 @@ pub(crate) fn read(
             let mat = prim.material();
             let mut names: Vec<String> = Vec::new();
             names.extend(node.name().map(String::from));
-            names.extend(mesh.name().map(String::from));
-            names.extend(mat.name().map(String::from));
+            if extra_names.is_empty() {
+                names.extend(mesh.name().map(String::from));
+                names.extend(mat.name().map(String::from));
+            } else {
+                // the names the part was exported with, after the node's own (perhaps renamed)
+                let same_first = extra_names.first().map(String::as_str) == node.name();
+                names.extend(extra_names.iter().skip(usize::from(same_first)).cloned());
+            }
             names.retain(|n| !n.trim().is_empty());
             parts.push(RawPart {
                 names,
@@ -98,7 +169,37 @@ pub(crate) fn read(
                 vertices,
                 triangles,
             });
+            overrides.push(label_override);
         }
     }
-    Ok((parts, warnings))
+    Ok((parts, overrides, warnings))
+}
+
+/// A scene part's hand-set class (when `label_source` is `"override"` and `label` a known
+/// class; an unknown one warns and leaves the class to the names) and its exported names.
+fn scene_part_extras(
+    node: &gltf::Node,
+    posa: &serde_json::Value,
+    warnings: &mut Vec<String>,
+) -> (Option<u8>, Vec<String>) {
+    let names = posa
+        .get("names")
+        .and_then(|n| n.as_array())
+        .map(|a| a.iter().filter_map(|n| n.as_str().map(String::from)).collect())
+        .unwrap_or_default();
+    if posa.get("label_source").and_then(|s| s.as_str()) != Some("override") {
+        return (None, names);
+    }
+    let label = posa.get("label").and_then(|l| l.as_str());
+    match label.and_then(class_id) {
+        Some(id) => (Some(id), names),
+        None => {
+            warnings.push(format!(
+                "node `{}`: its hand-set class {} is not a known class; labelled from its names",
+                node.name().unwrap_or("?"),
+                label.map(|l| format!("`{l}`")).unwrap_or_else(|| "(missing)".into())
+            ));
+            (None, names)
+        }
+    }
 }

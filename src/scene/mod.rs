@@ -131,9 +131,14 @@ impl Scene {
     /// Imports OBJ, glTF, GLB or PLY by the file's extension.
     pub fn import(path: &Path, options: &ImportOptions) -> Result<Scene, SceneError> {
         let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+        let mut label_overrides = Vec::new();
         let (raw, warnings) = match ext.as_deref() {
             Some("obj") => obj::read(path, options)?,
-            Some("gltf") | Some("glb") => gltf_import::read(path, options)?,
+            Some("gltf") | Some("glb") => {
+                let (raw, overrides, warnings) = gltf_import::read(path, options)?;
+                label_overrides = overrides;
+                (raw, warnings)
+            }
             Some("ply") => ply::read(path, options)?,
             other => {
                 return Err(SceneError::Unsupported {
@@ -145,12 +150,15 @@ impl Scene {
                 });
             }
         };
-        Self::assemble(path, raw, warnings, options)
+        Self::assemble(path, raw, &label_overrides, warnings, options)
     }
 
+    /// Merges the parts into one scene; `label_overrides[i]`, where given, is part `i`'s
+    /// hand-set class (kept from a posa export), else its names decide.
     pub(crate) fn assemble(
         path: &Path,
         raw: Vec<RawPart>,
+        label_overrides: &[Option<u8>],
         mut warnings: Vec<String>,
         options: &ImportOptions,
     ) -> Result<Scene, SceneError> {
@@ -198,8 +206,14 @@ impl Scene {
                     options.max_triangles
                 )));
             }
-            let (label, label_source) =
-                match options.labels.classify(part.names.iter().map(String::as_str)) {
+            let hand_set = label_overrides
+                .get(p as usize)
+                .copied()
+                .flatten()
+                .filter(|&id| (id as usize) < CLASSES.len());
+            let (label, label_source) = match hand_set {
+                Some(id) => (id, LabelSource::Override),
+                None => match options.labels.classify(part.names.iter().map(String::as_str)) {
                     Some((id, synonym)) => {
                         let name = part
                             .names
@@ -210,7 +224,8 @@ impl Scene {
                         (id, LabelSource::Name { name, synonym })
                     }
                     None => (UNLABELED, LabelSource::Unlabeled),
-                };
+                },
+            };
             let name = part
                 .names
                 .first()

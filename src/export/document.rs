@@ -1,0 +1,278 @@
+//! The glTF document both containers share: a JSON root and one binary buffer, built node by
+//! node, then packed as a GLB or written as `.gltf` + `.bin`.
+
+use super::{ExportError, MeshExport, vertex_normals};
+use glam::Vec3;
+use gltf::json;
+use json::validation::Checked::Valid;
+use json::validation::USize64;
+use std::borrow::Cow;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// Builds one glTF document: meshes, their materials and accessors in `root`, their bytes in
+/// `bin` (one buffer, views 4-byte aligned).
+pub(super) struct Builder {
+    root: json::Root,
+    bin: Vec<u8>,
+    path: PathBuf,
+}
+
+impl Builder {
+    /// An empty document; `path` names the file in errors.
+    pub(super) fn new(path: &Path) -> Self {
+        let root = json::Root {
+            asset: json::Asset {
+                generator: Some(format!("posa {}", env!("CARGO_PKG_VERSION"))),
+                ..Default::default()
+            },
+            ..Default::default()
+        };
+        Self { root, bin: Vec::new(), path: path.to_path_buf() }
+    }
+
+    fn invalid(&self, problem: String) -> ExportError {
+        ExportError::Invalid { path: self.path.clone(), problem }
+    }
+
+    fn view(
+        &mut self,
+        bytes: &[u8],
+        target: json::buffer::Target,
+    ) -> json::Index<json::buffer::View> {
+        while !self.bin.len().is_multiple_of(4) {
+            self.bin.push(0);
+        }
+        let offset = self.bin.len();
+        self.bin.extend_from_slice(bytes);
+        self.root.push(json::buffer::View {
+            buffer: json::Index::new(0),
+            byte_length: USize64::from(bytes.len()),
+            byte_offset: Some(USize64::from(offset)),
+            byte_stride: None,
+            extensions: Default::default(),
+            extras: Default::default(),
+            name: None,
+            target: Some(Valid(target)),
+        })
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn accessor(
+        &mut self,
+        bytes: &[u8],
+        target: json::buffer::Target,
+        count: usize,
+        component: json::accessor::ComponentType,
+        type_: json::accessor::Type,
+        normalized: bool,
+        bounds: Option<(Vec3, Vec3)>,
+    ) -> json::Index<json::Accessor> {
+        let view = self.view(bytes, target);
+        self.root.push(json::Accessor {
+            buffer_view: Some(view),
+            byte_offset: None,
+            count: USize64::from(count),
+            component_type: Valid(json::accessor::GenericComponentType(component)),
+            extensions: Default::default(),
+            extras: Default::default(),
+            type_: Valid(type_),
+            min: bounds.map(|b| serde_json::json!(b.0.to_array())),
+            max: bounds.map(|b| serde_json::json!(b.1.to_array())),
+            name: None,
+            normalized,
+            sparse: None,
+        })
+    }
+
+    fn extras(
+        &self,
+        name: &str,
+        extras: Option<&serde_json::Value>,
+    ) -> Result<json::Extras, ExportError> {
+        match extras {
+            Some(v) => serde_json::value::to_raw_value(v)
+                .map(Some)
+                .map_err(|e| self.invalid(format!("extras of `{name}`: {e}"))),
+            None => Ok(None),
+        }
+    }
+
+    /// Adds a mesh as a node (positions, normals, optional `COLOR_0`, indices, a material with
+    /// its base colour, its `extras` on the node) and returns the node, not yet placed.
+    pub(super) fn mesh_node(
+        &mut self,
+        m: &MeshExport,
+    ) -> Result<json::Index<json::Node>, ExportError> {
+        m.check(&self.path)?;
+        use json::accessor::{ComponentType as C, Type as T};
+        use json::buffer::Target::{ArrayBuffer, ElementArrayBuffer};
+        let bounds =
+            m.positions.iter().fold((Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)), |(l, h), p| {
+                (l.min(*p), h.max(*p))
+            });
+        let n = m.positions.len();
+        let positions = self.accessor(
+            bytemuck::cast_slice(&m.positions),
+            ArrayBuffer,
+            n,
+            C::F32,
+            T::Vec3,
+            false,
+            Some(bounds),
+        );
+        let normals = vertex_normals(&m.positions, &m.triangles);
+        let normals = self.accessor(
+            bytemuck::cast_slice(&normals),
+            ArrayBuffer,
+            n,
+            C::F32,
+            T::Vec3,
+            false,
+            None,
+        );
+        let mut attributes = BTreeMap::new();
+        attributes.insert(Valid(json::mesh::Semantic::Positions), positions);
+        attributes.insert(Valid(json::mesh::Semantic::Normals), normals);
+        if let Some(colors) = &m.colors {
+            let rgba: Vec<[u8; 4]> = colors.iter().map(|c| [c[0], c[1], c[2], 255]).collect();
+            let acc = self.accessor(
+                bytemuck::cast_slice(&rgba),
+                ArrayBuffer,
+                n,
+                C::U8,
+                T::Vec4,
+                true,
+                None,
+            );
+            attributes.insert(Valid(json::mesh::Semantic::Colors(0)), acc);
+        }
+        let indices = self.accessor(
+            bytemuck::cast_slice(&m.triangles),
+            ElementArrayBuffer,
+            m.triangles.len() * 3,
+            C::U32,
+            T::Scalar,
+            false,
+            None,
+        );
+        let material = self.root.push(json::Material {
+            name: Some(format!("{}_material", m.name)),
+            pbr_metallic_roughness: json::material::PbrMetallicRoughness {
+                // glTF wants factors in 0..1; `check` refused non-finite ones
+                base_color_factor: json::material::PbrBaseColorFactor(
+                    m.base_color.map(|c| c.clamp(0.0, 1.0)),
+                ),
+                metallic_factor: json::material::StrengthFactor(0.0),
+                roughness_factor: json::material::StrengthFactor(0.8),
+                ..Default::default()
+            },
+            ..Default::default()
+        });
+        let mesh = self.root.push(json::Mesh {
+            extensions: Default::default(),
+            extras: Default::default(),
+            name: Some(m.name.clone()),
+            primitives: vec![json::mesh::Primitive {
+                attributes,
+                extensions: Default::default(),
+                extras: Default::default(),
+                indices: Some(indices),
+                material: Some(material),
+                mode: Valid(json::mesh::Mode::Triangles),
+                targets: None,
+            }],
+            weights: None,
+        });
+        let extras = self.extras(&m.name, m.extras.as_ref())?;
+        Ok(self.root.push(json::Node {
+            mesh: Some(mesh),
+            name: Some(m.name.clone()),
+            extras,
+            ..Default::default()
+        }))
+    }
+
+    /// Adds a node without a mesh holding `children`, with `extras`.
+    pub(super) fn group_node(
+        &mut self,
+        name: &str,
+        children: Vec<json::Index<json::Node>>,
+        extras: Option<&serde_json::Value>,
+    ) -> Result<json::Index<json::Node>, ExportError> {
+        let extras = self.extras(name, extras)?;
+        Ok(self.root.push(json::Node {
+            name: Some(name.to_string()),
+            // glTF forbids an empty `children` array
+            children: (!children.is_empty()).then_some(children),
+            extras,
+            ..Default::default()
+        }))
+    }
+
+    /// Closes the document: the buffer (embedded when `uri` is None, else at `uri`) and the one
+    /// scene holding `roots`.
+    fn finish(
+        mut self,
+        roots: Vec<json::Index<json::Node>>,
+        uri: Option<String>,
+    ) -> Result<(String, Vec<u8>), ExportError> {
+        if roots.is_empty() {
+            return Err(self.invalid("nothing to export".into()));
+        }
+        while !self.bin.len().is_multiple_of(4) {
+            self.bin.push(0);
+        }
+        self.root.push(json::Buffer {
+            byte_length: USize64::from(self.bin.len()),
+            extensions: Default::default(),
+            extras: Default::default(),
+            name: None,
+            uri,
+        });
+        let scene = self.root.push(json::Scene {
+            extensions: Default::default(),
+            extras: Default::default(),
+            name: Some("posa".into()),
+            nodes: roots,
+        });
+        self.root.scene = Some(scene);
+        let json_string = json::serialize::to_string(&self.root)
+            .map_err(|e| self.invalid(format!("the glTF JSON does not serialise: {e}")))?;
+        Ok((json_string, self.bin))
+    }
+
+    /// Packs the document as GLB bytes.
+    pub(super) fn glb(self, roots: Vec<json::Index<json::Node>>) -> Result<Vec<u8>, ExportError> {
+        let path = self.path.clone();
+        let (json_string, bin) = self.finish(roots, None)?;
+        let glb = gltf::binary::Glb {
+            header: gltf::binary::Header { magic: *b"glTF", version: 2, length: 0 },
+            bin: Some(Cow::Owned(bin)),
+            json: Cow::Owned(json_string.into_bytes()),
+        };
+        glb.to_vec().map_err(|e| ExportError::Invalid { path, problem: e.to_string() })
+    }
+
+    /// The document as `.gltf` JSON and the bytes of the `.bin` it names by `bin_uri`.
+    pub(super) fn gltf(
+        self,
+        roots: Vec<json::Index<json::Node>>,
+        bin_uri: String,
+    ) -> Result<(String, Vec<u8>), ExportError> {
+        self.finish(roots, Some(bin_uri))
+    }
+}
+
+/// Percent-encodes a file name for a glTF `uri` (RFC 3986: unreserved characters kept).
+pub(super) fn uri_encode(name: &str) -> String {
+    let mut out = String::with_capacity(name.len());
+    for b in name.bytes() {
+        if b.is_ascii_alphanumeric() || matches!(b, b'-' | b'.' | b'_' | b'~') {
+            out.push(b as char);
+        } else {
+            out.push_str(&format!("%{b:02X}"));
+        }
+    }
+    out
+}

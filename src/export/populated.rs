@@ -1,0 +1,137 @@
+//! A populated scene as one glTF file: the room's parts and the bodies placed in it.
+//!
+//! The hierarchy is two levels deep and deliberately simple: [`Scene`] keeps no node tree, so
+//! every part hangs under one node named after the scene's file stem (`"scene"` when it has
+//! none) and every body under one node named `"people"`. The original file's node hierarchy is
+//! not kept; vertices are in world coordinates and every node transform is the identity.
+//!
+//! Each node carries `{"posa": {"kind": ...}}` in its `extras`: `"scene"` and `"people"` for the
+//! two groups, `"scene_part"` for a part (with its class, where the class came from and its
+//! names, so that a re-import labels it the same way) and whatever the caller gave a body (by
+//! convention `"body"` with its parameters).
+
+use super::document::Builder;
+use super::{
+    ExportError, KIND_PEOPLE, KIND_SCENE, KIND_SCENE_PART, MeshExport, extension,
+    write_gltf_document,
+};
+use crate::atomic::write_atomic;
+use crate::scene::labels::CLASSES;
+use crate::scene::{LabelSource, Scene};
+use std::path::Path;
+
+/// What a populated-scene file holds.
+#[derive(Debug, Clone, Copy)]
+pub struct Populated<'a> {
+    /// The room, exported part by part (none: the bodies alone).
+    pub scene: Option<&'a Scene>,
+    /// The bodies, each a node with its `extras` as given (by convention
+    /// `{"posa": {"kind": "body", ...}}`).
+    pub bodies: &'a [MeshExport],
+}
+
+/// `label_source` in a scene part's extras.
+fn label_source_name(source: &LabelSource) -> &'static str {
+    match source {
+        LabelSource::Override => "override",
+        LabelSource::Name { .. } => "name",
+        LabelSource::Unlabeled => "unlabeled",
+    }
+}
+
+/// One mesh per scene part: its triangles with their vertices compacted, the part's name and
+/// base colour, and `extras` `{"posa": {"kind": "scene_part", "label": <class name>,
+/// "label_source": "override" | "name" | "unlabeled", "names": [<every name it came with>]}}`.
+/// Parts without triangles are left out (a glTF mesh cannot be empty).
+pub fn scene_meshes(scene: &Scene) -> Vec<MeshExport> {
+    let mut per_part: Vec<Vec<[u32; 3]>> = vec![Vec::new(); scene.parts.len()];
+    let nv = scene.vertices.len();
+    for (t, &p) in scene.triangles.iter().zip(&scene.triangle_part) {
+        if let Some(list) = per_part.get_mut(p as usize)
+            && t.iter().all(|&i| (i as usize) < nv)
+        {
+            list.push(*t);
+        }
+    }
+    let mut remap = vec![u32::MAX; nv];
+    let mut out = Vec::new();
+    for (part, tris) in scene.parts.iter().zip(per_part) {
+        if tris.is_empty() {
+            continue;
+        }
+        let mut positions = Vec::new();
+        let mut used = Vec::new();
+        let triangles: Vec<[u32; 3]> = tris
+            .iter()
+            .map(|t| {
+                t.map(|i| {
+                    let slot = &mut remap[i as usize];
+                    if *slot == u32::MAX {
+                        *slot = positions.len() as u32;
+                        positions.push(scene.vertices[i as usize]);
+                        used.push(i);
+                    }
+                    *slot
+                })
+            })
+            .collect();
+        for i in used {
+            remap[i as usize] = u32::MAX;
+        }
+        let label = CLASSES.get(part.label as usize).copied().unwrap_or("unlabeled");
+        out.push(MeshExport {
+            name: part.name.clone(),
+            positions,
+            triangles,
+            colors: None,
+            base_color: part.base_color,
+            extras: Some(serde_json::json!({ "posa": {
+                "kind": KIND_SCENE_PART,
+                "label": label,
+                "label_source": label_source_name(&part.label_source),
+                "names": part.names,
+            }})),
+        });
+    }
+    out
+}
+
+/// Writes a populated scene as `.glb`, or as `.gltf` with its buffer in a `.bin` beside it
+/// (same stem; the `.bin` is written first), atomically. Everything is checked before anything
+/// is written, so bad input leaves no file behind and an existing file untouched.
+pub fn write_populated(path: &Path, p: &Populated) -> Result<(), ExportError> {
+    let ext = extension(path);
+    if !matches!(ext.as_deref(), Some("glb") | Some("gltf")) {
+        return Err(ExportError::Invalid {
+            path: path.to_path_buf(),
+            problem: "unknown extension: write a populated scene as .glb or .gltf".into(),
+        });
+    }
+    let mut doc = Builder::new(path);
+    let mut roots = Vec::new();
+    if let Some(scene) = p.scene {
+        let parts =
+            scene_meshes(scene).iter().map(|m| doc.mesh_node(m)).collect::<Result<Vec<_>, _>>()?;
+        let stem = scene
+            .path
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .filter(|s| !s.is_empty())
+            .unwrap_or_else(|| "scene".into());
+        let source = scene.path.file_name().map(|s| s.to_string_lossy().into_owned());
+        let extras = serde_json::json!({ "posa": { "kind": KIND_SCENE, "source": source } });
+        roots.push(doc.group_node(&stem, parts, Some(&extras))?);
+    }
+    if !p.bodies.is_empty() {
+        let bodies = p.bodies.iter().map(|m| doc.mesh_node(m)).collect::<Result<Vec<_>, _>>()?;
+        let extras = serde_json::json!({ "posa": { "kind": KIND_PEOPLE } });
+        roots.push(doc.group_node("people", bodies, Some(&extras))?);
+    }
+    if ext.as_deref() == Some("glb") {
+        let bytes = doc.glb(roots)?;
+        write_atomic(path, &bytes)?;
+        Ok(())
+    } else {
+        write_gltf_document(path, doc, roots)
+    }
+}
