@@ -26,6 +26,7 @@ pub mod fuzzing;
 pub mod mesh;
 pub mod model;
 pub mod npz;
+pub mod place;
 pub mod pose;
 pub mod render;
 pub mod scene;

@@ -4,6 +4,7 @@
 mod body;
 mod hierarchy;
 mod model;
+mod place;
 mod scene;
 mod synth;
 
@@ -85,6 +86,12 @@ enum Command {
     Sample(model::SampleArgs),
     /// Score the model and two baselines on a dataset's held-out split.
     EvalModel(model::EvalArgs),
+    /// Refine one rough placement of a body in a scene and write the scene with it.
+    Place(place::PlaceArgs),
+    /// Place bodies in a scene one after another (the population search) and export it.
+    Populate(place::PopulateArgs),
+    /// Score placements on a scene: non-collision, contact, diversity (the paper's protocol).
+    Eval(place::EvalArgs),
     /// Generate the synthetic interaction dataset (or import real frames into its format).
     Synth(synth::SynthArgs),
     /// Rebuild the bundled demo room (assets/scenes/demo_room.glb).
@@ -135,6 +142,9 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         }
         Some(Command::DemoRoom { out, preview }) => scene::demo_room(&out, preview.as_deref()),
         Some(Command::Synth(args)) => synth::run(&args),
+        Some(Command::Place(args)) => place::place(&args),
+        Some(Command::Populate(args)) => place::populate_cmd(&args),
+        Some(Command::Eval(args)) => place::eval(&args),
         Some(Command::Hierarchy(args)) => hierarchy::run(&args),
         Some(Command::Train(args)) => model::train(&args),
         Some(Command::Sample(args)) => model::sample(&args),

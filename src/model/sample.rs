@@ -17,6 +17,7 @@ use super::train::normal;
 use crate::body::{BodyParams, PosedBody, canonical_frame};
 use crate::mesh::Hierarchy;
 use burn::prelude::*;
+use burn::tensor::activation::log_softmax;
 use glam::Vec3;
 use rand::SeedableRng;
 use std::path::Path;
@@ -39,6 +40,12 @@ pub struct SampledMap {
     /// The most likely contact class per vertex (the best of classes 1..42: void excluded, as
     /// a class only means something where the vertex is in contact).
     pub class: Vec<u8>,
+    /// Log-probabilities of every class (void included) per vertex, vertex-major
+    /// (`[vertex * classes + class]`): the semantic term of the placement energy is the cross
+    /// entropy of these against the scene's classes.
+    pub class_log_prob: Vec<f32>,
+    /// The number of classes in `class_log_prob`.
+    pub classes: usize,
 }
 
 impl SampledMap {
@@ -50,6 +57,11 @@ impl SampledMap {
     /// The class where in contact, void (0) elsewhere: the reference's `x * x_semantics`.
     pub fn contact_class(&self) -> Vec<u8> {
         self.class.iter().zip(&self.contact).map(|(&c, &p)| if p > 0.5 { c } else { 0 }).collect()
+    }
+
+    /// The log-probability the map gives class `class` at vertex `i`.
+    pub fn log_prob(&self, i: usize, class: u8) -> f32 {
+        self.class_log_prob[i * self.classes + class as usize]
     }
 }
 
@@ -181,8 +193,12 @@ impl PosaModel {
         // the class of a contact: the most likely non-void class (void is what a vertex out of
         // contact has, so it would win wherever the seat could be a chair, a sofa or a stool)
         let classes = decoded.class_logits.dims()[2];
-        let class =
-            (decoded.class_logits.slice([0..n, 0..v, 1..classes]).argmax(2) + 1).into_data();
+        let class = (decoded.class_logits.clone().slice([0..n, 0..v, 1..classes]).argmax(2) + 1)
+            .into_data();
+        let log_prob = log_softmax(decoded.class_logits, 2)
+            .into_data()
+            .try_to_vec::<f32>()
+            .map_err(|e| ModelError::Data(format!("{e:?}")))?;
         let contact =
             contact.try_to_vec::<f32>().map_err(|e| ModelError::Data(format!("{e:?}")))?;
         let class = class
@@ -193,6 +209,8 @@ impl PosaModel {
             .map(|k| SampledMap {
                 contact: contact[k * v..(k + 1) * v].to_vec(),
                 class: class[k * v..(k + 1) * v].iter().map(|&c| c as u8).collect(),
+                class_log_prob: log_prob[k * v * classes..(k + 1) * v * classes].to_vec(),
+                classes,
             })
             .collect())
     }

@@ -1,0 +1,168 @@
+//! Placement hot paths (BENCHMARKS.md): refining one body from a start within 0.3 m and 30
+//! degrees of a good placement with each optimiser, scoring the search's candidates, and
+//! populating one body end to end in the demo room and in a room twice its area.
+//!
+//! `cargo bench --bench placement`
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use glam::{Quat, Vec3};
+use posa::body::{Body, DefaultBody};
+use posa::bvh::TriangleBvh;
+use posa::export::{MeshExport, scene_meshes, write_glb};
+use posa::model::PosaModel;
+use posa::place::*;
+use posa::pose::PoseLibrary;
+use posa::scene::{ImportOptions, Scene};
+use posa::sdf::{Sdf, SdfSettings};
+use std::hint::black_box;
+
+struct Room {
+    scene: Scene,
+    bvh: TriangleBvh,
+    sdf: Sdf,
+}
+
+fn demo_room() -> Room {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/scenes/demo_room.glb");
+    let scene = Scene::import(path.as_ref(), &ImportOptions::default()).unwrap();
+    let bvh = TriangleBvh::build(&scene.vertices, &scene.triangles);
+    let (sdf, _) =
+        posa::sdf_cache::build_cached(&scene, &bvh, SdfSettings::default(), &|_| true).unwrap();
+    Room { scene, bvh, sdf }
+}
+
+/// The demo room and a copy of it beside it (twice the area and the triangles).
+fn double_room(room: &Scene) -> Room {
+    let mut parts: Vec<MeshExport> = scene_meshes(room);
+    let shifted: Vec<MeshExport> = parts
+        .iter()
+        .map(|m| MeshExport {
+            name: format!("{}_copy", m.name),
+            positions: m.positions.iter().map(|p| *p + Vec3::new(6.2, 0.0, 0.0)).collect(),
+            ..m.clone()
+        })
+        .collect();
+    parts.extend(shifted);
+    let dir = std::env::temp_dir().join("posa-bench-double-room");
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("double_room.glb");
+    write_glb(&path, &parts).unwrap();
+    let scene = Scene::import(&path, &ImportOptions::default()).unwrap();
+    let bvh = TriangleBvh::build(&scene.vertices, &scene.triangles);
+    let (sdf, _) =
+        posa::sdf_cache::build_cached(&scene, &bvh, SdfSettings::default(), &|_| true).unwrap();
+    Room { scene, bvh, sdf }
+}
+
+fn bench(c: &mut Criterion) {
+    let room = demo_room();
+    let world = World { scene: &room.scene, bvh: &room.bvh, sdf: &room.sdf };
+    let body = DefaultBody::bundled().unwrap();
+    let model = PosaModel::bundled().unwrap();
+    let params = PoseLibrary::bundled().unwrap().get("sit_upright").unwrap().to_params();
+    let request = Request { name: "sit_upright".into(), params: params.clone() };
+    let settings = PopulateSettings::default();
+
+    // a good placement, and starts 0.3 m and 30 degrees away from it
+    let good =
+        match place_one(&world, &body, &model, &request, &[], &settings, 3, &|_| true).unwrap() {
+            Outcome::Placed(p) => p.rigid,
+            Outcome::Unplaced { reason, .. } => panic!("{reason}"),
+        };
+    let posed = body.pose(&params).unwrap();
+    let map = model.sample(&posed, &params, 1, 3).unwrap().remove(0);
+    let level: Vec<Vec3> =
+        model.level_vertices().iter().map(|&i| posed.vertices[i as usize]).collect();
+    let pivot = posed.body_joints[0];
+    let energy = Energy::new(&room.sdf, &level, pivot, &map, EnergyWeights::default()).unwrap();
+    let starts: Vec<Rigid> = (0..8)
+        .map(|k| {
+            let a = k as f32 * std::f32::consts::TAU / 8.0;
+            Rigid {
+                translation: good.translation + Vec3::new(a.cos(), 0.0, a.sin()) * 0.3,
+                rotation: Quat::from_rotation_y(if k % 2 == 0 { 0.52 } else { -0.52 })
+                    * good.rotation,
+            }
+        })
+        .collect();
+    let good_e = energy.smooth_terms(&good).smooth();
+    for method in [Method::LevenbergMarquardt, Method::Lbfgs, Method::Adam] {
+        let s = RefineSettings { method, ..Default::default() };
+        let (mut evals, mut worse) = (0, 0);
+        let mut energies = Vec::new();
+        for st in &starts {
+            let r = refine(&energy, *st, &s, &mut |_| true);
+            evals += r.evaluations;
+            energies.push(r.terms.smooth());
+            if r.terms.smooth() > good_e * 1.1 + 0.01 {
+                worse += 1;
+            }
+        }
+        energies.sort_by(f32::total_cmp);
+        eprintln!(
+            "{method:?}: {:.1} evaluations per refinement, median final energy {:.4} (the \
+             search's {good_e:.4}), {worse} of {} starts ended >10% above it",
+            evals as f32 / starts.len() as f32,
+            energies[energies.len() / 2],
+            starts.len()
+        );
+        c.bench_function(&format!("refine 0.3 m / 30° ({method:?})"), |b| {
+            let mut k = 0;
+            b.iter(|| {
+                k = (k + 1) % starts.len();
+                black_box(refine(&energy, starts[k], &s, &mut |_| true))
+            })
+        });
+    }
+
+    {
+        let s = NearSettings::default();
+        let (mut evals, mut worse) = (0, 0);
+        for st in &starts {
+            let r = refine_near(&energy, *st, &s, &mut |_| true);
+            evals += r.evaluations;
+            if r.terms.smooth() > good_e * 1.1 + 0.01 {
+                worse += 1;
+            }
+        }
+        eprintln!(
+            "refine_near (local candidates + LM): {:.1} evaluations per refinement, {worse} of {} \
+             starts ended >10% above the search's energy",
+            evals as f32 / starts.len() as f32,
+            starts.len()
+        );
+        c.bench_function("refine_near 0.3 m / 30° (local candidates + LM)", |b| {
+            let mut k = 0;
+            b.iter(|| {
+                k = (k + 1) % starts.len();
+                black_box(refine_near(&energy, starts[k], &s, &mut |_| true))
+            })
+        });
+    }
+
+    let mut g = c.benchmark_group("populate");
+    g.sample_size(10);
+    g.bench_function("score every candidate (demo room)", |b| {
+        let lowest = posed.vertices.iter().map(|v| v.y).fold(f32::MAX, f32::min) - pivot.y;
+        let s = SearchSettings { refined: 1, keep: 1, ..Default::default() };
+        b.iter(|| {
+            black_box(search(&energy, &room.scene, &room.bvh, &room.sdf, lowest, &s, &|_| true))
+        })
+    });
+    g.bench_function("one body end to end (demo room)", |b| {
+        b.iter(|| {
+            black_box(place_one(&world, &body, &model, &request, &[], &settings, 3, &|_| true))
+        })
+    });
+    let double = double_room(&room.scene);
+    let world2 = World { scene: &double.scene, bvh: &double.bvh, sdf: &double.sdf };
+    g.bench_function("one body end to end (twice the area and triangles)", |b| {
+        b.iter(|| {
+            black_box(place_one(&world2, &body, &model, &request, &[], &settings, 3, &|_| true))
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

@@ -1,0 +1,583 @@
+//! `posa place`, `posa populate` and `posa eval`: placement from the command line, with a
+//! progress bar, a glTF export of the populated scene and a JSON report.
+
+use super::scene::ImportArgs;
+use anyhow::Context;
+use clap::{Args, ValueEnum};
+use indicatif::{ProgressBar, ProgressStyle};
+use posa::body::{Body, DefaultBody};
+use posa::bvh::TriangleBvh;
+use posa::export::{MeshExport, Populated, scene_meshes, write_populated};
+use posa::features::contact_probability_color;
+use posa::model::PosaModel;
+use posa::place::metrics::{Plausibility, diversity};
+use posa::place::obstacle::MeshVolume;
+use posa::place::{
+    Dof, Method, Outcome, Placed, PopulateSettings, RefineSettings, Request, Scan, World,
+    place_one, populate, refine_one,
+};
+use posa::pose::PoseLibrary;
+use posa::scene::Scene;
+use posa::sdf::{Sdf, SdfSettings};
+use serde_json::json;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// Options every placement command shares.
+#[derive(Debug, Args)]
+pub struct PlaceCommon {
+    /// SDF grid spacing (metres); the field is cached beside the scene.
+    #[arg(long, default_value_t = 0.02)]
+    voxel: f32,
+    /// The seed of the feature-map sampling.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// The optimiser.
+    #[arg(long, value_enum, default_value = "lm")]
+    method: MethodArg,
+    /// Optimise the full global orientation instead of the yaw only.
+    #[arg(long)]
+    full_orientation: bool,
+    /// Also refine the body pose, held near the given pose by the regulariser (paper Eq. 10,
+    /// λ_reg = 100). Not with --scan: a scan's pose is fixed.
+    #[arg(long, conflicts_with = "scan")]
+    optimise_pose: bool,
+    /// A clothed scan (any mesh) bound to the pose as its proxy: the proxy is placed, the scan
+    /// moves with it and is what the export holds. Read with the same --up/--scale options.
+    #[arg(long)]
+    scan: Option<PathBuf>,
+    /// The scan's offset from the proxy posed at the origin (metres).
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true, default_value = "0,0,0")]
+    scan_offset: Vec<f32>,
+    #[command(flatten)]
+    import: ImportArgs,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+enum MethodArg {
+    /// Levenberg-Marquardt (analytic Jacobian).
+    Lm,
+    /// L-BFGS (the reference's).
+    Lbfgs,
+    /// Adam.
+    Adam,
+}
+
+impl PlaceCommon {
+    fn refine(&self) -> RefineSettings {
+        RefineSettings {
+            method: match self.method {
+                MethodArg::Lm => Method::LevenbergMarquardt,
+                MethodArg::Lbfgs => Method::Lbfgs,
+                MethodArg::Adam => Method::Adam,
+            },
+            dof: if self.full_orientation { Dof::TranslationRotation } else { Dof::TranslationYaw },
+            ..Default::default()
+        }
+    }
+
+    fn scan(&self) -> anyhow::Result<Option<Scan>> {
+        let Some(path) = &self.scan else { return Ok(None) };
+        if self.scan_offset.len() != 3 {
+            anyhow::bail!("--scan-offset takes three numbers x,y,z, got {:?}", self.scan_offset);
+        }
+        let o = glam::Vec3::from_slice(&self.scan_offset);
+        Ok(Some(Scan::load(path, &self.import.options()?, o)?))
+    }
+
+    fn settings(&self) -> PopulateSettings {
+        let mut s = PopulateSettings { seed: self.seed, ..Default::default() };
+        if self.optimise_pose {
+            s.pose = Some(posa::place::PoseSettings::default());
+        }
+        s.search.refine = self.refine();
+        s
+    }
+}
+
+/// `posa place`.
+#[derive(Debug, Args)]
+pub struct PlaceArgs {
+    /// An .obj, .gltf, .glb or .ply scene.
+    scene: PathBuf,
+    /// A pose from the library or a pose file.
+    #[arg(long)]
+    pose: String,
+    /// The rough placement: the pelvis above x, z, the lowest point at height y, the yaw about
+    /// +Y (radians).
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+    at: Vec<f32>,
+    /// Where to write the scene with the body (.glb or .gltf).
+    #[arg(long)]
+    out: PathBuf,
+    /// Also write a JSON report.
+    #[arg(long)]
+    report: Option<PathBuf>,
+    #[command(flatten)]
+    common: PlaceCommon,
+}
+
+/// `posa populate`.
+#[derive(Debug, Args)]
+pub struct PopulateArgs {
+    /// An .obj, .gltf, .glb or .ply scene.
+    scene: PathBuf,
+    /// Poses from the library or pose files, comma-separated (`all`: the whole library).
+    #[arg(long, value_delimiter = ',', required = true)]
+    poses: Vec<String>,
+    /// Bodies per pose.
+    #[arg(long, default_value_t = 1)]
+    count: usize,
+    /// Feature maps sampled per body (the best placement over them wins).
+    #[arg(long, default_value_t = 1)]
+    maps: usize,
+    /// Where to write the populated scene (.glb or .gltf).
+    #[arg(long)]
+    out: PathBuf,
+    /// Also write a JSON report.
+    #[arg(long)]
+    report: Option<PathBuf>,
+    /// Also write a picture of the populated room (overview and top view).
+    #[arg(long)]
+    preview: Option<PathBuf>,
+    #[command(flatten)]
+    common: PlaceCommon,
+}
+
+/// `posa eval`.
+#[derive(Debug, Args)]
+pub struct EvalArgs {
+    /// An .obj, .gltf, .glb or .ply scene.
+    scene: PathBuf,
+    /// Poses, comma-separated (`all`: the whole library).
+    #[arg(long, value_delimiter = ',', default_value = "all")]
+    poses: Vec<String>,
+    /// Independent placements per pose (each in the empty scene, its own seed).
+    #[arg(long, default_value_t = 20)]
+    samples: usize,
+    /// k of the diversity k-means.
+    #[arg(long, default_value_t = 20)]
+    clusters: usize,
+    /// Also populate the scene with one body per pose and count overlaps between them.
+    #[arg(long)]
+    population: bool,
+    /// Also write a JSON report.
+    #[arg(long)]
+    report: Option<PathBuf>,
+    #[command(flatten)]
+    common: PlaceCommon,
+}
+
+/// The loaded scene with its fields.
+struct Loaded {
+    scene: Scene,
+    bvh: TriangleBvh,
+    sdf: Sdf,
+}
+
+impl Loaded {
+    fn world(&self) -> World<'_> {
+        World { scene: &self.scene, bvh: &self.bvh, sdf: &self.sdf }
+    }
+}
+
+fn load(path: &Path, common: &PlaceCommon) -> anyhow::Result<Loaded> {
+    let scene = Scene::import(path, &common.import.options()?)
+        .with_context(|| format!("importing {}", path.display()))?;
+    for w in &scene.warnings {
+        eprintln!("warning: {w}");
+    }
+    let bvh = TriangleBvh::build(&scene.vertices, &scene.triangles);
+    let bar = ProgressBar::new(1000);
+    bar.set_style(
+        ProgressStyle::with_template("SDF {bar:40} {percent:>3}% {elapsed} (eta {eta})")
+            .expect("a valid template"),
+    );
+    let (sdf, _) = posa::sdf_cache::build_cached(
+        &scene,
+        &bvh,
+        SdfSettings { voxel: common.voxel, ..Default::default() },
+        &|f| {
+            bar.set_position((f * 1000.0) as u64);
+            true
+        },
+    )
+    .with_context(|| format!("the distance field of {}", path.display()))?;
+    bar.finish_and_clear();
+    Ok(Loaded { scene, bvh, sdf })
+}
+
+fn resolve_poses(names: &[String]) -> anyhow::Result<Vec<Request>> {
+    let lib = PoseLibrary::bundled()?;
+    if names.iter().any(|n| n == "all") {
+        return Ok(lib
+            .poses()
+            .iter()
+            .map(|p| Request { name: p.name.clone(), params: p.to_params() })
+            .collect());
+    }
+    names
+        .iter()
+        .map(|n| {
+            let p = lib.resolve(n.trim())?;
+            Ok(Request { name: p.name.clone(), params: p.to_params() })
+        })
+        .collect()
+}
+
+/// A placed body as an export node: contact colours and its parameters in `extras`; with a
+/// scan, the scan moved with its proxy instead.
+fn body_mesh(body: &dyn Body, p: &Placed, index: usize, scan: Option<&Scan>) -> MeshExport {
+    if let Some(scan) = scan {
+        let mut extras = body_json(body, p);
+        extras["scan"] = json!(scan.path);
+        return scan.export(
+            p,
+            format!("{}_{}_{index}", scan.name, p.name),
+            json!({ "posa": extras }),
+        );
+    }
+    MeshExport {
+        name: format!("{}_{index}", p.name),
+        positions: p.vertices.clone(),
+        triangles: body.faces().to_vec(),
+        colors: Some(p.contact_probability.iter().map(|&c| contact_probability_color(c)).collect()),
+        base_color: [1.0, 1.0, 1.0, 1.0],
+        extras: Some(json!({ "posa": body_json(body, p) })),
+    }
+}
+
+fn body_json(body: &dyn Body, p: &Placed) -> serde_json::Value {
+    json!({
+        "kind": "body",
+        "body": body.name(),
+        "pose": p.name,
+        "params": p.params,
+        "energy": {
+            "total": p.terms.total(),
+            "contact": p.terms.contact,
+            "penetration": p.terms.penetration,
+            "bodies": p.terms.bodies,
+            "semantic": p.terms.semantic,
+        },
+        "check": p.check,
+    })
+}
+
+fn report_entry(body: &dyn Body, o: &Outcome) -> serde_json::Value {
+    match o {
+        Outcome::Placed(p) => {
+            let mut v = body_json(body, p);
+            v["placed"] = json!(true);
+            v["touches"] = json!(p.touches);
+            v["candidates"] = json!(p.candidates);
+            v["evaluations"] = json!(p.evaluations);
+            v["timing_ms"] = json!(p.timing);
+            v["alternatives"] = json!(
+                p.alternatives
+                    .iter()
+                    .map(|(params, e)| json!({"params": params, "energy": e}))
+                    .collect::<Vec<_>>()
+            );
+            v
+        }
+        Outcome::Unplaced { name, reason } => {
+            json!({"pose": name, "placed": false, "reason": reason})
+        }
+    }
+}
+
+fn write_report(path: &Path, value: &serde_json::Value) -> anyhow::Result<()> {
+    let text = serde_json::to_string_pretty(value)?;
+    posa::atomic::write_atomic(path, text.as_bytes())
+        .with_context(|| format!("writing the report {}", path.display()))?;
+    println!("report: {}", path.display());
+    Ok(())
+}
+
+fn print_outcome(o: &Outcome) {
+    match o {
+        Outcome::Placed(p) => {
+            let touches: Vec<String> =
+                p.touches.iter().take(3).map(|(c, n)| format!("{c} ({n})")).collect();
+            println!(
+                "{:20} at ({:.2}, {:.2}, {:.2}) yaw {:4.0}°  energy {:.4}  non-collision {:.3}  \
+                 contact {}  touches {}  {:.0} ms",
+                p.name,
+                p.params.transl.x,
+                p.params.transl.y,
+                p.params.transl.z,
+                p.rigid.yaw().to_degrees() + 0.0, // no "-0"
+                p.terms.total(),
+                p.check.non_collision,
+                p.check.contact,
+                touches.join(", "),
+                p.timing.total_ms
+            );
+        }
+        Outcome::Unplaced { name, reason } => println!("{name:20} not placed: {reason}"),
+    }
+}
+
+/// `posa place`: refines one rough placement.
+pub fn place(args: &PlaceArgs) -> anyhow::Result<()> {
+    if args.at.len() != 4 || args.at.iter().any(|v| !v.is_finite()) {
+        anyhow::bail!(
+            "--at takes four finite numbers: x,y,z,yaw (metres, radians), got {:?}",
+            args.at
+        );
+    }
+    let scan = args.common.scan()?;
+    let loaded = load(&args.scene, &args.common)?;
+    let body = DefaultBody::bundled()?;
+    let model = PosaModel::bundled()?;
+    let pose = PoseLibrary::bundled()?.resolve(&args.pose)?;
+    let (params, _) = posa::body::place_on_ground(
+        &body,
+        &pose.to_params(),
+        glam::Vec3::new(args.at[0], args.at[1], args.at[2]),
+        args.at[3],
+    )?;
+    let request = Request { name: pose.name.clone(), params };
+    let mut steps = 0usize;
+    let placed = refine_one(
+        &loaded.world(),
+        &body,
+        &model,
+        &request,
+        &[],
+        &args.common.settings(),
+        &posa::place::NearSettings { refine: args.common.refine(), ..Default::default() },
+        &mut |_| {
+            steps += 1;
+            true
+        },
+    )?;
+    let outcome = Outcome::Placed(Box::new(placed));
+    print_outcome(&outcome);
+    let Outcome::Placed(p) = &outcome else { unreachable!() };
+    println!("{steps} steps, {} energy evaluations", p.evaluations);
+    let bodies = [body_mesh(&body, p, 0, scan.as_ref())];
+    write_populated(&args.out, &Populated { scene: Some(&loaded.scene), bodies: &bodies })?;
+    println!("wrote {}", args.out.display());
+    if let Some(r) = &args.report {
+        write_report(
+            r,
+            &json!({"scene": args.scene, "seed": args.common.seed, "bodies": [report_entry(&body, &outcome)]}),
+        )?;
+    }
+    Ok(())
+}
+
+/// `posa populate`.
+pub fn populate_cmd(args: &PopulateArgs) -> anyhow::Result<()> {
+    if args.count == 0 || args.count > 1000 {
+        anyhow::bail!("--count must be 1..=1000, got {}", args.count);
+    }
+    if args.maps == 0 || args.maps > 64 {
+        anyhow::bail!("--maps must be 1..=64, got {}", args.maps);
+    }
+    let poses = resolve_poses(&args.poses)?;
+    let scan = args.common.scan()?;
+    if scan.is_some() && poses.len() != 1 {
+        anyhow::bail!("--scan binds one scan to one pose (its proxy); {} poses given", poses.len());
+    }
+    let loaded = load(&args.scene, &args.common)?;
+    let body = DefaultBody::bundled()?;
+    let model = PosaModel::bundled()?;
+    let requests: Vec<Request> = (0..args.count).flat_map(|_| poses.iter().cloned()).collect();
+    let mut settings = args.common.settings();
+    settings.maps = args.maps;
+    let bar = ProgressBar::new(requests.len() as u64 * 100);
+    bar.set_style(
+        ProgressStyle::with_template("populate {bar:40} {pos:>3}/{len} {msg} {elapsed}")
+            .expect("a valid template"),
+    );
+    let start = Instant::now();
+    let outcomes = populate(&loaded.world(), &body, &model, &requests, &settings, &|i, f| {
+        bar.set_position(i as u64 * 100 + (f * 100.0) as u64);
+        bar.set_message(requests[i].name.clone());
+        true
+    })?;
+    bar.finish_and_clear();
+    let total_ms = start.elapsed().as_secs_f64() * 1e3;
+    for o in &outcomes {
+        print_outcome(o);
+    }
+    let placed: Vec<&Placed> = outcomes.iter().filter_map(|o| o.placed()).collect();
+    println!("{} of {} placed in {:.1} s", placed.len(), outcomes.len(), total_ms / 1e3);
+    let bodies: Vec<MeshExport> =
+        placed.iter().enumerate().map(|(i, p)| body_mesh(&body, p, i, scan.as_ref())).collect();
+    write_populated(&args.out, &Populated { scene: Some(&loaded.scene), bodies: &bodies })?;
+    println!("wrote {}", args.out.display());
+    if let Some(png) = &args.preview {
+        preview(&loaded.scene, &bodies, png)?;
+    }
+    if let Some(r) = &args.report {
+        let scores: Vec<(f32, f32)> =
+            placed.iter().map(|p| (p.check.non_collision, p.check.contact)).collect();
+        write_report(
+            r,
+            &json!({
+                "scene": args.scene,
+                "seed": args.common.seed,
+                "bodies": outcomes.iter().map(|o| report_entry(&body, o)).collect::<Vec<_>>(),
+                "summary": {
+                    "placed": placed.len(),
+                    "unplaced": outcomes.len() - placed.len(),
+                    "plausibility": Plausibility::mean(&scores),
+                    "total_ms": total_ms,
+                },
+            }),
+        )?;
+    }
+    Ok(())
+}
+
+/// A picture of the scene with its bodies: an overview and a top view, walls facing away
+/// culled so that the views look into the room.
+fn preview(scene: &Scene, bodies: &[MeshExport], png: &Path) -> anyhow::Result<()> {
+    use posa::render::{ViewDir, linear_to_srgb8, render_views_with};
+    let (mut v, mut f, mut c) = (Vec::new(), Vec::new(), Vec::new());
+    for m in scene_meshes(scene).iter().chain(bodies) {
+        let base = v.len() as u32;
+        v.extend_from_slice(&m.positions);
+        f.extend(m.triangles.iter().map(|t| t.map(|i| i + base)));
+        match &m.colors {
+            Some(cs) => c.extend_from_slice(cs),
+            None => c.extend(std::iter::repeat_n(linear_to_srgb8(m.base_color), m.positions.len())),
+        }
+    }
+    let img = render_views_with(&v, &f, Some(&c), &[ViewDir::Iso, ViewDir::Top], 700, true);
+    img.save(png).with_context(|| format!("writing {}", png.display()))?;
+    println!("wrote {}", png.display());
+    Ok(())
+}
+
+/// The parameter vector the diversity metric clusters (REFERENCE.md §6): translation, global
+/// orientation, shape, pose.
+fn parameter_vector(p: &posa::body::BodyParams) -> Vec<f32> {
+    let mut v: Vec<f32> = p.transl.to_array().to_vec();
+    v.extend(p.global_orient.to_array());
+    let mut betas = p.betas.clone();
+    betas.resize(10, 0.0);
+    v.extend(betas);
+    v.extend(p.body_pose.iter().flat_map(|r| r.to_array()));
+    v
+}
+
+/// `posa eval`: the paper's protocol on one scene.
+pub fn eval(args: &EvalArgs) -> anyhow::Result<()> {
+    if args.samples == 0 || args.samples > 10_000 {
+        anyhow::bail!("--samples must be 1..=10000, got {}", args.samples);
+    }
+    let poses = resolve_poses(&args.poses)?;
+    let loaded = load(&args.scene, &args.common)?;
+    let world = loaded.world();
+    let body = DefaultBody::bundled()?;
+    let model = PosaModel::bundled()?;
+    let settings = args.common.settings();
+    let bar = ProgressBar::new((poses.len() * args.samples) as u64);
+    bar.set_style(
+        ProgressStyle::with_template("eval {bar:40} {pos:>4}/{len} {msg} {elapsed} (eta {eta})")
+            .expect("a valid template"),
+    );
+    let start = Instant::now();
+    let mut per_pose = Vec::new();
+    let mut all_scores = Vec::new();
+    let mut all_params = Vec::new();
+    let mut unplaced = 0usize;
+    let mut times = Vec::new();
+    for (k, r) in poses.iter().enumerate() {
+        bar.set_message(r.name.clone());
+        let mut scores = Vec::new();
+        for s in 0..args.samples {
+            let seed = args.common.seed.wrapping_add((k * args.samples + s) as u64 * 7919);
+            match place_one(&world, &body, &model, r, &[], &settings, seed, &|_| true)? {
+                Outcome::Placed(p) => {
+                    scores.push((p.check.non_collision, p.check.contact));
+                    all_params.push(parameter_vector(&p.params));
+                    times.push(p.timing.total_ms);
+                }
+                Outcome::Unplaced { .. } => unplaced += 1,
+            }
+            bar.inc(1);
+        }
+        let plaus = Plausibility::mean(&scores);
+        per_pose.push(json!({"pose": r.name, "plausibility": plaus}));
+        all_scores.extend(scores);
+    }
+    bar.finish_and_clear();
+    let plaus = Plausibility::mean(&all_scores);
+    let div = diversity(&all_params, args.clusters, args.common.seed)?;
+    times.sort_by(f64::total_cmp);
+    let median_ms = times.get(times.len() / 2).copied().unwrap_or(0.0);
+    for p in &per_pose {
+        println!(
+            "{:20} non-collision {:.3}  contact {:.3}",
+            p["pose"].as_str().unwrap_or("?"),
+            p["plausibility"]["non_collision"].as_f64().unwrap_or(0.0),
+            p["plausibility"]["contact"].as_f64().unwrap_or(0.0)
+        );
+    }
+    println!(
+        "all {} placements: non-collision {:.4}  contact {:.4}  ({} not placed)",
+        plaus.samples, plaus.non_collision, plaus.contact, unplaced
+    );
+    println!(
+        "diversity (k-means, k = {}): entropy {:.3}  mean distance to centre {:.3}",
+        div.k, div.entropy, div.mean_distance
+    );
+    println!("median time per placement {median_ms:.0} ms");
+    let mut population = serde_json::Value::Null;
+    if args.population {
+        let outcomes = populate(&world, &body, &model, &poses, &settings, &|_, _| true)?;
+        let placed: Vec<&Placed> = outcomes.iter().filter_map(|o| o.placed()).collect();
+        // the exact check: every body's vertices against every other body's closed mesh
+        let volumes: Vec<MeshVolume> =
+            placed.iter().map(|p| MeshVolume::new(&p.vertices, body.faces())).collect();
+        let mut overlapping_pairs = 0usize;
+        let mut worst = 0usize;
+        for (i, a) in placed.iter().enumerate() {
+            for (j, b) in placed.iter().enumerate().skip(i + 1) {
+                let ab = volumes[j].penetrating_vertices(&a.vertices, 0.01);
+                let ba = volumes[i].penetrating_vertices(&b.vertices, 0.01);
+                if ab + ba > 0 {
+                    overlapping_pairs += 1;
+                }
+                worst = worst.max(ab).max(ba);
+            }
+        }
+        println!(
+            "population: {} of {} placed, {} overlapping pairs (exact mesh test, 1 cm), worst {} vertices",
+            placed.len(),
+            outcomes.len(),
+            overlapping_pairs,
+            worst
+        );
+        population = json!({
+            "placed": placed.len(),
+            "requested": outcomes.len(),
+            "overlapping_pairs": overlapping_pairs,
+            "worst_overlap_vertices": worst,
+        });
+    }
+    if let Some(r) = &args.report {
+        write_report(
+            r,
+            &json!({
+                "scene": args.scene,
+                "seed": args.common.seed,
+                "samples_per_pose": args.samples,
+                "plausibility": plaus,
+                "not_placed": unplaced,
+                "diversity": div,
+                "per_pose": per_pose,
+                "median_ms": median_ms,
+                "population": population,
+                "total_s": start.elapsed().as_secs_f64(),
+            }),
+        )?;
+    }
+    Ok(())
+}

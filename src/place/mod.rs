@@ -1,0 +1,41 @@
+//! Placement (REFERENCE.md §4, §6): the POSA energy of a body against a scene, its optimiser,
+//! the population search, bodies as obstacles to each other, and the plausibility metrics.
+//!
+//! Data flows scene -> fields (SDF) -> [`energy`] -> [`optimise`] -> placements; nothing here
+//! reaches back upstream (the model is used only through its sampled maps).
+
+pub mod energy;
+pub mod metrics;
+pub mod obstacle;
+pub mod optimise;
+pub mod populate;
+pub mod pose_refine;
+pub mod scan;
+pub mod search;
+
+pub use energy::{Dof, Energy, EnergyWeights, Obstacle, Rigid, Terms};
+pub use optimise::{Method, RefineSettings, Refined, Step, refine};
+pub use populate::{
+    Check, DEEP, Occupant, Outcome, Placed, PopulateSettings, Request, Timing, World, place_one,
+    populate, refine_one,
+};
+pub use pose_refine::{PoseRefined, PoseSettings, refine_pose};
+pub use scan::Scan;
+pub use search::{
+    Found, NearSettings, Placement, SearchSettings, SupportHeight, refine_near, search,
+    support_heights,
+};
+
+/// An error placing a body.
+#[derive(Debug, thiserror::Error)]
+pub enum PlaceError {
+    /// The inputs cannot be used (empty body, map of another size, non-finite numbers).
+    #[error("{0}")]
+    Input(String),
+    /// The scene offers nowhere to put a body (no support surface, nothing free).
+    #[error("{0}")]
+    NoPlace(String),
+    /// The caller cancelled.
+    #[error("cancelled")]
+    Cancelled,
+}

@@ -1,0 +1,504 @@
+//! Placing people in a scene, one after another (issue #5 "Population"): for each body, sample
+//! a feature map for its pose, search the scene ([`super::search`]), refine, check the best
+//! placements on the full-resolution body against the exact BVH distances and the bodies
+//! already placed, and keep the first that passes; bodies placed become obstacles for the next.
+//! [`refine_one`] refines a rough placement without the search (`posa place`, the editor's drag).
+
+use super::PlaceError;
+use super::energy::{Energy, EnergyWeights, Obstacle, Rigid, Terms};
+use super::metrics::{contact, non_collision};
+use super::obstacle::{BodyObstacle, MeshVolume};
+use super::optimise::Step;
+use super::pose_refine::{PoseSettings, refine_pose};
+use super::search::{NearSettings, SearchSettings, refine_near, search};
+use crate::body::{Body, BodyParams, PosedBody};
+use crate::bvh::TriangleBvh;
+use crate::features;
+use crate::model::{PosaModel, SampledMap};
+use crate::scene::Scene;
+use crate::scene::labels::CLASSES;
+use crate::sdf::Sdf;
+use glam::Vec3;
+use serde::{Deserialize, Serialize};
+use std::time::Instant;
+
+impl Obstacle for BodyObstacle {
+    fn bounds(&self) -> (Vec3, Vec3) {
+        self.aabb()
+    }
+
+    fn inside(&self, p: Vec3) -> Option<(f32, Vec3)> {
+        // a cap just above zero: at exactly zero the box test would answer "far" inside the box
+        let (d, g) = self.signed_distance_capped(p, 1e-4);
+        (d < 0.0).then_some((d, g))
+    }
+}
+
+/// A person already in the scene: capsules for the energy (fast, smooth) and the closed mesh
+/// for the final check (exact), so that two people never overlap.
+pub struct Occupant {
+    /// The capsules the energy pushes against.
+    pub obstacle: BodyObstacle,
+    /// The closed mesh the check tests vertices against.
+    pub volume: MeshVolume,
+    /// Its vertices, tested against the closed mesh of a body placed after it.
+    pub vertices: Vec<Vec3>,
+}
+
+impl Occupant {
+    /// The occupant a body posed with `params` makes.
+    pub fn new(body: &dyn Body, params: &BodyParams) -> Result<Self, PlaceError> {
+        let posed = body.pose(params).map_err(|e| PlaceError::Input(e.to_string()))?;
+        let obstacle = BodyObstacle::from_posed(body, &params.betas, &posed)
+            .map_err(|e| PlaceError::Input(e.to_string()))?;
+        let volume = MeshVolume::new(&posed.vertices, body.faces());
+        Ok(Self { obstacle, volume, vertices: posed.vertices })
+    }
+}
+
+/// The scene with the fields placement reads.
+#[derive(Clone, Copy)]
+pub struct World<'a> {
+    /// The scene.
+    pub scene: &'a Scene,
+    /// Its BVH (exact distances for the final check, ray casts for support surfaces).
+    pub bvh: &'a TriangleBvh,
+    /// Its signed distance field (the energy).
+    pub sdf: &'a Sdf,
+}
+
+/// One body to place: a name for reports and its parameters (the pose and shape are kept; the
+/// placement replaces the translation and turns the global orientation about +Y).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Request {
+    /// The pose's name.
+    pub name: String,
+    /// The body's parameters as posed before placement.
+    pub params: BodyParams,
+}
+
+/// How to populate.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct PopulateSettings {
+    /// The search.
+    pub search: SearchSettings,
+    /// The energy's weights.
+    pub weights: EnergyWeights,
+    /// Feature maps sampled per body; the one whose best placement has the lowest energy wins.
+    pub maps: usize,
+    /// The seed of the feature-map sampling.
+    pub seed: u64,
+    /// A placement is refused when fewer of the full body's vertices are free of the scene
+    /// (the non-collision score, REFERENCE.md §6).
+    pub min_non_collision: f32,
+    /// Vertices deeper than this inside another person's mesh count as an overlap (metres).
+    pub body_tolerance: f32,
+    /// A placement is refused when a larger share of the full body is deeper than [`DEEP`]
+    /// inside the scene.
+    pub max_deep: f32,
+    /// Also refine the body pose (the paper's Eq. 10 with its regulariser); `None`: the pose
+    /// stays as given (the reference code's default, and always for clothed scans).
+    pub pose: Option<PoseSettings>,
+}
+
+impl Default for PopulateSettings {
+    fn default() -> Self {
+        Self {
+            search: SearchSettings::default(),
+            weights: EnergyWeights::default(),
+            maps: 1,
+            seed: 0,
+            min_non_collision: 0.9,
+            body_tolerance: 0.01,
+            max_deep: 0.01,
+            pose: None,
+        }
+    }
+}
+
+/// How long each stage took (milliseconds).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Timing {
+    /// Sampling the feature map(s).
+    pub sample_ms: f64,
+    /// The search and refinement.
+    pub search_ms: f64,
+    /// The full-resolution check.
+    pub check_ms: f64,
+    /// Everything for this body.
+    pub total_ms: f64,
+}
+
+/// The full-resolution check of a placement.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Check {
+    /// Non-collision score of the full body against the exact distances.
+    pub non_collision: f32,
+    /// Contact score (1 if any vertex touches).
+    pub contact: f32,
+    /// Full-body vertices inside other people's closed meshes (deeper than the tolerance).
+    pub overlapping_vertices: usize,
+    /// The share of full-body vertices deeper than [`DEEP`] inside the scene: a body sunk into
+    /// a cushion has almost none, one through a wall has many.
+    pub deep: f32,
+}
+
+/// The depth (metres) below which a vertex counts as deep inside the scene.
+pub const DEEP: f32 = 0.02;
+
+/// A body placed.
+#[derive(Debug, Clone)]
+pub struct Placed {
+    /// The request's name.
+    pub name: String,
+    /// The parameters that pose the placed body.
+    pub params: BodyParams,
+    /// The motion from the request's pose.
+    pub rigid: Rigid,
+    /// The point the motion turns about: the pelvis joint of the body as the request posed it.
+    pub pivot: Vec3,
+    /// Its energy (model-level vertices).
+    pub terms: Terms,
+    /// The full-resolution check.
+    pub check: Check,
+    /// The scene classes the body touches (within the contact distance), with vertex counts,
+    /// most first.
+    pub touches: Vec<(String, usize)>,
+    /// The placed body's full-resolution vertices.
+    pub vertices: Vec<Vec3>,
+    /// The generated contact probability on every full-body vertex (for colours).
+    pub contact_probability: Vec<f32>,
+    /// The other distinct placements found, best first, with their energies.
+    pub alternatives: Vec<(BodyParams, f32)>,
+    /// Candidates scored.
+    pub candidates: usize,
+    /// Energy evaluations of the search and refinements.
+    pub evaluations: usize,
+    /// Time per stage.
+    pub timing: Timing,
+}
+
+/// What became of a request.
+#[derive(Debug, Clone)]
+pub enum Outcome {
+    /// The body was placed.
+    Placed(Box<Placed>),
+    /// No acceptable placement was found; nothing was placed.
+    Unplaced {
+        /// The request's name.
+        name: String,
+        /// Why.
+        reason: String,
+    },
+}
+
+impl Outcome {
+    /// The placed body, if it was placed.
+    pub fn placed(&self) -> Option<&Placed> {
+        match self {
+            Outcome::Placed(p) => Some(p),
+            Outcome::Unplaced { .. } => None,
+        }
+    }
+}
+
+/// A posed body ready for placement: its full and model-level vertices and sampled maps.
+struct Prepared {
+    posed: PosedBody,
+    level: Vec<Vec3>,
+    pivot: Vec3,
+    lowest: f32,
+    maps: Vec<SampledMap>,
+}
+
+fn prepare(
+    body: &dyn Body,
+    model: &PosaModel,
+    params: &BodyParams,
+    maps: usize,
+    seed: u64,
+) -> Result<Prepared, PlaceError> {
+    let posed = body.pose(params).map_err(|e| PlaceError::Input(e.to_string()))?;
+    let maps = model
+        .sample(&posed, params, maps.max(1), seed)
+        .map_err(|e| PlaceError::Input(e.to_string()))?;
+    let level: Vec<Vec3> =
+        model.level_vertices().iter().map(|&i| posed.vertices[i as usize]).collect();
+    let pivot = posed.body_joints[0];
+    let lowest = posed.vertices.iter().map(|v| v.y).fold(f32::INFINITY, f32::min) - pivot.y;
+    Ok(Prepared { posed, level, pivot, lowest, maps })
+}
+
+/// The full body moved by a motion about the prepared pivot.
+fn moved(prep: &Prepared, rigid: &Rigid) -> Vec<Vec3> {
+    prep.posed.vertices.iter().map(|v| rigid.apply(*v - prep.pivot, prep.pivot)).collect()
+}
+
+/// Checks a placement on the full body: exact distances and the bodies already placed.
+fn check(
+    world: &World,
+    faces: &[[u32; 3]],
+    vertices: &[Vec3],
+    others: &[Occupant],
+    tolerance: f32,
+) -> (Check, features::FeatureMap) {
+    let map = features::exact(vertices, world.scene, world.bvh, world.sdf);
+    // both ways: a hand in someone's torso puts the hand's vertices inside the torso, not the
+    // torso's inside the hand
+    let mut overlapping =
+        others.iter().map(|o| o.volume.penetrating_vertices(vertices, tolerance)).sum::<usize>();
+    let (lo, hi) = vertices
+        .iter()
+        .fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(l, h), v| (l.min(*v), h.max(*v)));
+    let near: Vec<&Occupant> =
+        others.iter().filter(|o| o.obstacle.may_touch(lo, hi, 0.0)).collect();
+    if !near.is_empty() {
+        let own = MeshVolume::new(vertices, faces);
+        overlapping +=
+            near.iter().map(|o| own.penetrating_vertices(&o.vertices, tolerance)).sum::<usize>();
+    }
+    let c = Check {
+        non_collision: non_collision(&map.distance),
+        contact: contact(&map.distance),
+        overlapping_vertices: overlapping,
+        deep: map.distance.iter().filter(|d| **d < -DEEP).count() as f32
+            / map.distance.len().max(1) as f32,
+    };
+    (c, map)
+}
+
+fn touches(map: &features::FeatureMap) -> Vec<(String, usize)> {
+    let mut counts = [0usize; 256];
+    for &c in map.class.iter().filter(|c| **c != 0) {
+        counts[c as usize] += 1;
+    }
+    let mut out: Vec<(String, usize)> = counts
+        .iter()
+        .enumerate()
+        .filter(|(_, n)| **n > 0)
+        .map(|(c, n)| (CLASSES.get(c).copied().unwrap_or("?").to_string(), *n))
+        .collect();
+    out.sort_by(|a, b| b.1.cmp(&a.1).then(a.0.cmp(&b.0)));
+    out
+}
+
+/// A seed per body derived from the run's seed (SplitMix64's mixer).
+fn body_seed(seed: u64, index: usize) -> u64 {
+    let mut z = seed.wrapping_add((index as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15));
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// Places one body in a scene with `others` (bodies already placed) as obstacles.
+/// `progress` gets the fraction done and returns `false` to cancel.
+#[allow(clippy::too_many_arguments)]
+pub fn place_one(
+    world: &World,
+    body: &dyn Body,
+    model: &PosaModel,
+    request: &Request,
+    others: &[Occupant],
+    settings: &PopulateSettings,
+    seed: u64,
+    progress: &(dyn Fn(f32) -> bool + Sync),
+) -> Result<Outcome, PlaceError> {
+    let t0 = Instant::now();
+    let prep = prepare(body, model, &request.params, settings.maps, seed)?;
+    let sample_ms = t0.elapsed().as_secs_f64() * 1e3;
+    let obstacles: Vec<&dyn Obstacle> =
+        others.iter().map(|o| &o.obstacle as &dyn Obstacle).collect();
+    let mut best: Option<(usize, super::search::Found)> = None;
+    let n_maps = prep.maps.len();
+    for (k, map) in prep.maps.iter().enumerate() {
+        let energy = Energy::new(world.sdf, &prep.level, prep.pivot, map, settings.weights)?
+            .with_obstacles(obstacles.clone());
+        let found = search(
+            &energy,
+            world.scene,
+            world.bvh,
+            world.sdf,
+            prep.lowest,
+            &settings.search,
+            &|f| progress(0.9 * (k as f32 + f) / n_maps as f32),
+        )?;
+        let better = best
+            .as_ref()
+            .is_none_or(|(_, b)| found.placements[0].terms.total() < b.placements[0].terms.total());
+        if better {
+            best = Some((k, found));
+        }
+    }
+    let (k, found) = best.ok_or_else(|| PlaceError::Input("no feature map sampled".into()))?;
+    let search_ms = t0.elapsed().as_secs_f64() * 1e3 - sample_ms;
+    let t1 = Instant::now();
+    let energy = Energy::new(world.sdf, &prep.level, prep.pivot, &prep.maps[k], settings.weights)?
+        .with_obstacles(obstacles.clone());
+    let mut chosen = None;
+    let mut first_failure = None;
+    for (i, p) in found.placements.iter().enumerate() {
+        let (params, terms, vertices) = match &settings.pose {
+            None => (p.rigid.apply_to_params(&request.params), p.terms, moved(&prep, &p.rigid)),
+            Some(ps) => {
+                let placed = p.rigid.apply_to_params(&request.params);
+                let r = refine_pose(&energy, body, &placed, model.level_vertices(), ps)?;
+                let v = body.pose(&r.params).map_err(|e| PlaceError::Input(e.to_string()))?;
+                (r.params, r.terms, v.vertices)
+            }
+        };
+        let (c, map) = check(world, body.faces(), &vertices, others, settings.body_tolerance);
+        if c.non_collision >= settings.min_non_collision
+            && c.deep <= settings.max_deep
+            && c.overlapping_vertices == 0
+        {
+            chosen = Some((i, params, terms, vertices, c, map));
+            break;
+        }
+        if first_failure.is_none() {
+            first_failure = Some((c, p.terms.total()));
+        }
+    }
+    let check_ms = t1.elapsed().as_secs_f64() * 1e3;
+    let _ = progress(1.0);
+    let Some((i, params, terms, vertices, c, map)) = chosen else {
+        let (c, e) = first_failure.unwrap_or_default();
+        return Ok(Outcome::Unplaced {
+            name: request.name.clone(),
+            reason: format!(
+                "no placement passed the check: the best of {} found (energy {e:.4}) leaves {:.1}% \
+                 of the body free of the scene (at least {:.1}% needed), has {:.1}% deeper than \
+                 {} cm inside it (at most {:.1}%) and {} vertices inside other people",
+                found.placements.len(),
+                100.0 * c.non_collision,
+                100.0 * settings.min_non_collision,
+                100.0 * c.deep,
+                DEEP * 100.0,
+                100.0 * settings.max_deep,
+                c.overlapping_vertices
+            ),
+        });
+    };
+    let p = found.placements[i];
+    let alternatives = found
+        .placements
+        .iter()
+        .enumerate()
+        .filter(|(j, _)| *j != i)
+        .map(|(_, a)| (a.rigid.apply_to_params(&request.params), a.terms.total()))
+        .collect();
+    let (contact_probability, _) = model.on_full_body(&prep.maps[k]);
+    Ok(Outcome::Placed(Box::new(Placed {
+        name: request.name.clone(),
+        params,
+        rigid: p.rigid,
+        pivot: prep.pivot,
+        terms,
+        check: c,
+        touches: touches(&map),
+        vertices,
+        contact_probability,
+        alternatives,
+        candidates: found.candidates,
+        evaluations: found.evaluations,
+        timing: Timing {
+            sample_ms,
+            search_ms,
+            check_ms,
+            total_ms: t0.elapsed().as_secs_f64() * 1e3,
+        },
+    })))
+}
+
+/// Places bodies one after another, each with the ones before as obstacles. `progress` gets
+/// (body index, fraction of that body done) and returns `false` to cancel.
+pub fn populate(
+    world: &World,
+    body: &dyn Body,
+    model: &PosaModel,
+    requests: &[Request],
+    settings: &PopulateSettings,
+    progress: &(dyn Fn(usize, f32) -> bool + Sync),
+) -> Result<Vec<Outcome>, PlaceError> {
+    let mut out = Vec::with_capacity(requests.len());
+    let mut obstacles: Vec<Occupant> = Vec::new();
+    for (i, r) in requests.iter().enumerate() {
+        let o = place_one(
+            world,
+            body,
+            model,
+            r,
+            &obstacles,
+            settings,
+            body_seed(settings.seed, i),
+            &|f| progress(i, f),
+        )?;
+        if let Outcome::Placed(p) = &o {
+            obstacles.push(Occupant::new(body, &p.params)?);
+        }
+        out.push(o);
+    }
+    Ok(out)
+}
+
+/// Refines a rough placement (the body posed by `request.params`, already about where it
+/// should be, within about 0.3 m and 30 degrees) without the scene-wide search: sample a map,
+/// [`refine_near`] from there, check the result.
+/// `on_step` sees every accepted state (the editor draws them) and returns `false` to cancel.
+#[allow(clippy::too_many_arguments)]
+pub fn refine_one(
+    world: &World,
+    body: &dyn Body,
+    model: &PosaModel,
+    request: &Request,
+    others: &[Occupant],
+    settings: &PopulateSettings,
+    near: &NearSettings,
+    on_step: &mut dyn FnMut(&Step) -> bool,
+) -> Result<Placed, PlaceError> {
+    let t0 = Instant::now();
+    let prep = prepare(body, model, &request.params, 1, settings.seed)?;
+    let sample_ms = t0.elapsed().as_secs_f64() * 1e3;
+    let obstacles: Vec<&dyn Obstacle> =
+        others.iter().map(|o| &o.obstacle as &dyn Obstacle).collect();
+    let energy = Energy::new(world.sdf, &prep.level, prep.pivot, &prep.maps[0], settings.weights)?
+        .with_obstacles(obstacles);
+    let r = refine_near(&energy, Rigid::IDENTITY, near, on_step);
+    if r.cancelled {
+        return Err(PlaceError::Cancelled);
+    }
+    let mut params = r.rigid.apply_to_params(&request.params);
+    let mut terms = r.terms;
+    terms.semantic = energy.terms(&r.rigid).semantic;
+    let mut vertices = moved(&prep, &r.rigid);
+    if let Some(ps) = &settings.pose {
+        let pr = refine_pose(&energy, body, &params, model.level_vertices(), ps)?;
+        vertices = body.pose(&pr.params).map_err(|e| PlaceError::Input(e.to_string()))?.vertices;
+        params = pr.params;
+        terms = pr.terms;
+    }
+    let search_ms = t0.elapsed().as_secs_f64() * 1e3 - sample_ms;
+    let t1 = Instant::now();
+    let (c, map) = check(world, body.faces(), &vertices, others, settings.body_tolerance);
+    let (contact_probability, _) = model.on_full_body(&prep.maps[0]);
+    Ok(Placed {
+        name: request.name.clone(),
+        params,
+        rigid: r.rigid,
+        pivot: prep.pivot,
+        terms,
+        check: c,
+        touches: touches(&map),
+        vertices,
+        contact_probability,
+        alternatives: Vec::new(),
+        candidates: 1,
+        evaluations: r.evaluations,
+        timing: Timing {
+            sample_ms,
+            search_ms,
+            check_ms: t1.elapsed().as_secs_f64() * 1e3,
+            total_ms: t0.elapsed().as_secs_f64() * 1e3,
+        },
+    })
+}

@@ -1,0 +1,69 @@
+//! Clothed scans (the paper's clothed mode, Sup. Mat.): a mesh of any topology bound to a posed
+//! body proxy. Placement optimises the proxy with its pose fixed (translation and yaw only, no
+//! pose regulariser), and the scan moves rigidly with it; exports hold the scan, not the proxy.
+//!
+//! The scan is given in the frame of the proxy as its request poses it (the body posed by the
+//! request's parameters, before placement), shifted by an offset: a scan captured with the
+//! person at the origin and the proxy fitted to it there needs offset zero.
+
+use super::PlaceError;
+use super::populate::Placed;
+use crate::export::MeshExport;
+use crate::scene::{ImportOptions, Scene};
+use glam::Vec3;
+use std::path::{Path, PathBuf};
+
+/// A scan bound to a body proxy.
+#[derive(Debug, Clone)]
+pub struct Scan {
+    /// The file it came from.
+    pub path: PathBuf,
+    /// A name for exports (the file stem).
+    pub name: String,
+    /// Vertices in the proxy's frame, the offset already added (metres).
+    pub vertices: Vec<Vec3>,
+    /// Triangles.
+    pub triangles: Vec<[u32; 3]>,
+    /// The base colour of its first part (linear RGBA).
+    pub base_color: [f32; 4],
+}
+
+impl Scan {
+    /// Loads a scan (any mesh format the scene importer reads, every part merged) and shifts it
+    /// by `offset` into the proxy's frame.
+    pub fn load(path: &Path, options: &ImportOptions, offset: Vec3) -> Result<Scan, PlaceError> {
+        if !offset.is_finite() {
+            return Err(PlaceError::Input(format!(
+                "{}: the scan offset {offset} is not finite",
+                path.display()
+            )));
+        }
+        let mesh = Scene::import(path, options)
+            .map_err(|e| PlaceError::Input(format!("the scan {}: {e}", path.display())))?;
+        let name = path.file_stem().map(|s| s.to_string_lossy().into_owned());
+        Ok(Scan {
+            path: path.to_path_buf(),
+            name: name.unwrap_or_else(|| "scan".into()),
+            vertices: mesh.vertices.iter().map(|v| *v + offset).collect(),
+            triangles: mesh.triangles,
+            base_color: mesh.parts.first().map(|p| p.base_color).unwrap_or([0.8, 0.8, 0.8, 1.0]),
+        })
+    }
+
+    /// The scan's vertices moved with a placed proxy.
+    pub fn placed_vertices(&self, placed: &Placed) -> Vec<Vec3> {
+        self.vertices.iter().map(|v| placed.rigid.apply(*v - placed.pivot, placed.pivot)).collect()
+    }
+
+    /// The scan as an export node, moved with a placed proxy, with `extras` as given.
+    pub fn export(&self, placed: &Placed, name: String, extras: serde_json::Value) -> MeshExport {
+        MeshExport {
+            name,
+            positions: self.placed_vertices(placed),
+            triangles: self.triangles.clone(),
+            colors: None,
+            base_color: self.base_color,
+            extras: Some(extras),
+        }
+    }
+}

@@ -1,0 +1,208 @@
+//! `posa place`, `posa populate` and `posa eval` end to end on the demo room.
+
+use std::path::Path;
+use std::process::Command;
+
+fn posa(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_posa")).args(args).output().expect("runs")
+}
+
+const ROOM: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/scenes/demo_room.glb");
+
+fn validate(files: &[&Path]) {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    if !root.join("tools/gltf/node_modules/gltf-validator").exists() {
+        assert!(std::env::var_os("CI").is_none(), "CI must install the validator");
+        eprintln!("skipped: run `npm ci --prefix tools/gltf` to install the glTF validator");
+        return;
+    }
+    let o = Command::new("node")
+        .arg(root.join("tools/gltf/validate.mjs"))
+        .args(files)
+        .output()
+        .expect("node runs");
+    let report = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "the validator found errors:\n{report}");
+    assert_eq!(report.matches(": 0 errors").count(), files.len(), "{report}");
+}
+
+#[test]
+fn populate_exports_a_scene_that_reads_back_and_validates() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("populated.glb");
+    let gltf = dir.path().join("populated.gltf");
+    let report = dir.path().join("report.json");
+    let png = dir.path().join("populated.png");
+    let o = posa(&[
+        "populate",
+        ROOM,
+        "--poses",
+        "sit_upright,stand_wave,lie_back",
+        "--seed",
+        "4",
+        "--out",
+        out.to_str().unwrap(),
+        "--report",
+        report.to_str().unwrap(),
+        "--preview",
+        png.to_str().unwrap(),
+    ]);
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}\n{stdout}", String::from_utf8_lossy(&o.stderr));
+    assert!(stdout.contains("3 of 3 placed"), "{stdout}");
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    let bodies = r["bodies"].as_array().unwrap();
+    assert_eq!(bodies.len(), 3);
+    for b in bodies {
+        assert_eq!(b["placed"], true, "{b}");
+        assert!(b["energy"]["total"].as_f64().unwrap().is_finite());
+        assert!(b["check"]["non_collision"].as_f64().unwrap() >= 0.9);
+        assert!(b["timing_ms"]["total_ms"].as_f64().unwrap() > 0.0);
+        assert!(b["candidates"].as_u64().unwrap() > 100);
+    }
+    assert!(r["summary"]["plausibility"]["contact"].as_f64().unwrap() > 0.99);
+    assert!(png.exists());
+
+    // read back: the bodies with their parameters, the room's parts
+    let back = posa::export::read_exported(&out).unwrap();
+    let people: Vec<_> = back.bodies().collect();
+    assert_eq!(people.len(), 3);
+    assert_eq!(people[0].extras["posa"]["pose"], "sit_upright");
+    let params: posa::body::BodyParams =
+        serde_json::from_value(people[0].extras["posa"]["params"].clone()).unwrap();
+    assert_eq!(
+        params.transl.to_array().map(|v| v as f64),
+        [0, 1, 2].map(|i| { bodies[0]["params"]["transl"][i].as_f64().unwrap() as f32 as f64 })
+    );
+    assert_eq!(people[0].vertex_count, 13718);
+    assert_eq!(back.scene_parts().count(), 62);
+
+    // the same as .gltf + .bin, and both pass the Khronos validator
+    let o = posa(&["populate", ROOM, "--poses", "kneel", "--out", gltf.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(dir.path().join("populated.bin").exists());
+    validate(&[&out, &gltf]);
+}
+
+#[test]
+fn place_refines_a_rough_placement_and_eval_scores() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("placed.glb");
+    let report = dir.path().join("placed.json");
+    // standing 20 cm above the floor: it comes down onto it
+    let o = posa(&[
+        "place",
+        ROOM,
+        "--pose",
+        "stand_arms_down",
+        "--at",
+        "3,0.2,2,0.5",
+        "--out",
+        out.to_str().unwrap(),
+        "--report",
+        report.to_str().unwrap(),
+    ]);
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}\n{stdout}", String::from_utf8_lossy(&o.stderr));
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    let b = &r["bodies"][0];
+    assert_eq!(b["check"]["contact"], 1.0, "{b}");
+    assert_eq!(b["touches"][0][0], "floor", "{b}");
+    validate(&[&out]);
+
+    let eval = dir.path().join("eval.json");
+    let o = posa(&[
+        "eval",
+        ROOM,
+        "--poses",
+        "sit_upright,stand_wave",
+        "--samples",
+        "2",
+        "--clusters",
+        "3",
+        "--population",
+        "--report",
+        eval.to_str().unwrap(),
+    ]);
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}\n{stdout}", String::from_utf8_lossy(&o.stderr));
+    assert!(stdout.contains("non-collision") && stdout.contains("entropy"), "{stdout}");
+    let e: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&eval).unwrap()).unwrap();
+    assert_eq!(e["plausibility"]["samples"], 4);
+    assert_eq!(e["population"]["overlapping_pairs"], 0);
+    assert_eq!(e["diversity"]["k"], 3);
+}
+
+#[test]
+fn bad_placement_input_is_an_error_not_a_panic() {
+    let cases: [(&[&str], &str); 5] = [
+        (&["populate", ROOM, "--poses", "no_such_pose", "--out", "/tmp/x.glb"], "no_such_pose"),
+        (
+            &["populate", "/nonexistent/room.glb", "--poses", "kneel", "--out", "/tmp/x.glb"],
+            "room.glb",
+        ),
+        (&["place", ROOM, "--pose", "kneel", "--at", "1,2", "--out", "/tmp/x.glb"], "--at"),
+        (&["place", ROOM, "--pose", "kneel", "--at", "1,nan,2,0", "--out", "/tmp/x.glb"], "--at"),
+        (&["populate", ROOM, "--poses", "kneel", "--out", "/tmp/x.stl"], "extension"),
+    ];
+    for (args, needle) in cases {
+        let o = posa(args);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "{args:?}: {err}");
+        assert!(err.contains(needle) && !err.contains("panicked"), "{args:?}: {err}");
+    }
+}
+
+#[test]
+fn populate_with_a_scan_exports_the_scan_not_the_proxy() {
+    let dir = tempfile::tempdir().unwrap();
+    let scan = dir.path().join("cube.obj");
+    // any topology: a 40 cm cube at the proxy's pelvis height
+    let mut obj = String::new();
+    for k in 0..8 {
+        let x = if k & 1 == 0 { -0.2 } else { 0.2 };
+        let y = if k & 2 == 0 { 0.7 } else { 1.1 };
+        let z = if k & 4 == 0 { -0.2 } else { 0.2 };
+        obj += &format!("v {x} {y} {z}\n");
+    }
+    obj += "f 1 2 4\nf 1 4 3\nf 5 7 8\nf 5 8 6\nf 1 5 6\nf 1 6 2\nf 3 4 8\nf 3 8 7\nf 1 3 7\nf 1 7 5\nf 2 6 8\nf 2 8 4\n";
+    std::fs::write(&scan, obj).unwrap();
+    let out = dir.path().join("scan.glb");
+    let o = posa(&[
+        "populate",
+        ROOM,
+        "--poses",
+        "stand_arms_down",
+        "--count",
+        "2",
+        "--scan",
+        scan.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let back = posa::export::read_exported(&out).unwrap();
+    let people: Vec<_> = back.bodies().collect();
+    assert_eq!(people.len(), 2);
+    for p in &people {
+        assert_eq!(p.vertex_count, 8, "{}", p.name);
+        assert!(p.name.starts_with("cube_stand_arms_down"), "{}", p.name);
+        assert!(p.extras["posa"]["scan"].as_str().unwrap().ends_with("cube.obj"));
+    }
+    validate(&[&out]);
+    let o = posa(&[
+        "populate",
+        ROOM,
+        "--poses",
+        "kneel,lie_back",
+        "--scan",
+        scan.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("one pose"));
+}

@@ -1,0 +1,522 @@
+//! Placement on the demo room: the energy and its Jacobian, the optimisers, the search, the
+//! population with bodies as obstacles, and bad input.
+
+use glam::{Quat, Vec3};
+use posa::body::{Body, DefaultBody};
+use posa::bvh::TriangleBvh;
+use posa::model::PosaModel;
+use posa::place::obstacle::MeshVolume;
+use posa::place::*;
+use posa::pose::PoseLibrary;
+use posa::scene::{ImportOptions, Scene};
+use posa::sdf::{Sdf, SdfSettings};
+use std::sync::OnceLock;
+
+struct Room {
+    scene: Scene,
+    bvh: TriangleBvh,
+    sdf: Sdf,
+}
+
+fn room() -> &'static Room {
+    static ROOM: OnceLock<Room> = OnceLock::new();
+    ROOM.get_or_init(|| {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/scenes/demo_room.glb");
+        let scene = Scene::import(path.as_ref(), &ImportOptions::default()).unwrap();
+        let bvh = TriangleBvh::build(&scene.vertices, &scene.triangles);
+        let (sdf, _) =
+            posa::sdf_cache::build_cached(&scene, &bvh, SdfSettings::default(), &|_| true).unwrap();
+        Room { scene, bvh, sdf }
+    })
+}
+
+fn world() -> World<'static> {
+    let r = room();
+    World { scene: &r.scene, bvh: &r.bvh, sdf: &r.sdf }
+}
+
+fn body() -> &'static DefaultBody {
+    static BODY: OnceLock<DefaultBody> = OnceLock::new();
+    BODY.get_or_init(|| DefaultBody::bundled().unwrap())
+}
+
+fn model() -> &'static PosaModel {
+    static MODEL: OnceLock<PosaModel> = OnceLock::new();
+    MODEL.get_or_init(|| PosaModel::bundled().unwrap())
+}
+
+fn request(pose: &str) -> Request {
+    let params = PoseLibrary::bundled().unwrap().get(pose).unwrap().to_params();
+    Request { name: pose.into(), params }
+}
+
+fn placed(o: Outcome) -> Box<Placed> {
+    match o {
+        Outcome::Placed(p) => p,
+        Outcome::Unplaced { name, reason } => panic!("{name} not placed: {reason}"),
+    }
+}
+
+/// The model-level vertices, pivot and a sampled map of a pose (as the library prepares them).
+struct Prepared {
+    level: Vec<Vec3>,
+    pivot: Vec3,
+    map: posa::model::SampledMap,
+}
+
+fn prepare(pose: &str) -> Prepared {
+    let r = request(pose);
+    let posed = body().pose(&r.params).unwrap();
+    let map = model().sample(&posed, &r.params, 1, 3).unwrap().remove(0);
+    let level = model().level_vertices().iter().map(|&i| posed.vertices[i as usize]).collect();
+    Prepared { level, pivot: posed.body_joints[0], map }
+}
+
+#[test]
+fn a_moved_body_is_posed_by_the_moved_parameters() {
+    let r = request("sit_relaxed");
+    let posed = body().pose(&r.params).unwrap();
+    let rigid = Rigid {
+        translation: Vec3::new(1.3, 0.2, -0.7),
+        rotation: Quat::from_rotation_y(2.1) * Quat::from_rotation_x(0.2),
+    };
+    let pivot = posed.body_joints[0];
+    let again = body().pose(&rigid.apply_to_params(&r.params)).unwrap();
+    let worst = posed
+        .vertices
+        .iter()
+        .zip(&again.vertices)
+        .map(|(a, b)| (rigid.apply(*a - pivot, pivot) - *b).length())
+        .fold(0.0f32, f32::max);
+    assert!(worst < 1e-4, "{worst} m");
+}
+
+/// `Jᵀr` of the normal equations is half the gradient of the smooth energy: compare with
+/// central differences in every variable, at a state where all terms are active. (The field
+/// has kinks where the nearest surface changes, e.g. deep inside a cushion, where a central
+/// difference straddling one is not the gradient: the state is a seated placement sunk 1 cm,
+/// so that penetrations are shallow, and the step is small.)
+#[test]
+fn the_jacobian_matches_finite_differences() {
+    let w = world();
+    let p = prepare("sit_upright");
+    let energy = Energy::new(w.sdf, &p.level, p.pivot, &p.map, EnergyWeights::default()).unwrap();
+    let lowest = p.level.iter().map(|v| v.y).fold(f32::MAX, f32::min) - p.pivot.y;
+    let found =
+        search(&energy, w.scene, w.bvh, w.sdf, lowest, &SearchSettings::default(), &|_| true)
+            .unwrap();
+    let mut at = found.placements[0].rigid;
+    at.translation.y -= 0.01;
+    let n = energy.normal_equations(&at);
+    assert!(n.terms.contact > 0.0 && n.terms.penetration > 0.0, "{:?}", n.terms);
+    let e = |r: &Rigid| energy.smooth_terms(r).smooth() as f64;
+    let h = 2e-4f32;
+    for k in 0..6 {
+        let mut d = [0.0f32; 6];
+        d[k] = h;
+        let shift = |s: f32| {
+            let t = Vec3::new(d[0], d[1], d[2]) * s;
+            let w = Vec3::new(d[3], d[4], d[5]) * s;
+            Rigid {
+                translation: at.translation + t,
+                rotation: Quat::from_scaled_axis(w) * at.rotation,
+            }
+        };
+        let fd = (e(&shift(1.0)) - e(&shift(-1.0))) / (2.0 * h as f64);
+        let analytic = 2.0 * n.jtr[k] as f64;
+        let tol = 0.1 * analytic.abs().max(fd.abs()) + 0.01;
+        assert!((fd - analytic).abs() < tol, "variable {k}: analytic {analytic} fd {fd}");
+    }
+    // the terms the normal equations report are the energy's
+    assert!((n.terms.smooth() - energy.smooth_terms(&at).smooth()).abs() < 1e-4);
+}
+
+/// From starts within 0.3 m and 30 degrees of a good placement, every optimiser gets back to
+/// about its energy; Levenberg-Marquardt with fewer evaluations than L-BFGS and Adam.
+#[test]
+fn the_optimisers_converge_and_lm_is_cheapest() {
+    let w = world();
+    let found = placed(
+        place_one(
+            &w,
+            body(),
+            model(),
+            &request("sit_upright"),
+            &[],
+            &PopulateSettings::default(),
+            3,
+            &|_| true,
+        )
+        .unwrap(),
+    );
+    let p = prepare("sit_upright");
+    let energy = Energy::new(w.sdf, &p.level, p.pivot, &p.map, EnergyWeights::default()).unwrap();
+    let good = found.rigid;
+    let good_e = energy.smooth_terms(&good).smooth();
+    let mut evals = std::collections::BTreeMap::new();
+    for (k, (dx, dz, dyaw)) in
+        [(0.2f32, 0.0f32, 20f32), (-0.15, 0.15, -25.0), (0.0, -0.2, 15.0)].iter().enumerate()
+    {
+        let start = Rigid {
+            translation: good.translation + Vec3::new(*dx, 0.05, *dz),
+            rotation: Quat::from_rotation_y(dyaw.to_radians()) * good.rotation,
+        };
+        for method in [Method::LevenbergMarquardt, Method::Lbfgs, Method::Adam] {
+            let settings = RefineSettings { method, ..Default::default() };
+            let mut streamed = 0;
+            let r = refine(&energy, start, &settings, &mut |s| {
+                assert!(s.terms.smooth().is_finite());
+                streamed += 1;
+                true
+            });
+            let e = r.terms.smooth();
+            assert!(e.is_finite() && r.rigid.translation.is_finite());
+            assert!(streamed > 0, "{method:?} streamed no state");
+            assert!(e <= energy.smooth_terms(&start).smooth(), "{method:?} start {k}: went uphill");
+            if method == Method::LevenbergMarquardt {
+                assert!(e < good_e * 1.5 + 0.02, "LM start {k}: {e} vs the good {good_e}");
+            }
+            *evals.entry(format!("{method:?}")).or_insert(0usize) += r.evaluations;
+        }
+        // local candidates + LM get back to the good placement's energy from every start
+        let r = refine_near(&energy, start, &NearSettings::default(), &mut |_| true);
+        assert!(
+            r.terms.smooth() <= good_e * 1.1 + 0.01,
+            "refine_near start {k}: {} vs the good {good_e}",
+            r.terms.smooth()
+        );
+    }
+    let lm = evals["LevenbergMarquardt"];
+    assert!(lm < evals["Lbfgs"] && lm < evals["Adam"], "{evals:?}");
+}
+
+#[test]
+fn a_refinement_can_be_cancelled_and_never_goes_nan() {
+    let p = prepare("stand_arms_down");
+    let w = world();
+    let energy = Energy::new(w.sdf, &p.level, p.pivot, &p.map, EnergyWeights::default()).unwrap();
+    // start floating above the floor: steps are streamed; cancel after the first
+    let start = Rigid::from_yaw(Vec3::new(3.0 - p.pivot.x, 0.4, 2.0 - p.pivot.z), 0.0);
+    let mut n = 0;
+    let r = refine(&energy, start, &RefineSettings::default(), &mut |_| {
+        n += 1;
+        false
+    });
+    assert!(r.cancelled && n == 1);
+    // a start deep inside the wall, outside the room: finite, and no worse than the start
+    let inside = Rigid::from_yaw(Vec3::new(-0.05 - p.pivot.x, 0.0, 2.0 - p.pivot.z), 0.0);
+    let r = refine(&energy, inside, &RefineSettings::default(), &mut |_| true);
+    assert!(r.terms.smooth().is_finite() && r.rigid.translation.is_finite());
+    assert!(r.terms.smooth() <= energy.smooth_terms(&inside).smooth());
+}
+
+#[test]
+fn poses_find_the_furniture_they_need() {
+    let w = world();
+    let s = PopulateSettings::default();
+    let seat = ["chair", "sofa", "stool", "bed", "cushion"];
+    for (pose, wanted) in [
+        ("sit_upright", &seat[..]),
+        ("sit_relaxed", &seat[..]),
+        ("stand_arms_down", &["floor"][..]),
+        ("lie_back", &["floor", "bed", "sofa"][..]),
+    ] {
+        let p =
+            placed(place_one(&w, body(), model(), &request(pose), &[], &s, 5, &|_| true).unwrap());
+        let touched: Vec<&str> = p.touches.iter().map(|t| t.0.as_str()).collect();
+        assert!(touched.iter().any(|t| wanted.contains(t)), "{pose} touches {touched:?}");
+        assert!(p.check.non_collision >= 0.9 && p.check.contact == 1.0, "{pose}: {:?}", p.check);
+        assert!(p.params.transl.is_finite());
+        if pose.starts_with("sit") {
+            // buttocks on the seat: the pelvis well above the floor
+            let posed = body().pose(&p.params).unwrap();
+            assert!(posed.body_joints[0].y > 0.4, "{pose}: pelvis at {}", posed.body_joints[0].y);
+        }
+        // the best by final energy is kept, not the last refined
+        for (_, e) in &p.alternatives {
+            assert!(p.terms.total() <= *e + 1e-6, "{pose}: kept {} over {e}", p.terms.total());
+        }
+    }
+}
+
+/// Bodies already placed are obstacles: a population never overlaps (checked exactly against
+/// each body's closed mesh, not the capsules the energy uses).
+#[test]
+fn a_population_never_overlaps() {
+    let w = world();
+    let requests: Vec<Request> =
+        ["sit_upright", "sit_upright", "sit_upright", "stand_arms_down", "stand_wave", "lie_back"]
+            .iter()
+            .map(|p| request(p))
+            .collect();
+    let settings = PopulateSettings { seed: 11, ..Default::default() };
+    let out = populate(&w, body(), model(), &requests, &settings, &|_, _| true).unwrap();
+    let placed: Vec<&Placed> = out.iter().filter_map(|o| o.placed()).collect();
+    assert!(placed.len() >= 5, "{} of 6 placed", placed.len());
+    let volumes: Vec<MeshVolume> =
+        placed.iter().map(|p| MeshVolume::new(&p.vertices, body().faces())).collect();
+    for (i, a) in placed.iter().enumerate() {
+        for (j, v) in volumes.iter().enumerate() {
+            if i != j {
+                let n = v.penetrating_vertices(&a.vertices, 0.01);
+                assert_eq!(
+                    n, 0,
+                    "{} ({i}) has {n} vertices inside {} ({j})",
+                    a.name, placed[j].name
+                );
+            }
+        }
+    }
+    // the same seed gives the same population
+    let again = populate(&w, body(), model(), &requests[..2], &settings, &|_, _| true).unwrap();
+    for (a, b) in again.iter().zip(&out) {
+        assert_eq!(a.placed().map(|p| p.params.clone()), b.placed().map(|p| p.params.clone()));
+    }
+}
+
+fn scene_of(boxes: &[(Vec3, Vec3, &str)]) -> (Scene, TriangleBvh, Sdf) {
+    let mut parts = Vec::new();
+    for (lo, hi, name) in boxes {
+        let c = [
+            Vec3::new(lo.x, lo.y, lo.z),
+            Vec3::new(hi.x, lo.y, lo.z),
+            Vec3::new(hi.x, hi.y, lo.z),
+            Vec3::new(lo.x, hi.y, lo.z),
+            Vec3::new(lo.x, lo.y, hi.z),
+            Vec3::new(hi.x, lo.y, hi.z),
+            Vec3::new(hi.x, hi.y, hi.z),
+            Vec3::new(lo.x, hi.y, hi.z),
+        ];
+        let t: Vec<[u32; 3]> = vec![
+            [0, 2, 1],
+            [0, 3, 2],
+            [4, 5, 6],
+            [4, 6, 7],
+            [0, 1, 5],
+            [0, 5, 4],
+            [3, 6, 2],
+            [3, 7, 6],
+            [0, 4, 7],
+            [0, 7, 3],
+            [1, 2, 6],
+            [1, 6, 5],
+        ];
+        parts.push(posa::export::MeshExport {
+            name: name.to_string(),
+            positions: c.to_vec(),
+            triangles: t,
+            base_color: [0.5, 0.5, 0.5, 1.0],
+            ..Default::default()
+        });
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("boxes.glb");
+    posa::export::write_glb(&path, &parts).unwrap();
+    let scene = Scene::import(&path, &ImportOptions::default()).unwrap();
+    let bvh = TriangleBvh::build(&scene.vertices, &scene.triangles);
+    let sdf = Sdf::build(&scene, &bvh, SdfSettings::default(), &|_| true).unwrap();
+    (scene, bvh, sdf)
+}
+
+#[test]
+fn nowhere_to_go_is_said_not_panicked() {
+    // a scene with no level surface: one wall
+    let (scene, bvh, sdf) =
+        scene_of(&[(Vec3::new(0.0, 0.0, 0.0), Vec3::new(3.0, 2.5, 0.1), "wall")]);
+    let w = World { scene: &scene, bvh: &bvh, sdf: &sdf };
+    let s = PopulateSettings::default();
+    let err = place_one(&w, body(), model(), &request("sit_upright"), &[], &s, 1, &|_| true)
+        .expect_err("no place");
+    assert!(matches!(err, PlaceError::NoPlace(_)) && err.to_string().contains("level"), "{err}");
+
+    // a floor too small for a lying body, walled in: said in the outcome, nothing placed
+    let (scene, bvh, sdf) = scene_of(&[
+        (Vec3::new(0.0, -0.1, 0.0), Vec3::new(0.8, 0.0, 0.8), "floor"),
+        (Vec3::new(-0.1, 0.0, -0.1), Vec3::new(0.9, 2.5, 0.0), "wall"),
+        (Vec3::new(-0.1, 0.0, 0.8), Vec3::new(0.9, 2.5, 0.9), "wall"),
+        (Vec3::new(-0.1, 0.0, 0.0), Vec3::new(0.0, 2.5, 0.8), "wall"),
+        (Vec3::new(0.8, 0.0, 0.0), Vec3::new(0.9, 2.5, 0.8), "wall"),
+    ]);
+    let w = World { scene: &scene, bvh: &bvh, sdf: &sdf };
+    match place_one(&w, body(), model(), &request("lie_back"), &[], &s, 1, &|_| true) {
+        Ok(Outcome::Unplaced { reason, .. }) => assert!(reason.contains("free"), "{reason}"),
+        Ok(Outcome::Placed(p)) => panic!("a lying body fit in 0.8 m: {:?}", p.check),
+        Err(e) => assert!(matches!(e, PlaceError::NoPlace(_)), "{e}"),
+    }
+
+    // NaN parameters: an error, not a panic
+    let mut r = request("stand_arms_down");
+    r.params.transl.x = f32::NAN;
+    assert!(place_one(&world(), body(), model(), &r, &[], &s, 1, &|_| true).is_err());
+
+    // cancelling the search
+    let e = place_one(&world(), body(), model(), &request("kneel"), &[], &s, 1, &|_| false)
+        .expect_err("cancelled");
+    assert!(matches!(e, PlaceError::Cancelled), "{e}");
+}
+
+#[test]
+fn a_rough_placement_is_refined_onto_the_seat() {
+    // dropped 15 cm above and 20 cm off the armchair's seat, turned 25 degrees
+    let w = world();
+    let found = placed(
+        place_one(
+            &w,
+            body(),
+            model(),
+            &request("sit_upright"),
+            &[],
+            &PopulateSettings::default(),
+            3,
+            &|_| true,
+        )
+        .unwrap(),
+    );
+    let good = found.params.clone();
+    let mut rough = good.clone();
+    rough.transl += Vec3::new(0.2, 0.15, 0.0);
+    rough.global_orient = (Quat::from_rotation_y(25f32.to_radians())
+        * Quat::from_scaled_axis(good.global_orient))
+    .to_scaled_axis();
+    let mut states = Vec::new();
+    let p = refine_one(
+        &w,
+        body(),
+        model(),
+        &Request { name: "sit_upright".into(), params: rough.clone() },
+        &[],
+        &PopulateSettings::default(),
+        &NearSettings::default(),
+        &mut |s| {
+            states.push(s.terms.smooth());
+            true
+        },
+    )
+    .unwrap();
+    assert!(states.len() >= 2, "{states:?}");
+    assert!(states.windows(2).all(|w| w[1] <= w[0]), "an uphill state was streamed: {states:?}");
+    let moved = (p.params.transl - good.transl).length();
+    assert!(moved < 0.12, "ended {moved} m from the search's placement");
+    assert!(p.check.non_collision >= 0.9 && p.check.contact == 1.0, "{:?}", p.check);
+}
+
+/// A clothed scan moves rigidly with its proxy: a scan that is the proxy's own surface ends
+/// exactly on the placed proxy, and a scan of other topology keeps its shape.
+#[test]
+fn a_scan_moves_with_its_proxy() {
+    let r = request("sit_relaxed");
+    let posed = body().pose(&r.params).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let same = dir.path().join("proxy_surface.glb");
+    let mesh = posa::export::MeshExport {
+        name: "scan".into(),
+        positions: posed.vertices.clone(),
+        triangles: body().faces().to_vec(),
+        base_color: [0.7, 0.5, 0.4, 1.0],
+        ..Default::default()
+    };
+    posa::export::write_glb(&same, &[mesh]).unwrap();
+    // a coarse "coat": a box around the torso, 8 vertices
+    let coat = dir.path().join("coat.glb");
+    let c = posed.body_joints[0];
+    let corners: Vec<Vec3> = (0..8)
+        .map(|k| {
+            c + Vec3::new(
+                if k & 1 == 0 { -0.2 } else { 0.2 },
+                if k & 2 == 0 { 0.0 } else { 0.5 },
+                if k & 4 == 0 { -0.15 } else { 0.15 },
+            )
+        })
+        .collect();
+    let boxm = posa::export::MeshExport {
+        name: "coat".into(),
+        positions: corners.clone(),
+        triangles: vec![
+            [0, 1, 3],
+            [0, 3, 2],
+            [4, 6, 7],
+            [4, 7, 5],
+            [0, 4, 5],
+            [0, 5, 1],
+            [2, 3, 7],
+            [2, 7, 6],
+            [0, 2, 6],
+            [0, 6, 4],
+            [1, 5, 7],
+            [1, 7, 3],
+        ],
+        ..Default::default()
+    };
+    posa::export::write_glb(&coat, &[boxm]).unwrap();
+
+    let p = placed(
+        place_one(&world(), body(), model(), &r, &[], &PopulateSettings::default(), 2, &|_| true)
+            .unwrap(),
+    );
+    let scan = Scan::load(&same, &ImportOptions::default(), Vec3::ZERO).unwrap();
+    assert_eq!(scan.vertices.len(), posed.vertices.len());
+    let moved = scan.placed_vertices(&p);
+    let worst =
+        moved.iter().zip(&p.vertices).map(|(a, b)| (*a - *b).length()).fold(0.0f32, f32::max);
+    assert!(worst < 1e-3, "the scan is {worst} m off its proxy");
+
+    let offset = Vec3::new(0.0, 0.01, 0.02);
+    let coat_scan = Scan::load(&coat, &ImportOptions::default(), offset).unwrap();
+    let moved = coat_scan.placed_vertices(&p);
+    for i in 0..8 {
+        for j in 0..8 {
+            let before = (corners[i] - corners[j]).length();
+            let after = (moved[i] - moved[j]).length();
+            assert!((before - after).abs() < 1e-4, "not rigid: {before} -> {after}");
+        }
+        let expected = p.rigid.apply(corners[i] + offset - p.pivot, p.pivot);
+        assert!((moved[i] - expected).length() < 1e-4);
+    }
+    let e = coat_scan.export(&p, "coat_0".into(), serde_json::json!({"posa": {"kind": "body"}}));
+    assert_eq!(e.positions.len(), 8);
+    assert!(Scan::load(&coat, &ImportOptions::default(), Vec3::NAN).is_err());
+    assert!(
+        Scan::load(&dir.path().join("missing.obj"), &ImportOptions::default(), Vec3::ZERO).is_err()
+    );
+}
+
+/// The pose stage (paper Eq. 10, regulariser 100): the energy plus the regulariser goes down,
+/// the angles move little, the result is finite.
+#[test]
+fn the_pose_stage_lowers_the_energy_and_stays_near_the_pose() {
+    let w = world();
+    let r = request("sit_relaxed");
+    let p = placed(
+        place_one(&w, body(), model(), &r, &[], &PopulateSettings::default(), 2, &|_| true)
+            .unwrap(),
+    );
+    let prep = prepare("sit_relaxed");
+    // the energy of the placed body: its vertices as posed by the placed parameters
+    let energy =
+        Energy::new(w.sdf, &prep.level, prep.pivot, &prep.map, EnergyWeights::default()).unwrap();
+    let placed_level: Vec<Vec3> = {
+        let posed = body().pose(&p.params).unwrap();
+        model().level_vertices().iter().map(|&i| posed.vertices[i as usize]).collect()
+    };
+    let before = energy.terms_at(&placed_level).smooth();
+    let out =
+        refine_pose(&energy, body(), &p.params, model().level_vertices(), &PoseSettings::default())
+            .unwrap();
+    let after = out.terms.smooth() + out.regulariser;
+    assert!(after <= before + 1e-6, "{after} > {before}");
+    let worst = p
+        .params
+        .body_pose
+        .iter()
+        .zip(&out.params.body_pose)
+        .map(|(a, b)| (*a - *b).length())
+        .fold(0.0f32, f32::max);
+    assert!(worst < 0.3, "an angle moved {worst} rad");
+    assert!(out.params.body_pose.iter().all(|v| v.is_finite()));
+    assert_eq!(out.params.transl, p.params.transl);
+
+    // through the population settings
+    let s = PopulateSettings { pose: Some(PoseSettings::default()), ..Default::default() };
+    let q = placed(place_one(&w, body(), model(), &r, &[], &s, 2, &|_| true).unwrap());
+    assert!(q.check.non_collision >= 0.9);
+}
