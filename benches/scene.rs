@@ -121,6 +121,7 @@ fn cluttered_room() -> Scene {
             label: posa::scene::labels::class_id("seating").unwrap(),
             label_source: LabelSource::Override,
             base_color: [0.5; 4],
+            groups: Vec::new(),
         });
     }
     scene

@@ -378,3 +378,78 @@ fn bodies_alone_and_plain_meshes_as_gltf() {
     let n = prim.reader(|b| Some(&buffers[b.index()])).read_positions().unwrap().count();
     assert_eq!(n, bodies[0].positions.len());
 }
+
+/// The scene's own hierarchy (glTF group nodes above the parts) survives an export and a
+/// re-import, and a second export nests the same way.
+#[test]
+fn the_scene_hierarchy_round_trips() {
+    use posa::scene::{LabelSource, Part, Scene};
+    let quad = |x: f32| {
+        vec![
+            glam::Vec3::new(x, 0.0, 0.0),
+            glam::Vec3::new(x + 0.5, 0.0, 0.0),
+            glam::Vec3::new(x + 0.5, 0.5, 0.0),
+        ]
+    };
+    let mut scene = Scene { path: "nested.glb".into(), ..Default::default() };
+    let layout: [(&str, &[&str]); 4] = [
+        ("floor", &[]),
+        ("chair_a", &["furniture", "chairs"]),
+        ("table", &["furniture"]),
+        ("chair_b", &["furniture", "chairs"]),
+    ];
+    for (k, (name, groups)) in layout.iter().enumerate() {
+        let base = scene.vertices.len() as u32;
+        scene.vertices.extend(quad(k as f32));
+        scene.triangles.push([base, base + 1, base + 2]);
+        scene.triangle_part.push(k as u32);
+        scene.parts.push(Part {
+            name: name.to_string(),
+            names: vec![name.to_string()],
+            label: 0,
+            label_source: LabelSource::Unlabeled,
+            base_color: [0.5, 0.5, 0.5, 1.0],
+            groups: groups.iter().map(|g| g.to_string()).collect(),
+        });
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let first = dir.path().join("nested.glb");
+    posa::export::write_populated(
+        &first,
+        &posa::export::Populated { scene: Some(&scene), bodies: &[] },
+    )
+    .unwrap();
+    // the file's tree: nested -> [floor, furniture -> [chairs -> [chair_a, chair_b], table]]
+    let (doc, _, _) = gltf::import(&first).unwrap();
+    let root = doc.scenes().next().unwrap().nodes().next().unwrap();
+    assert_eq!(root.name(), Some("nested"));
+    let names = |n: gltf::Node| {
+        n.children().map(|c| c.name().unwrap_or("").to_string()).collect::<Vec<_>>()
+    };
+    assert_eq!(names(root.clone()), ["floor", "furniture"]);
+    let furniture = root.children().nth(1).unwrap();
+    assert_eq!(names(furniture.clone()), ["chairs", "table"]);
+    assert_eq!(names(furniture.children().next().unwrap()), ["chair_a", "chair_b"]);
+    // re-imported, every part keeps its groups; exported again, the same tree
+    let back = Scene::import(&first, &posa::scene::ImportOptions::default()).unwrap();
+    let groups: Vec<(String, Vec<String>)> =
+        back.parts.iter().map(|p| (p.name.clone(), p.groups.clone())).collect();
+    let mut expected: Vec<(String, Vec<String>)> = layout
+        .iter()
+        .map(|(n, g)| (n.to_string(), g.iter().map(|s| s.to_string()).collect()))
+        .collect();
+    let mut got = groups.clone();
+    expected.sort();
+    got.sort();
+    assert_eq!(got, expected);
+    let second = dir.path().join("again.glb");
+    posa::export::write_populated(
+        &second,
+        &posa::export::Populated { scene: Some(&back), bodies: &[] },
+    )
+    .unwrap();
+    let (doc2, _, _) = gltf::import(&second).unwrap();
+    let root2 = doc2.scenes().next().unwrap().nodes().next().unwrap();
+    let furniture2 = root2.children().find(|c| c.name() == Some("furniture")).unwrap();
+    assert_eq!(names(furniture2.children().next().unwrap()), ["chair_a", "chair_b"]);
+}

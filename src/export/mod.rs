@@ -33,6 +33,9 @@ pub const KIND_SCENE_PART: &str = "scene_part";
 pub const KIND_SCENE: &str = "scene";
 /// `posa.kind` of the node holding the bodies.
 pub const KIND_PEOPLE: &str = "people";
+/// `posa.kind` of a node of the scene's own hierarchy (a group of parts in the file it came
+/// from).
+pub const KIND_GROUP: &str = "group";
 
 /// An error exporting.
 #[derive(Debug, thiserror::Error)]

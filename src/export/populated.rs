@@ -1,18 +1,21 @@
 //! A populated scene as one glTF file: the room's parts and the bodies placed in it.
 //!
-//! The hierarchy is two levels deep and deliberately simple: [`Scene`] keeps no node tree, so
-//! every part hangs under one node named after the scene's file stem (`"scene"` when it has
-//! none) and every body under one node named `"people"`. The original file's node hierarchy is
-//! not kept; vertices are in world coordinates and every node transform is the identity.
+//! The parts hang under one node named after the scene's file stem (`"scene"` when it has none),
+//! nested in group nodes as the file they came from nested them ([`Part::groups`]: glTF node
+//! names; OBJ and PLY parts are flat), and every body under one node named `"people"`. Vertices
+//! are in world coordinates, so every node transform is the identity: the hierarchy's names and
+//! nesting are kept, its transforms are baked into the vertices.
+//!
+//! [`Part::groups`]: crate::scene::Part::groups
 //!
 //! Each node carries `{"posa": {"kind": ...}}` in its `extras`: `"scene"` and `"people"` for the
-//! two groups, `"scene_part"` for a part (with its class, where the class came from and its
+//! two roots, `"group"` for the scene's own group nodes, `"scene_part"` for a part (with its class, where the class came from and its
 //! names, so that a re-import labels it the same way) and whatever the caller gave a body (by
 //! convention `"body"` with its parameters).
 
 use super::document::Builder;
 use super::{
-    ExportError, KIND_PEOPLE, KIND_SCENE, KIND_SCENE_PART, MeshExport, extension,
+    ExportError, KIND_GROUP, KIND_PEOPLE, KIND_SCENE, KIND_SCENE_PART, MeshExport, extension,
     write_gltf_document,
 };
 use crate::atomic::write_atomic;
@@ -96,6 +99,35 @@ pub fn scene_meshes(scene: &Scene) -> Vec<MeshExport> {
     out
 }
 
+/// The nodes of one level of the scene's hierarchy: leaves whose group path ends at `depth`
+/// directly, the others under a group node per name at `depth`, in order of first appearance.
+fn nest(
+    doc: &mut Builder,
+    leaves: &[(&[String], gltf::json::Index<gltf::json::Node>)],
+    depth: usize,
+) -> Result<Vec<gltf::json::Index<gltf::json::Node>>, ExportError> {
+    let mut out = Vec::new();
+    let mut done: Vec<&str> = Vec::new();
+    for (k, (groups, node)) in leaves.iter().enumerate() {
+        match groups.get(depth) {
+            None => out.push(*node),
+            Some(name) if !done.contains(&name.as_str()) => {
+                done.push(name);
+                let inner: Vec<_> = leaves[k..]
+                    .iter()
+                    .filter(|(g, _)| g.get(depth) == Some(name))
+                    .cloned()
+                    .collect();
+                let children = nest(doc, &inner, depth + 1)?;
+                let extras = serde_json::json!({ "posa": { "kind": KIND_GROUP } });
+                out.push(doc.group_node(name, children, Some(&extras))?);
+            }
+            Some(_) => {}
+        }
+    }
+    Ok(out)
+}
+
 /// Writes a populated scene as `.glb`, or as `.gltf` with its buffer in a `.bin` beside it
 /// (same stem; the `.bin` is written first), atomically. Everything is checked before anything
 /// is written, so bad input leaves no file behind and an existing file untouched.
@@ -110,8 +142,21 @@ pub fn write_populated(path: &Path, p: &Populated) -> Result<(), ExportError> {
     let mut doc = Builder::new(path);
     let mut roots = Vec::new();
     if let Some(scene) = p.scene {
-        let parts =
-            scene_meshes(scene).iter().map(|m| doc.mesh_node(m)).collect::<Result<Vec<_>, _>>()?;
+        // the parts scene_meshes keeps (those with triangles), with their groups
+        let counts = scene.part_triangle_counts();
+        let groups: Vec<&[String]> = scene
+            .parts
+            .iter()
+            .zip(&counts)
+            .filter(|(_, n)| **n > 0)
+            .map(|(part, _)| part.groups.as_slice())
+            .collect();
+        let leaves = scene_meshes(scene)
+            .iter()
+            .zip(groups)
+            .map(|(m, g)| Ok((g, doc.mesh_node(m)?)))
+            .collect::<Result<Vec<_>, ExportError>>()?;
+        let parts = nest(&mut doc, &leaves, 0)?;
         let stem = scene
             .path
             .file_stem()

@@ -93,10 +93,13 @@ pub(crate) fn read(
             problem: "the file has no scene".into(),
         });
     };
-    let mut stack: Vec<(gltf::Node, Mat4)> = scene.nodes().map(|n| (n, Mat4::IDENTITY)).collect();
+    // each node with the names of the nodes above it (a posa export's own root group, kind
+    // "scene", is not part of the file's hierarchy and is left out)
+    let mut stack: Vec<(gltf::Node, Mat4, Vec<String>)> =
+        scene.nodes().map(|n| (n, Mat4::IDENTITY, Vec::new())).collect();
     stack.reverse(); // depth first in file order: children are pushed in reverse too
     let mut visited = 0usize;
-    while let Some((node, parent)) = stack.pop() {
+    while let Some((node, parent, groups)) = stack.pop() {
         visited += 1;
         if visited > 1_000_000 {
             return Err(parse("the node hierarchy does not end (a cycle?)".into()));
@@ -112,8 +115,14 @@ pub(crate) fn read(
             _ => (None, Vec::new()),
         };
         let children: Vec<_> = node.children().collect();
+        let mut below = groups.clone();
+        if kind != Some("scene") {
+            below.push(
+                node.name().map(String::from).unwrap_or_else(|| format!("node_{}", node.index())),
+            );
+        }
         for child in children.into_iter().rev() {
-            stack.push((child, world));
+            stack.push((child, world, below.clone()));
         }
         let Some(mesh) = node.mesh() else { continue };
         for (k, prim) in mesh.primitives().enumerate() {
@@ -165,6 +174,7 @@ pub(crate) fn read(
             names.retain(|n| !n.trim().is_empty());
             parts.push(RawPart {
                 names,
+                groups: groups.clone(),
                 base_color: mat.pbr_metallic_roughness().base_color_factor(),
                 vertices,
                 triangles,

@@ -100,6 +100,9 @@ pub struct Part {
     pub label_source: LabelSource,
     /// Linear RGBA base colour from the material.
     pub base_color: [f32; 4],
+    /// The names of the nodes above the part in the file's hierarchy, outermost first (glTF;
+    /// empty for OBJ and PLY, whose parts are flat), so that an export keeps the hierarchy.
+    pub groups: Vec<String>,
 }
 
 /// A scene in the world frame.
@@ -122,6 +125,7 @@ pub struct Scene {
 /// A part's geometry as importers collect it, before merging.
 pub(crate) struct RawPart {
     pub names: Vec<String>,
+    pub groups: Vec<String>,
     pub base_color: [f32; 4],
     pub vertices: Vec<Vec3>,
     pub triangles: Vec<[u32; 3]>,
@@ -237,6 +241,7 @@ impl Scene {
                 label,
                 label_source,
                 base_color: part.base_color,
+                groups: part.groups,
             });
         }
         if scene.triangles.is_empty() {

@@ -59,7 +59,7 @@ pub(crate) fn read(
             }
         }
         names.retain(|n| !n.trim().is_empty() && n != "unnamed_object");
-        parts.push(RawPart { names, base_color, vertices, triangles });
+        parts.push(RawPart { names, groups: Vec::new(), base_color, vertices, triangles });
     }
     Ok((parts, warnings))
 }

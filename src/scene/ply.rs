@@ -187,6 +187,7 @@ pub(crate) fn read(
             }
             RawPart {
                 names: part_names,
+                groups: Vec::new(),
                 base_color: [0.7, 0.7, 0.7, 1.0],
                 vertices: Vec::new(),
                 triangles,

@@ -1228,6 +1228,7 @@ pub(crate) fn scene_of(solids: &[Solid]) -> Scene {
             label: s.class,
             label_source: LabelSource::Override,
             base_color: [c[0], c[1], c[2], 1.0],
+            groups: Vec::new(),
         });
     }
     scene
