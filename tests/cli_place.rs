@@ -98,6 +98,8 @@ fn place_refines_a_rough_placement_and_eval_scores() {
         "stand_arms_down",
         "--at",
         "3,0.2,2,0.5",
+        "--betas",
+        "1.5,-0.5",
         "--out",
         out.to_str().unwrap(),
         "--report",
@@ -110,6 +112,7 @@ fn place_refines_a_rough_placement_and_eval_scores() {
     let b = &r["bodies"][0];
     assert_eq!(b["check"]["contact"], 1.0, "{b}");
     assert_eq!(b["touches"][0][0], "floor", "{b}");
+    assert_eq!(b["params"]["betas"], serde_json::json!([1.5, -0.5]), "{b}");
     validate(&[&out]);
 
     let eval = dir.path().join("eval.json");
@@ -205,4 +208,68 @@ fn populate_with_a_scan_exports_the_scan_not_the_proxy() {
     ]);
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("one pose"));
+}
+
+/// A body parameter file (an SMPL-X fit's `.npz`, or the `params` JSON an export keeps) drives
+/// the proxy: its pose and shape are kept, the placement replaces its own.
+#[test]
+fn a_parameter_file_is_a_proxy() {
+    use ndarray::{Array1, Array2};
+    use ndarray_npy::NpzWriter;
+    let dir = tempfile::tempdir().unwrap();
+    let lib = posa::pose::PoseLibrary::bundled().unwrap();
+    let sit = lib.get("sit_upright").unwrap().to_params();
+    let npz = dir.path().join("fit.npz");
+    {
+        let mut w = NpzWriter::new(std::fs::File::create(&npz).unwrap());
+        let pose: Vec<f32> = sit.body_pose.iter().flat_map(|r| r.to_array()).collect();
+        w.add_array("body_pose", &Array2::from_shape_vec((1, 63), pose).unwrap()).unwrap();
+        w.add_array("global_orient", &Array1::from(sit.global_orient.to_array().to_vec())).unwrap();
+        w.add_array("betas", &Array2::from_shape_vec((1, 2), vec![0.8f32, -0.4]).unwrap()).unwrap();
+        w.add_array("transl", &Array1::from(vec![10.0f32, 0.0, 10.0])).unwrap();
+        w.finish().unwrap();
+    }
+    let out = dir.path().join("fit.glb");
+    let report = dir.path().join("fit.json");
+    let o = posa(&[
+        "populate",
+        ROOM,
+        "--poses",
+        npz.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--report",
+        report.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    let b = &r["bodies"][0];
+    assert_eq!(b["pose"], "fit");
+    assert_eq!(b["params"]["betas"], serde_json::json!([0.8f32, -0.4f32]), "{b}");
+    let placed: posa::body::BodyParams = serde_json::from_value(b["params"].clone()).unwrap();
+    assert_eq!(placed.body_pose, sit.body_pose);
+    assert!(placed.transl.x < 7.0, "placed inside the 6 m room, not at the file's 10 m");
+
+    // the JSON an export keeps works the same way; a broken file names itself
+    let json = dir.path().join("again.json");
+    std::fs::write(&json, serde_json::to_string(&b["params"]).unwrap()).unwrap();
+    let o = posa(&[
+        "place",
+        ROOM,
+        "--pose",
+        json.to_str().unwrap(),
+        "--at",
+        "5.2,0,3.1,-1.57",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let bad = dir.path().join("bad.npz");
+    std::fs::write(&bad, b"not a zip").unwrap();
+    let o =
+        posa(&["populate", ROOM, "--poses", bad.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("bad.npz") && !err.contains("panicked"), "{err}");
 }

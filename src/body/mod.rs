@@ -9,6 +9,7 @@
 
 pub mod convert;
 pub mod default_body;
+pub mod params_file;
 pub mod rig;
 pub mod smplx;
 

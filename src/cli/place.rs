@@ -46,6 +46,9 @@ pub struct PlaceCommon {
     /// moves with it and is what the export holds. Read with the same --up/--scale options.
     #[arg(long)]
     scan: Option<PathBuf>,
+    /// The bodies' shape: coefficients in standard deviations (the proxy's shape with --scan).
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+    betas: Vec<f32>,
     /// The scan's offset from the proxy posed at the origin (metres).
     #[arg(long, value_delimiter = ',', allow_hyphen_values = true, default_value = "0,0,0")]
     scan_offset: Vec<f32>,
@@ -100,7 +103,8 @@ impl PlaceCommon {
 pub struct PlaceArgs {
     /// An .obj, .gltf, .glb or .ply scene.
     scene: PathBuf,
-    /// A pose from the library or a pose file.
+    /// A pose from the library, a pose file, or a body parameter file (.npz of an SMPL-X fit,
+    /// or the `params` JSON an export keeps).
     #[arg(long)]
     pose: String,
     /// The rough placement: the pelvis above x, z, the lowest point at height y, the yaw about
@@ -122,7 +126,8 @@ pub struct PlaceArgs {
 pub struct PopulateArgs {
     /// An .obj, .gltf, .glb or .ply scene.
     scene: PathBuf,
-    /// Poses from the library or pose files, comma-separated (`all`: the whole library).
+    /// Poses from the library, pose files or body parameter files (.npz of an SMPL-X fit, or
+    /// the `params` JSON an export keeps), comma-separated (`all`: the whole library).
     #[arg(long, value_delimiter = ',', required = true)]
     poses: Vec<String>,
     /// Bodies per pose.
@@ -207,22 +212,48 @@ fn load(path: &Path, common: &PlaceCommon) -> anyhow::Result<Loaded> {
     Ok(Loaded { scene, bvh, sdf })
 }
 
-fn resolve_poses(names: &[String]) -> anyhow::Result<Vec<Request>> {
+/// The requests for `--poses`: library names, pose files, or body parameter files (an SMPL-X
+/// fit's `.npz`, or the `params` JSON an export keeps; see `posa::body::params_file`).
+/// `--betas`, when given, sets every body's shape.
+fn resolve_poses(names: &[String], betas: &[f32]) -> anyhow::Result<Vec<Request>> {
     let lib = PoseLibrary::bundled()?;
+    let shaped = |mut params: posa::body::BodyParams| {
+        if !betas.is_empty() {
+            params.betas = betas.to_vec();
+        }
+        params
+    };
     if names.iter().any(|n| n == "all") {
         return Ok(lib
             .poses()
             .iter()
-            .map(|p| Request { name: p.name.clone(), params: p.to_params() })
+            .map(|p| Request { name: p.name.clone(), params: shaped(p.to_params()) })
             .collect());
     }
-    names
-        .iter()
-        .map(|n| {
-            let p = lib.resolve(n.trim())?;
-            Ok(Request { name: p.name.clone(), params: p.to_params() })
-        })
-        .collect()
+    names.iter().map(|n| resolve_one(&lib, n.trim(), &shaped)).collect()
+}
+
+fn resolve_one(
+    lib: &PoseLibrary,
+    name: &str,
+    shaped: &dyn Fn(posa::body::BodyParams) -> posa::body::BodyParams,
+) -> anyhow::Result<Request> {
+    use posa::body::params_file::read_params;
+    let path = Path::new(name);
+    let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+    let stem = || path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    if ext.as_deref() == Some("npz") {
+        return Ok(Request { name: stem(), params: shaped(read_params(path)?) });
+    }
+    match lib.resolve(name) {
+        Ok(p) => Ok(Request { name: p.name.clone(), params: shaped(p.to_params()) }),
+        Err(pose_err) if ext.as_deref() == Some("json") && path.exists() => match read_params(path)
+        {
+            Ok(params) => Ok(Request { name: stem(), params: shaped(params) }),
+            Err(e) => anyhow::bail!("{pose_err}; nor is it a body parameter file: {e}"),
+        },
+        Err(e) => Err(e.into()),
+    }
 }
 
 /// A placed body as an export node: contact colours and its parameters in `extras`; with a
@@ -331,14 +362,14 @@ pub fn place(args: &PlaceArgs) -> anyhow::Result<()> {
     let loaded = load(&args.scene, &args.common)?;
     let body = DefaultBody::bundled()?;
     let model = PosaModel::bundled()?;
-    let pose = PoseLibrary::bundled()?.resolve(&args.pose)?;
+    let request = resolve_poses(std::slice::from_ref(&args.pose), &args.common.betas)?.remove(0);
     let (params, _) = posa::body::place_on_ground(
         &body,
-        &pose.to_params(),
+        &request.params,
         glam::Vec3::new(args.at[0], args.at[1], args.at[2]),
         args.at[3],
     )?;
-    let request = Request { name: pose.name.clone(), params };
+    let request = Request { name: request.name, params };
     let mut steps = 0usize;
     let placed = refine_one(
         &loaded.world(),
@@ -377,7 +408,7 @@ pub fn populate_cmd(args: &PopulateArgs) -> anyhow::Result<()> {
     if args.maps == 0 || args.maps > 64 {
         anyhow::bail!("--maps must be 1..=64, got {}", args.maps);
     }
-    let poses = resolve_poses(&args.poses)?;
+    let poses = resolve_poses(&args.poses, &args.common.betas)?;
     let scan = args.common.scan()?;
     if scan.is_some() && poses.len() != 1 {
         anyhow::bail!("--scan binds one scan to one pose (its proxy); {} poses given", poses.len());
@@ -471,7 +502,7 @@ pub fn eval(args: &EvalArgs) -> anyhow::Result<()> {
     if args.samples == 0 || args.samples > 10_000 {
         anyhow::bail!("--samples must be 1..=10000, got {}", args.samples);
     }
-    let poses = resolve_poses(&args.poses)?;
+    let poses = resolve_poses(&args.poses, &args.common.betas)?;
     let loaded = load(&args.scene, &args.common)?;
     let world = loaded.world();
     let body = DefaultBody::bundled()?;
