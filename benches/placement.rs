@@ -16,6 +16,9 @@ use posa::scene::{ImportOptions, Scene};
 use posa::sdf::{Sdf, SdfSettings};
 use std::hint::black_box;
 
+#[path = "common/rooms.rs"]
+mod rooms;
+
 struct Room {
     scene: Scene,
     bvh: TriangleBvh,
@@ -159,6 +162,17 @@ fn bench(c: &mut Criterion) {
     g.bench_function("one body end to end (twice the area and triangles)", |b| {
         b.iter(|| {
             black_box(place_one(&world2, &body, &model, &request, &[], &settings, 3, &|_| true))
+        })
+    });
+    // the same room with every triangle split four ways twice: 16x the triangles, same area
+    // (built without the cache, which is keyed to the demo room's path)
+    let dense = rooms::dense_room(2);
+    let dense_bvh = TriangleBvh::build(&dense.vertices, &dense.triangles);
+    let dense_sdf = Sdf::build(&dense, &dense_bvh, SdfSettings::default(), &|_| true).unwrap();
+    let world3 = World { scene: &dense, bvh: &dense_bvh, sdf: &dense_sdf };
+    g.bench_function("one body end to end (16x the triangles, same area)", |b| {
+        b.iter(|| {
+            black_box(place_one(&world3, &body, &model, &request, &[], &settings, 3, &|_| true))
         })
     });
     g.finish();

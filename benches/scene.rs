@@ -11,6 +11,10 @@ use posa::sdf::{Sdf, SdfSettings};
 use std::hint::black_box;
 use std::path::Path;
 
+#[path = "common/rooms.rs"]
+mod rooms;
+use rooms::dense_room;
+
 fn scene_benches(c: &mut Criterion) {
     let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes/demo_room.glb");
     let scene = Scene::import(&p, &ImportOptions::default()).unwrap();
@@ -65,28 +69,6 @@ fn scene_benches(c: &mut Criterion) {
         b.iter(|| posa::features::from_sdf(black_box(&posed.vertices), &sdf))
     });
     g.finish();
-}
-
-/// A denser room: the demo room with every triangle split four ways `passes` times, which keeps
-/// the geometry (and the grid) and multiplies the triangle count (1: 104k, 2: 415k).
-fn dense_room(passes: usize) -> Scene {
-    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes/demo_room.glb");
-    let mut scene = Scene::import(&p, &ImportOptions::default()).unwrap();
-    for _ in 0..passes {
-        let mut tris = Vec::with_capacity(scene.triangles.len() * 4);
-        let mut parts = Vec::with_capacity(scene.triangles.len() * 4);
-        for (t, &[a, b, c]) in scene.triangles.iter().enumerate() {
-            let [pa, pb, pc] = [a, b, c].map(|i| scene.vertices[i as usize]);
-            let base = scene.vertices.len() as u32;
-            scene.vertices.extend([(pa + pb) * 0.5, (pb + pc) * 0.5, (pc + pa) * 0.5]);
-            let (ab, bc, ca) = (base, base + 1, base + 2);
-            tris.extend([[a, ab, ca], [ab, b, bc], [ca, bc, c], [ab, bc, ca]]);
-            parts.extend([scene.triangle_part[t]; 4]);
-        }
-        scene.triangles = tris;
-        scene.triangle_part = parts;
-    }
-    scene
 }
 
 fn dense_benches(c: &mut Criterion) {
