@@ -109,9 +109,11 @@ fn update(rigid: &Rigid, delta: &[f32; 6], settings: &RefineSettings) -> Rigid {
     }
 }
 
-/// Solves the small symmetric system `a x = b` by Gaussian elimination with partial pivoting;
-/// `None` when it is singular.
-fn solve<const N: usize>(mut a: [[f64; N]; N], mut b: [f64; N], n: usize) -> Option<[f64; N]> {
+/// Solves the dense system `a x = b` (`n` unknowns, `a` row-major) by Gaussian elimination
+/// with partial pivoting; `None` when it is singular or the result is not finite. Shared by
+/// the rigid refinement (4-6 unknowns) and the pose stage (63).
+pub(super) fn solve(mut a: Vec<Vec<f64>>, mut b: Vec<f64>) -> Option<Vec<f64>> {
+    let n = b.len();
     for col in 0..n {
         let piv = (col..n).max_by(|&i, &j| a[i][col].abs().total_cmp(&a[j][col].abs()))?;
         if a[piv][col].abs() < 1e-18 {
@@ -119,16 +121,16 @@ fn solve<const N: usize>(mut a: [[f64; N]; N], mut b: [f64; N], n: usize) -> Opt
         }
         a.swap(col, piv);
         b.swap(col, piv);
-        let pivot_row = a[col];
+        let pivot_row = a[col].clone();
         for row in col + 1..n {
             let f = a[row][col] / pivot_row[col];
-            for (x, p) in a[row][col..n].iter_mut().zip(&pivot_row[col..n]) {
+            for (x, p) in a[row][col..].iter_mut().zip(&pivot_row[col..]) {
                 *x -= f * p;
             }
             b[row] -= f * b[col];
         }
     }
-    let mut x = [0.0; N];
+    let mut x = vec![0.0; n];
     for row in (0..n).rev() {
         let s: f64 = (row + 1..n).map(|k| a[row][k] * x[k]).sum();
         x[row] = (b[row] - s) / a[row][row];
@@ -173,8 +175,8 @@ fn levenberg_marquardt(
         if e <= 1e-12 {
             break;
         }
-        let mut a = [[0.0f64; 6]; 6];
-        let mut b = [0.0f64; 6];
+        let mut a = vec![vec![0.0f64; n]; n];
+        let mut b = vec![0.0f64; n];
         for (i, &vi) in vars.iter().enumerate() {
             for (j, &vj) in vars.iter().enumerate() {
                 a[i][j] = f64::from(normal.jtj[vi][vj]);
@@ -183,7 +185,7 @@ fn levenberg_marquardt(
             a[i][i] += lambda * (f64::from(normal.jtj[vi][vi]) + 1e-6);
             b[i] = -f64::from(normal.jtr[vi]);
         }
-        let Some(x) = solve(a, b, n) else {
+        let Some(x) = solve(a, b) else {
             lambda *= 10.0;
             continue;
         };

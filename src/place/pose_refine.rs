@@ -9,6 +9,7 @@
 
 use super::PlaceError;
 use super::energy::{Energy, Terms};
+use super::optimise::solve;
 use crate::body::{BODY_POSE_JOINTS, Body, BodyParams};
 use glam::Vec3;
 use serde::{Deserialize, Serialize};
@@ -181,31 +182,4 @@ pub fn refine_pose(
         regulariser: reg,
         posings,
     })
-}
-
-/// Gaussian elimination with partial pivoting on a dense system.
-fn solve(mut a: Vec<Vec<f64>>, mut b: Vec<f64>) -> Option<Vec<f64>> {
-    let n = b.len();
-    for col in 0..n {
-        let piv = (col..n).max_by(|&i, &j| a[i][col].abs().total_cmp(&a[j][col].abs()))?;
-        if a[piv][col].abs() < 1e-18 {
-            return None;
-        }
-        a.swap(col, piv);
-        b.swap(col, piv);
-        let pivot_row = a[col].clone();
-        for row in col + 1..n {
-            let f = a[row][col] / pivot_row[col];
-            for (x, p) in a[row][col..].iter_mut().zip(&pivot_row[col..]) {
-                *x -= f * p;
-            }
-            b[row] -= f * b[col];
-        }
-    }
-    let mut x = vec![0.0; n];
-    for row in (0..n).rev() {
-        let s: f64 = (row + 1..n).map(|k| a[row][k] * x[k]).sum();
-        x[row] = (b[row] - s) / a[row][row];
-    }
-    x.iter().all(|v| v.is_finite()).then_some(x)
 }
