@@ -57,6 +57,12 @@ fn placed(o: Outcome) -> Box<Placed> {
     }
 }
 
+/// A pose placed alone in the demo room with the default settings.
+fn place_alone(pose: &str, seed: u64) -> Box<Placed> {
+    let s = PopulateSettings::default();
+    placed(place_one(&world(), body(), model(), &request(pose), &[], &s, seed, &|_| true).unwrap())
+}
+
 /// The model-level vertices, pivot and a sampled map of a pose (as the library prepares them).
 struct Prepared {
     level: Vec<Vec3>,
@@ -136,19 +142,7 @@ fn the_jacobian_matches_finite_differences() {
 #[test]
 fn the_optimisers_converge_and_lm_is_cheapest() {
     let w = world();
-    let found = placed(
-        place_one(
-            &w,
-            body(),
-            model(),
-            &request("sit_upright"),
-            &[],
-            &PopulateSettings::default(),
-            3,
-            &|_| true,
-        )
-        .unwrap(),
-    );
+    let found = place_alone("sit_upright", 3);
     let p = prepare("sit_upright");
     let energy = Energy::new(w.sdf, &p.level, p.pivot, &p.map, EnergyWeights::default()).unwrap();
     let good = found.rigid;
@@ -212,8 +206,6 @@ fn a_refinement_can_be_cancelled_and_never_goes_nan() {
 
 #[test]
 fn poses_find_the_furniture_they_need() {
-    let w = world();
-    let s = PopulateSettings::default();
     let seat = ["chair", "sofa", "stool", "bed", "cushion"];
     for (pose, wanted) in [
         ("sit_upright", &seat[..]),
@@ -221,8 +213,7 @@ fn poses_find_the_furniture_they_need() {
         ("stand_arms_down", &["floor"][..]),
         ("lie_back", &["floor", "bed", "sofa"][..]),
     ] {
-        let p =
-            placed(place_one(&w, body(), model(), &request(pose), &[], &s, 5, &|_| true).unwrap());
+        let p = place_alone(pose, 5);
         let touched: Vec<&str> = p.touches.iter().map(|t| t.0.as_str()).collect();
         assert!(touched.iter().any(|t| wanted.contains(t)), "{pose} touches {touched:?}");
         assert!(p.check.non_collision >= 0.9 && p.check.contact == 1.0, "{pose}: {:?}", p.check);
@@ -359,19 +350,7 @@ fn nowhere_to_go_is_said_not_panicked() {
 fn a_rough_placement_is_refined_onto_the_seat() {
     // dropped 15 cm above and 20 cm off the armchair's seat, turned 25 degrees
     let w = world();
-    let found = placed(
-        place_one(
-            &w,
-            body(),
-            model(),
-            &request("sit_upright"),
-            &[],
-            &PopulateSettings::default(),
-            3,
-            &|_| true,
-        )
-        .unwrap(),
-    );
+    let found = place_alone("sit_upright", 3);
     let good = found.params.clone();
     let mut rough = good.clone();
     rough.transl += Vec3::new(0.2, 0.15, 0.0);
@@ -449,10 +428,7 @@ fn a_scan_moves_with_its_proxy() {
     };
     posa::export::write_glb(&coat, &[boxm]).unwrap();
 
-    let p = placed(
-        place_one(&world(), body(), model(), &r, &[], &PopulateSettings::default(), 2, &|_| true)
-            .unwrap(),
-    );
+    let p = place_alone(&r.name, 2);
     let scan = Scan::load(&same, &ImportOptions::default(), Vec3::ZERO).unwrap();
     assert_eq!(scan.vertices.len(), posed.vertices.len());
     let moved = scan.placed_vertices(&p);
@@ -486,10 +462,7 @@ fn a_scan_moves_with_its_proxy() {
 fn the_pose_stage_lowers_the_energy_and_stays_near_the_pose() {
     let w = world();
     let r = request("sit_relaxed");
-    let p = placed(
-        place_one(&w, body(), model(), &r, &[], &PopulateSettings::default(), 2, &|_| true)
-            .unwrap(),
-    );
+    let p = place_alone(&r.name, 2);
     let prep = prepare("sit_relaxed");
     // the energy of the placed body: its vertices as posed by the placed parameters
     let energy =
