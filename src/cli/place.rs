@@ -18,7 +18,7 @@ use posa::place::{
 };
 use posa::pose::PoseLibrary;
 use posa::scene::Scene;
-use posa::sdf::{Sdf, SdfSettings};
+use posa::sdf::Sdf;
 use serde_json::json;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -193,22 +193,8 @@ fn load(path: &Path, common: &PlaceCommon) -> anyhow::Result<Loaded> {
         eprintln!("warning: {w}");
     }
     let bvh = TriangleBvh::build(&scene.vertices, &scene.triangles);
-    let bar = ProgressBar::new(1000);
-    bar.set_style(
-        ProgressStyle::with_template("SDF {bar:40} {percent:>3}% {elapsed} (eta {eta})")
-            .expect("a valid template"),
-    );
-    let (sdf, _) = posa::sdf_cache::build_cached(
-        &scene,
-        &bvh,
-        SdfSettings { voxel: common.voxel, ..Default::default() },
-        &|f| {
-            bar.set_position((f * 1000.0) as u64);
-            true
-        },
-    )
-    .with_context(|| format!("the distance field of {}", path.display()))?;
-    bar.finish_and_clear();
+    let sdf = super::scene::cached_sdf(&scene, &bvh, common.voxel)
+        .with_context(|| format!("the distance field of {}", path.display()))?;
     Ok(Loaded { scene, bvh, sdf })
 }
 

@@ -57,6 +57,27 @@ impl ImportArgs {
     }
 }
 
+/// A scene's field at `voxel` from the cache beside it, else built with a progress bar and
+/// saved there (what every command that places or samples bodies in a scene needs).
+pub fn cached_sdf(
+    scene: &Scene,
+    bvh: &posa::bvh::TriangleBvh,
+    voxel: f32,
+) -> Result<posa::sdf::Sdf, posa::sdf::SdfError> {
+    let bar = indicatif::ProgressBar::new(1000);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("SDF {bar:40} {percent:>3}% {elapsed} (eta {eta})")
+            .expect("a valid template"),
+    );
+    let settings = posa::sdf::SdfSettings { voxel, ..Default::default() };
+    let (sdf, _) = posa::sdf_cache::build_cached(scene, bvh, settings, &|f| {
+        bar.set_position((f * 1000.0) as u64);
+        true
+    })?;
+    bar.finish_and_clear();
+    Ok(sdf)
+}
+
 /// `posa sdf`: builds a scene's signed distance field with a progress bar and reports it.
 pub fn sdf(
     scene: &std::path::Path,

@@ -280,7 +280,6 @@ fn preview(generator: &Generator, body: &DefaultBody, dir: &Path) -> anyhow::Res
 fn from_frames(args: &SynthArgs, frames_path: &Path, scene_path: &Path) -> anyhow::Result<()> {
     use posa::bvh::TriangleBvh;
     use posa::scene::{Scene, UpAxis};
-    use posa::sdf::SdfSettings;
     let body = DefaultBody::bundled()?;
     let selection = model_vertex_selection(&body)?;
     let options = args.import.options()?;
@@ -295,18 +294,8 @@ fn from_frames(args: &SynthArgs, frames_path: &Path, scene_path: &Path) -> anyho
     }
     let t0 = std::time::Instant::now();
     let bvh = TriangleBvh::build(&scene.vertices, &scene.triangles);
-    let sdf_bar = bar(1000, "SDF  ");
-    let (sdf, _) = posa::sdf_cache::build_cached(
-        &scene,
-        &bvh,
-        SdfSettings { voxel: args.voxel, ..Default::default() },
-        &|f| {
-            sdf_bar.set_position((f * 1000.0) as u64);
-            true
-        },
-    )
-    .with_context(|| format!("building the SDF of {}", scene_path.display()))?;
-    sdf_bar.finish_and_clear();
+    let sdf = super::scene::cached_sdf(&scene, &bvh, args.voxel)
+        .with_context(|| format!("building the SDF of {}", scene_path.display()))?;
     let frames_bar = bar(frames.len() as u64, "frames");
     let n = frames.len() as f32;
     let imported = import_frames(&body, &selection, &frames, &scene, &bvh, &sdf, &|f| {
