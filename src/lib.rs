@@ -20,6 +20,7 @@ pub mod bvh;
 pub mod demo_room;
 pub mod export;
 pub mod features;
+pub mod fit;
 pub mod frame;
 #[doc(hidden)]
 pub mod fuzzing;

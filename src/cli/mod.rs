@@ -2,6 +2,7 @@
 //! Errors are `anyhow` here, with context naming what was being done; exit code 1 on failure.
 
 mod body;
+mod fit;
 mod hierarchy;
 mod model;
 mod place;
@@ -94,6 +95,14 @@ enum Command {
     Eval(place::EvalArgs),
     /// Generate the synthetic interaction dataset (or import real frames into its format).
     Synth(synth::SynthArgs),
+    /// Fit a body to one person's 2D keypoints seen by a calibrated camera in a known scene
+    /// (the paper's monocular pose estimation, with POSA or PROX contacts or RGB only).
+    Fit(fit::FitArgs),
+    /// Make an evaluation set for `fit` (placed bodies, cameras, noisy keypoints) and print the
+    /// paper's error table for RGB only, PROX and POSA contacts.
+    FitEval(fit::FitEvalArgs),
+    /// Fit the pose prior's Gaussian mixture (the library and generator poses).
+    FitPrior(fit::FitPriorArgs),
     /// Rebuild the bundled demo room (assets/scenes/demo_room.glb).
     DemoRoom {
         /// Where to write it.
@@ -149,6 +158,9 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Some(Command::Train(args)) => model::train(&args),
         Some(Command::Sample(args)) => model::sample(&args),
         Some(Command::EvalModel(args)) => model::eval(&args),
+        Some(Command::Fit(args)) => fit::fit(&args),
+        Some(Command::FitEval(args)) => fit::fit_eval(&args),
+        Some(Command::FitPrior(args)) => fit::fit_prior(&args),
     }
 }
 

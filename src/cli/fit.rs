@@ -1,0 +1,416 @@
+//! `posa fit`, `posa fit-eval` and `posa fit-prior`: monocular pose estimation in a known scene
+//! (`posa::fit`), its evaluation set and table, and the pose prior's mixture.
+
+use super::scene::ImportArgs;
+use anyhow::Context;
+use clap::{Args, ValueEnum};
+use indicatif::{ProgressBar, ProgressStyle};
+use posa::body::{Body, DefaultBody};
+use posa::bvh::TriangleBvh;
+use posa::export::{MeshExport, Populated, write_populated};
+use posa::features::contact_probability_color;
+use posa::fit::eval::{Case, Errors, SetSettings, errors_of, make_case, pose_generator};
+use posa::fit::prior::training_poses;
+use posa::fit::{
+    Camera, ContactMode, FitSettings, Fitted, Fitter, Keypoints, PosePrior, PriorSettings,
+};
+use posa::model::PosaModel;
+use posa::place::World;
+use posa::scene::Scene;
+use posa::sdf::Sdf;
+use serde_json::json;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum ContactsArg {
+    /// RGB only (SMPLify-X: no scene terms).
+    None,
+    /// PROX's fixed contact vertices (soles, buttocks, back, palms).
+    Prox,
+    /// POSA's sampled feature map (Eq. 15).
+    Posa,
+}
+
+impl From<ContactsArg> for ContactMode {
+    fn from(c: ContactsArg) -> Self {
+        match c {
+            ContactsArg::None => ContactMode::None,
+            ContactsArg::Prox => ContactMode::Prox,
+            ContactsArg::Posa => ContactMode::Posa,
+        }
+    }
+}
+
+/// `posa fit`.
+#[derive(Debug, Args)]
+pub struct FitArgs {
+    /// The scene (.obj, .gltf, .glb or .ply).
+    #[arg(long)]
+    scene: PathBuf,
+    /// The camera file (JSON: intrinsics and pose; see `posa::fit::camera`).
+    #[arg(long)]
+    camera: PathBuf,
+    /// One frame's OpenPose BODY_25 keypoints (JSON).
+    #[arg(long)]
+    keypoints: PathBuf,
+    /// The contact term.
+    #[arg(long, value_enum, default_value = "posa")]
+    contacts: ContactsArg,
+    /// Where to write the scene with the fitted body (.glb or .gltf).
+    #[arg(long)]
+    out: PathBuf,
+    /// Also write a JSON report.
+    #[arg(long)]
+    report: Option<PathBuf>,
+    /// The seed of the feature-map sampling.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// SDF grid spacing (metres); the field is cached beside the scene.
+    #[arg(long, default_value_t = 0.02)]
+    voxel: f32,
+    /// A pose prior file written by `posa fit-prior` instead of the shipped one.
+    #[arg(long)]
+    prior: Option<PathBuf>,
+    #[command(flatten)]
+    import: ImportArgs,
+}
+
+/// `posa fit-eval`.
+#[derive(Debug, Args)]
+pub struct FitEvalArgs {
+    /// The scene the set is made in.
+    #[arg(long, default_value = "assets/scenes/demo_room.glb")]
+    scene: PathBuf,
+    /// Cases in the set.
+    #[arg(long, default_value_t = 30)]
+    count: usize,
+    /// The seed of the set (poses, placements, cameras, keypoint noise).
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Where to write the set: one folder per case with camera.json, keypoints.json and
+    /// truth.json (the ground-truth body parameters), which `posa fit` reads.
+    #[arg(long)]
+    out: PathBuf,
+    /// The contact modes to score, comma-separated.
+    #[arg(long, value_enum, value_delimiter = ',', default_value = "none,prox,posa")]
+    modes: Vec<ContactsArg>,
+    /// Also write a JSON report (every case's errors per mode).
+    #[arg(long)]
+    report: Option<PathBuf>,
+    /// SDF grid spacing (metres).
+    #[arg(long, default_value_t = 0.02)]
+    voxel: f32,
+    #[command(flatten)]
+    import: ImportArgs,
+}
+
+/// `posa fit-prior`.
+#[derive(Debug, Args)]
+pub struct FitPriorArgs {
+    /// Gaussians in the mixture.
+    #[arg(long, default_value_t = 8)]
+    components: usize,
+    /// Poses drawn by the synthetic generator (on top of the library and its mirror images).
+    #[arg(long, default_value_t = 3000)]
+    samples: usize,
+    /// The seed of the draws and of EM's start.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// EM iterations (at most).
+    #[arg(long, default_value_t = 60)]
+    iterations: usize,
+    /// Where to write the mixture (JSON; the shipped one is src/fit/pose_prior.json).
+    #[arg(long)]
+    out: PathBuf,
+}
+
+struct Loaded {
+    scene: Scene,
+    bvh: TriangleBvh,
+    sdf: Sdf,
+}
+
+fn load_scene(path: &Path, import: &ImportArgs, voxel: f32) -> anyhow::Result<Loaded> {
+    let scene = Scene::import(path, &import.options()?)
+        .with_context(|| format!("importing {}", path.display()))?;
+    for w in &scene.warnings {
+        eprintln!("warning: {w}");
+    }
+    let bvh = TriangleBvh::build(&scene.vertices, &scene.triangles);
+    let sdf = super::scene::cached_sdf(&scene, &bvh, voxel)
+        .with_context(|| format!("the distance field of {}", path.display()))?;
+    Ok(Loaded { scene, bvh, sdf })
+}
+
+fn bar(len: u64, template: &str) -> ProgressBar {
+    let b = ProgressBar::new(len);
+    b.set_style(ProgressStyle::with_template(template).expect("a valid template"));
+    b
+}
+
+fn fitted_json(f: &Fitted, mode: ContactMode) -> serde_json::Value {
+    json!({
+        "contacts": mode.name(),
+        "params": f.params,
+        "start": {"pose": f.start.0, "heading_deg": f.start.1},
+        "stage1": f.stage1,
+        "stage2": f.stage2,
+        "contact_vertices": f.contact_vertices.len(),
+        "iterations": f.iterations,
+        "posings": f.posings,
+        "timing_ms": f.timing,
+    })
+}
+
+/// `posa fit`.
+pub fn fit(args: &FitArgs) -> anyhow::Result<()> {
+    let keypoints = Keypoints::load(&args.keypoints)?;
+    let camera = Camera::load(&args.camera)?;
+    let loaded = load_scene(&args.scene, &args.import, args.voxel)?;
+    let (lo, hi) = loaded.scene.bounds();
+    camera.check_sees(&args.camera, lo, hi)?;
+    let body = DefaultBody::bundled()?;
+    let model = PosaModel::bundled()?;
+    let prior = match &args.prior {
+        Some(p) => PosePrior::load(p)?,
+        None => PosePrior::bundled()?,
+    };
+    let fitter = Fitter::new(&body, &model, &prior)?;
+    let mode = ContactMode::from(args.contacts);
+    let settings = FitSettings { contacts: mode, seed: args.seed, ..Default::default() };
+    let b = bar(1000, "fit {bar:40} {percent:>3}% stage {msg} {elapsed}");
+    let fitted = fitter.fit(&camera, &keypoints, Some(&loaded.sdf), &settings, &mut |p| {
+        b.set_position((p.fraction * 1000.0) as u64);
+        b.set_message(format!("{} energy {:.1}", p.stage, p.energy));
+        true
+    })?;
+    b.finish_and_clear();
+    let e = fitted.stage2.unwrap_or(fitted.stage1);
+    println!(
+        "fitted ({}): pelvis at ({:.2}, {:.2}, {:.2}), start {} at {:.0}°, energy {:.1} \
+         (re-projection {:.1}, pose {:.1}, penetration {:.2}, contact {:.2}), {} contact vertices, \
+         {} iterations, {:.0} ms",
+        mode.name(),
+        fitted.joints[0].x,
+        fitted.joints[0].y,
+        fitted.joints[0].z,
+        fitted.start.0,
+        fitted.start.1,
+        e.total(),
+        e.reprojection,
+        e.pose,
+        e.penetration,
+        e.contact,
+        fitted.contact_vertices.len(),
+        fitted.iterations,
+        fitted.timing.total_ms
+    );
+    let colors = fitted.contact_probability.as_ref().map_or_else(
+        || {
+            let mut c = vec![contact_probability_color(0.0); fitted.vertices.len()];
+            for &i in &fitted.contact_vertices {
+                c[i as usize] = contact_probability_color(1.0);
+            }
+            c
+        },
+        |p| p.iter().map(|&v| contact_probability_color(v)).collect(),
+    );
+    let mesh = MeshExport {
+        name: "fitted".into(),
+        positions: fitted.vertices.clone(),
+        triangles: body.faces().to_vec(),
+        colors: Some(colors),
+        base_color: [1.0, 1.0, 1.0, 1.0],
+        extras: Some(json!({"posa": {"kind": "body", "body": body.name(), "pose": "fitted",
+            "params": fitted.params, "fit": fitted_json(&fitted, mode)}})),
+    };
+    write_populated(&args.out, &Populated { scene: Some(&loaded.scene), bodies: &[mesh] })?;
+    println!("wrote {}", args.out.display());
+    if let Some(r) = &args.report {
+        let v = json!({
+            "scene": args.scene, "camera": args.camera, "keypoints": args.keypoints,
+            "detected_keypoints": keypoints.detected(), "prior": prior.source,
+            "fit": fitted_json(&fitted, mode),
+        });
+        posa::atomic::write_atomic(r, serde_json::to_string_pretty(&v)?.as_bytes())
+            .with_context(|| format!("writing the report {}", r.display()))?;
+        println!("report: {}", r.display());
+    }
+    Ok(())
+}
+
+fn write_case(dir: &Path, case: &Case) -> anyhow::Result<()> {
+    let d = dir.join(&case.name);
+    std::fs::create_dir_all(&d).with_context(|| format!("creating {}", d.display()))?;
+    let w = |name: &str, text: String| -> anyhow::Result<()> {
+        let p = d.join(name);
+        posa::atomic::write_atomic(&p, text.as_bytes())
+            .with_context(|| format!("writing {}", p.display()))
+    };
+    w("camera.json", case.camera.to_json())?;
+    w("keypoints.json", case.keypoints.to_json())?;
+    w("truth.json", serde_json::to_string_pretty(&case.truth)?)?;
+    Ok(())
+}
+
+/// `posa fit-eval`: makes the evaluation set, fits every case in every mode, prints the table.
+pub fn fit_eval(args: &FitEvalArgs) -> anyhow::Result<()> {
+    if args.count == 0 || args.count > 10_000 {
+        anyhow::bail!("--count must be 1..=10000, got {}", args.count);
+    }
+    let start = Instant::now();
+    let loaded = load_scene(&args.scene, &args.import, args.voxel)?;
+    let world = World { scene: &loaded.scene, bvh: &loaded.bvh, sdf: &loaded.sdf };
+    let body = DefaultBody::bundled()?;
+    let model = PosaModel::bundled()?;
+    let prior = PosePrior::bundled()?;
+    let fitter = Fitter::new(&body, &model, &prior)?;
+    let set = SetSettings { seed: args.seed, ..Default::default() };
+    let generator = pose_generator(&body, args.seed, args.count * 4)?;
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("creating {}", args.out.display()))?;
+    let b = bar(args.count as u64, "making the set {bar:40} {pos}/{len} {msg} {elapsed}");
+    let mut cases = Vec::new();
+    let mut index = 0u64;
+    let mut skipped = 0usize;
+    while cases.len() < args.count {
+        if index as usize >= args.count * 4 {
+            anyhow::bail!(
+                "only {} of {} cases could be made from {index} draws",
+                cases.len(),
+                args.count
+            );
+        }
+        match make_case(&world, &body, &model, fitter.landmarks(), &generator, index, &set)? {
+            Some(c) => {
+                write_case(&args.out, &c)?;
+                b.set_message(c.name.clone());
+                b.inc(1);
+                cases.push(c);
+            }
+            None => skipped += 1,
+        }
+        index += 1;
+    }
+    b.finish_and_clear();
+    let make_s = start.elapsed().as_secs_f64();
+    let n = cases.len() as f64;
+    let mean = |f: fn(&Case) -> usize| cases.iter().map(f).sum::<usize>() as f64 / n;
+    println!(
+        "set: {} cases in {} ({} draws not placed or not seen), {make_s:.0} s; per case \
+         {:.1} keypoints hidden by furniture, {:.1} by the body, {:.1} dropped of 25",
+        cases.len(),
+        args.out.display(),
+        skipped,
+        mean(|c| c.occluded_by_scene),
+        mean(|c| c.occluded_by_body),
+        mean(|c| c.dropped),
+    );
+    let modes: Vec<ContactMode> = args.modes.iter().map(|m| ContactMode::from(*m)).collect();
+    let b = bar((cases.len() * modes.len()) as u64, "fitting {bar:40} {pos}/{len} {msg} {elapsed}");
+    let mut rows: Vec<(ContactMode, Vec<Errors>, Vec<f64>)> = Vec::new();
+    let mut per_case = vec![serde_json::Map::new(); cases.len()];
+    for &mode in &modes {
+        let settings = FitSettings { contacts: mode, seed: args.seed, ..Default::default() };
+        let mut errs = Vec::new();
+        let mut times = Vec::new();
+        for (i, c) in cases.iter().enumerate() {
+            b.set_message(format!("{} {}", mode.name(), c.name));
+            let f =
+                fitter.fit(&c.camera, &c.keypoints, Some(&loaded.sdf), &settings, &mut |_| true)?;
+            let e = errors_of(&body, &c.truth, &f)?;
+            per_case[i]
+                .insert(mode.name().into(), json!({"errors": e, "fit": fitted_json(&f, mode)}));
+            errs.push(e);
+            times.push(f.timing.total_ms);
+            b.inc(1);
+        }
+        rows.push((mode, errs, times));
+    }
+    b.finish_and_clear();
+    println!("| method | PJE | V2V | p.PJE | p.V2V | pelvis | fit time (median) |");
+    println!("| --- | --- | --- | --- | --- | --- | --- |");
+    let mut table = Vec::new();
+    for (mode, errs, times) in &rows {
+        let m = Errors::mean(errs);
+        let mut t = times.clone();
+        t.sort_by(f64::total_cmp);
+        let median = t[t.len() / 2];
+        println!(
+            "| {} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.2} s |",
+            mode.name(),
+            m.pje,
+            m.v2v,
+            m.p_pje,
+            m.p_v2v,
+            m.pelvis,
+            median / 1e3
+        );
+        table.push(json!({"contacts": mode.name(), "mean_mm": m, "median_fit_ms": median}));
+    }
+    println!("(mm; {} cases; total {:.0} s)", cases.len(), start.elapsed().as_secs_f64());
+    if let Some(r) = &args.report {
+        let cases_json: Vec<serde_json::Value> = cases
+            .iter()
+            .zip(per_case)
+            .map(|(c, m)| {
+                json!({"name": c.name, "occluded_by_scene": c.occluded_by_scene,
+                    "occluded_by_body": c.occluded_by_body, "dropped": c.dropped,
+                    "detected": c.keypoints.detected(), "results": m})
+            })
+            .collect();
+        let v = json!({"scene": args.scene, "seed": args.seed, "count": args.count,
+            "set": set, "prior": prior.source, "table": table, "cases": cases_json});
+        posa::atomic::write_atomic(r, serde_json::to_string_pretty(&v)?.as_bytes())
+            .with_context(|| format!("writing the report {}", r.display()))?;
+        println!("report: {}", r.display());
+    }
+    Ok(())
+}
+
+/// `posa fit-prior`: fits the pose prior's mixture and writes it.
+pub fn fit_prior(args: &FitPriorArgs) -> anyhow::Result<()> {
+    let body = DefaultBody::bundled()?;
+    let start = Instant::now();
+    let b = bar(1000, "drawing poses {bar:40} {percent:>3}% {elapsed}");
+    let data =
+        training_poses(&body, args.samples, args.seed, &|f| b.set_position((f * 1000.0) as u64))?;
+    b.finish_and_clear();
+    println!(
+        "{} poses ({} drawn) in {:.1} s",
+        data.len(),
+        args.samples,
+        start.elapsed().as_secs_f64()
+    );
+    let settings = PriorSettings {
+        components: args.components,
+        samples: args.samples,
+        seed: args.seed,
+        iterations: args.iterations,
+        ..Default::default()
+    };
+    let spin = ProgressBar::new_spinner();
+    spin.set_message("EM");
+    spin.enable_steady_tick(std::time::Duration::from_millis(200));
+    let source = format!(
+        "posa fit-prior --components {} --samples {} --seed {} --iterations {}: the bundled pose \
+         library with mirror images and {} synthetic generator poses, EM with full covariances \
+         (+{} rad² on the diagonal)",
+        args.components,
+        args.samples,
+        args.seed,
+        args.iterations,
+        args.samples,
+        settings.regularisation
+    );
+    let prior = PosePrior::fit(&data, &settings, source)?;
+    spin.finish_and_clear();
+    posa::atomic::write_atomic(&args.out, prior.to_json().as_bytes())
+        .with_context(|| format!("writing {}", args.out.display()))?;
+    for (k, c) in prior.components.iter().enumerate() {
+        println!("component {k}: weight {:.3}", c.weight);
+    }
+    println!("wrote {} in {:.1} s", args.out.display(), start.elapsed().as_secs_f64());
+    Ok(())
+}

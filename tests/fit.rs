@@ -1,0 +1,309 @@
+//! Monocular fitting (`posa::fit`): the camera, the keypoint reader and its bad input, the pose
+//! prior, and fits from clean and noisy keypoints.
+
+use glam::{Vec2, Vec3};
+use posa::body::{Body, BodyParams, DefaultBody};
+use posa::bvh::TriangleBvh;
+use posa::fit::eval::{SetSettings, errors, errors_of, make_case, pose_generator, procrustes};
+use posa::fit::prior::{PriorSettings, training_poses};
+use posa::fit::{
+    Camera, ContactMode, FitError, FitSettings, Fitter, KEYPOINTS, Keypoints, PosePrior,
+};
+use posa::model::PosaModel;
+use posa::place::World;
+use posa::pose::PoseLibrary;
+use posa::scene::{ImportOptions, Scene};
+use posa::sdf::{Sdf, SdfSettings};
+use std::path::Path;
+use std::sync::OnceLock;
+
+struct Room {
+    scene: Scene,
+    bvh: TriangleBvh,
+    sdf: Sdf,
+}
+
+fn room() -> &'static Room {
+    static ROOM: OnceLock<Room> = OnceLock::new();
+    ROOM.get_or_init(|| {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/scenes/demo_room.glb");
+        let scene = Scene::import(path.as_ref(), &ImportOptions::default()).unwrap();
+        let bvh = TriangleBvh::build(&scene.vertices, &scene.triangles);
+        let (sdf, _) =
+            posa::sdf_cache::build_cached(&scene, &bvh, SdfSettings::default(), &|_| true).unwrap();
+        Room { scene, bvh, sdf }
+    })
+}
+
+fn body() -> &'static DefaultBody {
+    static BODY: OnceLock<DefaultBody> = OnceLock::new();
+    BODY.get_or_init(|| DefaultBody::bundled().unwrap())
+}
+
+fn model() -> &'static PosaModel {
+    static MODEL: OnceLock<PosaModel> = OnceLock::new();
+    MODEL.get_or_init(|| PosaModel::bundled().unwrap())
+}
+
+fn prior() -> &'static PosePrior {
+    static PRIOR: OnceLock<PosePrior> = OnceLock::new();
+    PRIOR.get_or_init(|| PosePrior::bundled().unwrap())
+}
+
+fn fitter() -> Fitter<'static> {
+    Fitter::new(body(), model(), prior()).unwrap()
+}
+
+fn camera_at(pos: Vec3, target: Vec3) -> Camera {
+    Camera::look_at([1000.0, 1000.0, 640.0, 360.0], [1280, 720], pos, target, Vec3::Y).unwrap()
+}
+
+/// Clean keypoints of a body: every landmark projected, confidence 0.9.
+fn clean_keypoints(camera: &Camera, params: &BodyParams) -> Keypoints {
+    let posed = body().pose(params).unwrap();
+    let pts = fitter().landmarks().positions(&posed);
+    Keypoints {
+        points: std::array::from_fn(|i| camera.project(pts[i]).unwrap()),
+        confidence: [0.9; KEYPOINTS],
+    }
+}
+
+#[test]
+fn the_camera_projects_and_unprojects_and_round_trips_its_file() {
+    let cam = camera_at(Vec3::new(1.0, 1.6, 0.5), Vec3::new(3.0, 0.9, 3.0));
+    // looking at the target puts it at the principal point
+    let c = cam.project(Vec3::new(3.0, 0.9, 3.0)).unwrap();
+    assert!((c - Vec2::new(640.0, 360.0)).length() < 1e-2, "{c}");
+    // a point above the target appears above the centre (image y grows downwards)
+    assert!(cam.project(Vec3::new(3.0, 1.4, 3.0)).unwrap().y < 360.0);
+    for (px, depth) in [(Vec2::new(10.0, 700.0), 0.7), (Vec2::new(1200.0, 33.0), 5.0)] {
+        let p = cam.unproject(px, depth);
+        assert!((cam.to_camera(p).z - depth).abs() < 1e-4);
+        assert!((cam.project(p).unwrap() - px).length() < 1e-2);
+        let ray = cam.ray(px);
+        assert!(ray.dot((p - cam.position).normalize()) > 1.0 - 1e-6);
+        // the projection's Jacobian against central differences
+        let (_, du, dv) = cam.project_with_jacobian(p).unwrap();
+        for k in 0..3 {
+            let mut h = Vec3::ZERO;
+            h[k] = 1e-3;
+            let fd = (cam.project(p + h).unwrap() - cam.project(p - h).unwrap()) / 2e-3;
+            assert!((fd.x - du[k]).abs() < 1e-2 * (1.0 + du[k].abs()), "{fd} {du}");
+            assert!((fd.y - dv[k]).abs() < 1e-2 * (1.0 + dv[k].abs()), "{fd} {dv}");
+        }
+    }
+    assert!(cam.project(cam.position - cam.forward()).is_none(), "behind the camera");
+    let again = Camera::from_json(Path::new("c.json"), &cam.to_json()).unwrap();
+    assert!((again.rotation - cam.rotation).abs_diff_eq(glam::Mat3::ZERO, 1e-6));
+    assert_eq!((again.position, again.fx, again.width), (cam.position, cam.fx, cam.width));
+}
+
+fn keypoint_error(text: &str) -> String {
+    match Keypoints::from_json(Path::new("frame_0001_keypoints.json"), text) {
+        Ok(_) => panic!("accepted {text}"),
+        Err(e) => {
+            let m = e.to_string();
+            assert!(m.contains("frame_0001_keypoints.json"), "{m}");
+            m
+        }
+    }
+}
+
+fn flat(f: impl Fn(usize) -> [String; 3]) -> String {
+    (0..KEYPOINTS).flat_map(f).collect::<Vec<_>>().join(",")
+}
+
+#[test]
+fn bad_keypoint_files_are_clear_errors() {
+    let ok = |i: usize| [format!("{}", 100 + 10 * i), "200".to_string(), "0.8".to_string()];
+    let good = format!(r#"{{"people":[{{"pose_keypoints_2d":[{}]}}]}}"#, flat(ok));
+    assert_eq!(Keypoints::from_json(Path::new("k.json"), &good).unwrap().detected(), 25);
+    assert!(keypoint_error(r#"{"people":[]}"#).contains("no person"));
+    assert!(keypoint_error(r#"{"version":1.3}"#).contains("no `people`"));
+    assert!(keypoint_error(r#"{"people":[{"pose_keypoints_2d":[1,2"#).contains("not JSON"));
+    let nan = good.replacen("200", "NaN", 1);
+    assert!(keypoint_error(&nan).contains("NaN"));
+    let null = good.replacen("200", "null", 1);
+    assert!(keypoint_error(&null).contains("not a number"), "{}", keypoint_error(&null));
+    let high = good.replacen("0.8", "1.5", 1);
+    let m = keypoint_error(&high);
+    assert!(m.contains("confidence 1.5 is outside 0..=1") && m.contains("Nose"), "{m}");
+    let negative =
+        flat(|i| if i == 2 { [ok(i)[0].clone(), "7".into(), "-0.1".into()] } else { ok(i) });
+    let negative = format!(r#"{{"people":[{{"pose_keypoints_2d":[{negative}]}}]}}"#);
+    let m = keypoint_error(&negative);
+    assert!(m.contains("keypoint 2 (RShoulder): confidence -0.1"), "{m}");
+    let short = r#"{"people":[{"pose_keypoints_2d":[1,2,0.5,3,4,0.5]}]}"#;
+    assert!(keypoint_error(short).contains("has 6 numbers; BODY_25 has 75"));
+    let coco = format!(r#"{{"people":[{{"pose_keypoints_2d":[{}]}}]}}"#, vec!["0"; 54].join(","));
+    assert!(keypoint_error(&coco).contains("COCO"));
+    let few = flat(|i| if i < 3 { ok(i) } else { ["0".into(), "0".into(), "0".into()] });
+    let few = format!(r#"{{"people":[{{"pose_keypoints_2d":[{few}]}}]}}"#);
+    assert!(keypoint_error(&few).contains("3 detected keypoints"));
+    match Keypoints::load(Path::new("/nonexistent/kp.json")) {
+        Err(FitError::Io { path, .. }) => assert_eq!(path, Path::new("/nonexistent/kp.json")),
+        other => panic!("{other:?}"),
+    }
+    // of two people, the one with the larger total confidence
+    let faint = flat(|i| [format!("{i}"), "1".into(), "0.1".into()]);
+    let two = format!(
+        r#"{{"people":[{{"pose_keypoints_2d":[{faint}]}},{{"pose_keypoints_2d":[{}]}}]}}"#,
+        flat(ok)
+    );
+    let k = Keypoints::from_json(Path::new("k.json"), &two).unwrap();
+    assert_eq!(k.confidence[0], 0.8);
+}
+
+#[test]
+fn bad_cameras_are_clear_errors() {
+    let bad = |text: &str| match Camera::from_json(Path::new("cam.json"), text) {
+        Ok(_) => panic!("accepted {text}"),
+        Err(e) => {
+            let m = e.to_string();
+            assert!(m.starts_with("cam.json"), "{m}");
+            m
+        }
+    };
+    let base =
+        r#""width":1280,"height":720,"fx":1000,"fy":1000,"cx":640,"cy":360,"position":[1,1.5,1]"#;
+    assert!(bad(&format!("{{{base}}}")).contains("needs `look_at` or `rotation`"));
+    assert!(bad(&format!("{{{base},\"look_at\":[1,1.5,1]}}")).contains("camera's position"));
+    assert!(
+        bad(&format!("{{{base},\"rotation\":[[1,0,0],[0,2,0],[0,0,1]]}}")).contains("rotation")
+    );
+    assert!(bad(&format!("{{{base},\"look_at\":[3,1,3]")).contains("not a camera file"));
+    assert!(
+        bad(&base
+            .replace("1000,\"fy\"", "-5,\"fy\"")
+            .replace("\"width", "{\"width")
+            .replace("[1,1.5,1]", "[1,1.5,1],\"look_at\":[3,1,3]}"))
+        .contains("fx")
+    );
+    assert!(bad(&format!("{{{base},\"look_at\":[3,NaN,3]}}")).contains("NaN"));
+    let (lo, hi) = room().scene.bounds();
+    let p = Path::new("cam.json");
+    // inside the room looking in: fine
+    camera_at(Vec3::new(1.0, 1.6, 1.0), Vec3::new(3.0, 0.8, 3.0)).check_sees(p, lo, hi).unwrap();
+    // outside the room looking away from it
+    let away = camera_at(Vec3::new(-1.0, 1.6, 2.0), Vec3::new(-5.0, 1.6, 2.0));
+    let m = away.check_sees(p, lo, hi).unwrap_err().to_string();
+    assert!(m.contains("points away") && m.starts_with("cam.json"), "{m}");
+    // far behind the scene
+    let far = camera_at(Vec3::new(3.0, 1.6, 80.0), Vec3::new(3.0, 1.0, 2.0));
+    assert!(far.check_sees(p, lo, hi).unwrap_err().to_string().contains("outside the scene"));
+}
+
+fn random_pose(seed: u64) -> [Vec3; 21] {
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
+    std::array::from_fn(|_| {
+        Vec3::new(
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+        )
+    })
+}
+
+#[test]
+fn the_pose_prior_prefers_library_poses_to_random_ones() {
+    let lib = PoseLibrary::bundled().unwrap();
+    let check = |prior: &PosePrior, what: &str| {
+        let worst_library =
+            lib.poses().iter().map(|p| prior.energy(&p.body_pose)).fold(f64::MIN, f64::max);
+        let best_random = (0..50).map(|s| prior.energy(&random_pose(s))).fold(f64::MAX, f64::min);
+        assert!(
+            worst_library < best_random,
+            "{what}: the worst library pose scores {worst_library}, the best random one {best_random}"
+        );
+        for p in lib.poses() {
+            let nll = prior.negative_log_likelihood(&p.body_pose);
+            assert!(nll < prior.negative_log_likelihood(&random_pose(7)), "{what}: {}", p.name);
+        }
+    };
+    assert!(prior().components.len() >= 4, "{}", prior().source);
+    check(prior(), "the shipped prior");
+    // a small prior fitted here, from the library and 60 generator poses
+    let data = training_poses(body(), 60, 3, &|_| {}).unwrap();
+    let settings = PriorSettings { components: 3, iterations: 20, ..Default::default() };
+    let small = PosePrior::fit(&data, &settings, "test".into()).unwrap();
+    check(&small, "a prior fitted in the test");
+    // its file round trip keeps the energies
+    let again = PosePrior::from_json(Path::new("p.json"), &small.to_json()).unwrap();
+    let pose = random_pose(11);
+    assert!((again.energy(&pose) - small.energy(&pose)).abs() < 1e-6 * small.energy(&pose).abs());
+    assert!(
+        PosePrior::from_json(Path::new("p.json"), "{}").unwrap_err().to_string().contains("p.json")
+    );
+}
+
+#[test]
+fn procrustes_undoes_a_similarity_and_errors_are_zero_on_the_truth() {
+    let posed = body()
+        .pose(&PoseLibrary::bundled().unwrap().get("sit_upright").unwrap().to_params())
+        .unwrap();
+    let src: Vec<glam::DVec3> = posed.body_joints.iter().map(|p| p.as_dvec3()).collect();
+    let q = glam::DQuat::from_euler(glam::EulerRot::YXZ, 0.7, -0.3, 0.2);
+    let dst: Vec<glam::DVec3> =
+        src.iter().map(|p| q * *p * 1.3 + glam::DVec3::new(1.0, 2.0, -3.0)).collect();
+    let aligned = procrustes(&src, &dst);
+    let worst = aligned.iter().zip(&dst).map(|(a, b)| (*a - *b).length()).fold(0.0, f64::max);
+    assert!(worst < 1e-9, "{worst}");
+    let e = errors(&posed.body_joints, &posed.vertices, &posed.body_joints, &posed.vertices);
+    assert!(e.pje < 1e-6 && e.v2v < 1e-6 && e.p_pje < 1e-3 && e.pelvis == 0.0, "{e:?}");
+    // a body moved 10 cm has no pelvis-aligned error but a 100 mm pelvis error
+    let moved: Vec<Vec3> = posed.vertices.iter().map(|v| *v + Vec3::X * 0.1).collect();
+    let mj: Vec<Vec3> = posed.body_joints.iter().map(|v| *v + Vec3::X * 0.1).collect();
+    let e = errors(&posed.body_joints, &posed.vertices, &mj, &moved);
+    assert!(e.pje < 1e-3 && (e.pelvis - 100.0).abs() < 1e-3, "{e:?}");
+}
+
+/// A body of known pose and translation seen from a known camera, clean keypoints, RGB only:
+/// the fit recovers the pose (pelvis-aligned joints) and the translation.
+#[test]
+fn a_fit_from_clean_keypoints_recovers_the_pose_and_translation() {
+    let lib = PoseLibrary::bundled().unwrap();
+    let mut truth = lib.get("stand_wave").unwrap().to_params();
+    truth.global_orient = Vec3::new(0.0, 2.4, 0.0);
+    truth.transl = Vec3::new(3.0, 0.0, 2.5);
+    let posed = body().pose(&truth).unwrap();
+    let camera = camera_at(Vec3::new(1.2, 1.5, 0.6), posed.body_joints[0]);
+    let k = clean_keypoints(&camera, &truth);
+    let settings = FitSettings { contacts: ContactMode::None, ..Default::default() };
+    let f = fitter().fit(&camera, &k, None, &settings, &mut |_| true).unwrap();
+    let e = errors_of(body(), &truth, &f).unwrap();
+    assert!(e.pje < 40.0 && e.p_pje < 30.0, "{e:?}");
+    assert!(e.pelvis < 120.0, "{e:?}");
+    let reproj = f.stage1.reprojection / 25.0;
+    assert!(reproj < 4.0, "mean squared re-projection error {reproj} px²");
+    assert!(f.timing.total_ms < 20_000.0);
+}
+
+/// Noisy, partly occluded keypoints of a body the population search placed in the demo room:
+/// every mode gives a finite fit near the truth, and the POSA fit touches the scene.
+#[test]
+fn a_fit_from_noisy_keypoints_in_the_room_lands_near_the_truth() {
+    let r = room();
+    let world = World { scene: &r.scene, bvh: &r.bvh, sdf: &r.sdf };
+    let fitter = fitter();
+    let generator = pose_generator(body(), 5, 20).unwrap();
+    let settings = SetSettings { seed: 5, ..Default::default() };
+    let case = (0..20)
+        .find_map(|i| {
+            make_case(&world, body(), model(), fitter.landmarks(), &generator, i, &settings)
+                .unwrap()
+        })
+        .expect("a case");
+    assert!(case.keypoints.detected() >= 6);
+    for mode in [ContactMode::None, ContactMode::Posa] {
+        let s = FitSettings { contacts: mode, ..Default::default() };
+        let f = fitter.fit(&case.camera, &case.keypoints, Some(&r.sdf), &s, &mut |_| true).unwrap();
+        let e = errors_of(body(), &case.truth, &f).unwrap();
+        assert!(e.pje < 250.0 && e.p_pje < 150.0 && e.pelvis < 1000.0, "{mode:?} {e:?}");
+        assert!(f.params.validate(10, 0).is_ok());
+        if mode == ContactMode::Posa {
+            assert!(!f.contact_vertices.is_empty());
+            assert!(f.stage2.is_some());
+        }
+    }
+}
