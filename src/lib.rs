@@ -29,6 +29,7 @@ pub mod model;
 pub mod npz;
 pub mod place;
 pub mod pose;
+pub mod project;
 pub mod render;
 pub mod scene;
 pub mod sdf;
