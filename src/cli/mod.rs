@@ -23,10 +23,7 @@ struct Cli {
 #[derive(Debug, Subcommand)]
 enum Command {
     /// Open the editor (the default when no command is given) on a scene, the demo room if none.
-    Editor {
-        /// An .obj, .gltf or .glb scene.
-        scene: Option<std::path::PathBuf>,
-    },
+    Editor(EditorArgs),
     /// Inspect, pose and convert body models.
     #[command(subcommand)]
     Body(body::BodyCommand),
@@ -138,8 +135,8 @@ pub fn main() -> ExitCode {
 
 fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
-        None => editor(None),
-        Some(Command::Editor { scene }) => editor(scene),
+        None => editor(EditorArgs::default()),
+        Some(Command::Editor(args)) => editor(args),
         Some(Command::Body(cmd)) => body::run(cmd),
         Some(Command::Poses) => body::list_poses(),
         Some(Command::Scene(cmd)) => scene::run(cmd),
@@ -164,14 +161,46 @@ fn run(cli: Cli) -> anyhow::Result<()> {
     }
 }
 
+/// How the editor starts.
+#[derive(Debug, Default, clap::Args)]
+pub struct EditorArgs {
+    /// An .obj, .gltf, .glb or .ply scene (the demo room if none).
+    pub scene: Option<std::path::PathBuf>,
+    /// A project to open (.json, see docs/project-format.md).
+    #[arg(long)]
+    pub project: Option<std::path::PathBuf>,
+    /// Scripted run: once the field is ready, place this many people with the population
+    /// search (the poses of --poses) before anything else.
+    #[arg(long)]
+    pub populate: Option<usize>,
+    /// Poses of --populate, comma separated (default: a mix of sitting, lying and standing).
+    #[arg(long)]
+    pub poses: Option<String>,
+    /// Scripted run: when the worker has settled, save a screenshot of the window (PNG,
+    /// through egui's own screenshot) and close.
+    #[arg(long)]
+    pub screenshot: Option<std::path::PathBuf>,
+    /// Scripted run: measure the UI thread's frame time over --frames frames while the worker
+    /// keeps refining bodies, write the figures (JSON) here and close.
+    #[arg(long)]
+    pub frame_times: Option<std::path::PathBuf>,
+    /// Frames measured by --frame-times.
+    #[arg(long, default_value_t = 300)]
+    pub frames: usize,
+    /// Window size in points, WIDTHxHEIGHT.
+    #[arg(long, default_value = "1280x720")]
+    pub size: String,
+    /// Do not offer to recover autosaved work.
+    #[arg(long)]
+    pub no_recovery: bool,
+}
+
 #[cfg(feature = "editor")]
-fn editor(scene: Option<std::path::PathBuf>) -> anyhow::Result<()> {
-    crate::ui::run(scene)
+fn editor(args: EditorArgs) -> anyhow::Result<()> {
+    crate::ui::run(args)
 }
 
 #[cfg(not(feature = "editor"))]
-fn editor(_scene: Option<std::path::PathBuf>) -> anyhow::Result<()> {
-    anyhow::bail!(
-        "this build has no editor (built without the `editor` feature); see `posa --help`"
-    )
+fn editor(_args: EditorArgs) -> anyhow::Result<()> {
+    anyhow::bail!("this build has no editor: build with the default features")
 }

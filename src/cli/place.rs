@@ -265,20 +265,7 @@ fn body_mesh(body: &dyn Body, p: &Placed, index: usize, scan: Option<&Scan>) -> 
 }
 
 fn body_json(body: &dyn Body, p: &Placed) -> serde_json::Value {
-    json!({
-        "kind": "body",
-        "body": body.name(),
-        "pose": p.name,
-        "params": p.params,
-        "energy": {
-            "total": p.terms.total(),
-            "contact": p.terms.contact,
-            "penetration": p.terms.penetration,
-            "bodies": p.terms.bodies,
-            "semantic": p.terms.semantic,
-        },
-        "check": p.check,
-    })
+    posa::export::body_extras(body.name(), &p.name, &p.params, Some(&p.terms), Some(&p.check))
 }
 
 fn report_entry(body: &dyn Body, o: &Outcome) -> serde_json::Value {

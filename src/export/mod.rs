@@ -17,7 +17,7 @@ mod document;
 mod populated;
 mod readback;
 
-pub use populated::{Populated, scene_meshes, write_populated};
+pub use populated::{Populated, body_extras, scene_meshes, write_populated};
 pub use readback::{Exported, ExportedNode, read_exported};
 
 use crate::atomic::{WriteError, write_atomic};

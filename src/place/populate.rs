@@ -20,6 +20,7 @@ use crate::scene::labels::CLASSES;
 use crate::sdf::Sdf;
 use glam::Vec3;
 use serde::{Deserialize, Serialize};
+use std::sync::Arc;
 use std::time::Instant;
 
 impl Obstacle for BodyObstacle {
@@ -35,14 +36,17 @@ impl Obstacle for BodyObstacle {
 }
 
 /// A person already in the scene: capsules for the energy (fast, smooth) and the closed mesh
-/// for the final check (exact), so that two people never overlap.
+/// for the final check (exact), so that two people never overlap. Cheap to clone (the mesh
+/// parts are shared), so that a caller keeping occupants between placements (the editor)
+/// hands out copies.
+#[derive(Clone)]
 pub struct Occupant {
     /// The capsules the energy pushes against.
     pub obstacle: BodyObstacle,
     /// The closed mesh the check tests vertices against.
-    pub volume: MeshVolume,
+    pub volume: Arc<MeshVolume>,
     /// Its vertices, tested against the closed mesh of a body placed after it.
-    pub vertices: Vec<Vec3>,
+    pub vertices: Arc<Vec<Vec3>>,
 }
 
 impl Occupant {
@@ -51,8 +55,8 @@ impl Occupant {
         let posed = body.pose(params).map_err(|e| PlaceError::Input(e.to_string()))?;
         let obstacle = BodyObstacle::from_posed(body, &params.betas, &posed)
             .map_err(|e| PlaceError::Input(e.to_string()))?;
-        let volume = MeshVolume::new(&posed.vertices, body.faces());
-        Ok(Self { obstacle, volume, vertices: posed.vertices })
+        let volume = Arc::new(MeshVolume::new(&posed.vertices, body.faces()));
+        Ok(Self { obstacle, volume, vertices: Arc::new(posed.vertices) })
     }
 }
 
@@ -420,21 +424,44 @@ pub fn populate(
     settings: &PopulateSettings,
     progress: &(dyn Fn(usize, f32) -> bool + Sync),
 ) -> Result<Vec<Outcome>, PlaceError> {
+    populate_with(world, body, model, requests, Vec::new(), settings, progress).map_err(|(e, _)| e)
+}
+
+/// [`populate`] into a scene that already holds `occupants` (people placed by hand); on an
+/// error or a cancel it also returns the outcomes of the bodies handled until then, so that
+/// a cancelled run keeps what it placed.
+pub fn populate_with(
+    world: &World,
+    body: &dyn Body,
+    model: &PosaModel,
+    requests: &[Request],
+    mut occupants: Vec<Occupant>,
+    settings: &PopulateSettings,
+    progress: &(dyn Fn(usize, f32) -> bool + Sync),
+) -> Result<Vec<Outcome>, (PlaceError, Vec<Outcome>)> {
     let mut out = Vec::with_capacity(requests.len());
-    let mut obstacles: Vec<Occupant> = Vec::new();
     for (i, r) in requests.iter().enumerate() {
-        let o = place_one(
+        if !progress(i, 0.0) {
+            return Err((PlaceError::Cancelled, out));
+        }
+        let o = match place_one(
             world,
             body,
             model,
             r,
-            &obstacles,
+            &occupants,
             settings,
             body_seed(settings.seed, i),
             &|f| progress(i, f),
-        )?;
+        ) {
+            Ok(o) => o,
+            Err(e) => return Err((e, out)),
+        };
         if let Outcome::Placed(p) = &o {
-            obstacles.push(Occupant::new(body, &p.params)?);
+            match Occupant::new(body, &p.params) {
+                Ok(occ) => occupants.push(occ),
+                Err(e) => return Err((e, out)),
+            }
         }
         out.push(o);
     }

@@ -42,6 +42,9 @@ pub struct SearchSettings {
     pub keep: usize,
     /// The refinement.
     pub refine: RefineSettings,
+    /// Search only columns within this disc: centre x, centre z, radius (metres); `None`:
+    /// the whole scene (the editor's "find placements here").
+    pub region: Option<[f32; 3]>,
 }
 
 impl Default for SearchSettings {
@@ -54,6 +57,7 @@ impl Default for SearchSettings {
             refined: 10,
             keep: 5,
             refine: RefineSettings::default(),
+            region: None,
         }
     }
 }
@@ -238,8 +242,23 @@ pub fn search(
     let (lo, hi) = scene.bounds();
     let pivot = energy.pivot();
     let inset = settings.inset.min((hi.x - lo.x) / 2.0).min((hi.z - lo.z) / 2.0);
-    let (x0, x1) = (lo.x + inset, hi.x - inset);
-    let (z0, z1) = (lo.z + inset, hi.z - inset);
+    let (mut x0, mut x1) = (lo.x + inset, hi.x - inset);
+    let (mut z0, mut z1) = (lo.z + inset, hi.z - inset);
+    if let Some([cx, cz, r]) = settings.region {
+        if !(cx.is_finite() && cz.is_finite() && r.is_finite() && r >= 0.0) {
+            return Err(PlaceError::Input(format!(
+                "the search region {cx}, {cz}, {r} is not valid"
+            )));
+        }
+        (x0, x1) = (x0.max(cx - r), x1.min(cx + r));
+        (z0, z1) = (z0.max(cz - r), z1.min(cz + r));
+        if x0 > x1 || z0 > z1 {
+            return Err(PlaceError::NoPlace(format!(
+                "{}: the search region around ({cx:.2}, {cz:.2}) lies outside the scene",
+                scene.path.display()
+            )));
+        }
+    }
     let step = settings.grid_step;
     let nx = (((x1 - x0) / step).floor() as usize + 1).min(2048);
     let nz = (((z1 - z0) / step).floor() as usize + 1).min(2048);

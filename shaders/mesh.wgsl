@@ -1,0 +1,81 @@
+// The mesh renderer: the scene and the bodies, lit, with per-vertex base colours (scene
+// materials, contact ramps, class palettes), a rim highlight for the selection and a tint on
+// the scene part under the cursor. Two-sided: real rooms come with flipped normals.
+
+// Bind group 1: one object.
+struct Object {
+    world_from_local: mat4x4<f32>,
+    // rgb: the rim colour, a: its strength (0: not selected)
+    rim: vec4<f32>,
+    // x: 1 for the scene (part highlighting applies), y: opacity
+    flags: vec4<f32>,
+};
+@group(1) @binding(0) var<uniform> object: Object;
+
+struct VertexIn {
+    @location(0) position: vec3<f32>,
+    @location(1) normal: vec3<f32>,
+    // sRGB-encoded base colour
+    @location(2) color: vec4<f32>,
+    @location(3) part: u32,
+};
+
+struct VertexOut {
+    @builtin(position) clip: vec4<f32>,
+    @location(0) world: vec3<f32>,
+    @location(1) normal: vec3<f32>,
+    @location(2) color: vec4<f32>,
+    @location(3) @interpolate(flat) part: u32,
+};
+
+@vertex
+fn vs_main(v: VertexIn) -> VertexOut {
+    var out: VertexOut;
+    let world = object.world_from_local * vec4<f32>(v.position, 1.0);
+    out.clip = frame.clip_from_world * world;
+    out.world = world.xyz;
+    out.normal = (object.world_from_local * vec4<f32>(v.normal, 0.0)).xyz;
+    out.color = v.color;
+    out.part = v.part;
+    return out;
+}
+
+@fragment
+fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
+    let len = length(in.normal);
+    var n = vec3<f32>(0.0, 1.0, 0.0);
+    if len > 1e-8 {
+        n = in.normal / len;
+    }
+    let to_eye = frame.eye.xyz - in.world;
+    let v = to_eye / max(length(to_eye), 1e-6);
+    // light the side that faces the camera
+    if dot(n, v) < 0.0 {
+        n = -n;
+    }
+    // the cutaway: a wall surface with the camera on one side and the room's centre on the
+    // other (n faces the camera here) would hide the room, so it is not drawn
+    if object.flags.x > 0.5 && frame.cutaway.w > 0.5 && (in.part & WALL_BIT) != 0u {
+        if dot(n, frame.cutaway.xyz - in.world) < 0.0 {
+            discard;
+        }
+    }
+    let base = srgb_to_linear(in.color.rgb);
+    let l = normalize(frame.light.xyz);
+    let key = max(dot(n, l), 0.0);
+    let sky = mix(0.28, 0.5, 0.5 + 0.5 * n.y);
+    let head = 0.22 * max(dot(n, v), 0.0);
+    var c = base * (sky + 0.6 * key + head);
+    let facing = max(dot(n, v), 0.0);
+    let rim = pow(1.0 - facing, 2.0) * object.rim.a;
+    c = mix(c, object.rim.rgb, clamp(rim, 0.0, 1.0)) + object.rim.rgb * 0.08 * object.rim.a;
+    if object.flags.x > 0.5 {
+        let part = in.part & ~WALL_BIT;
+        if part == frame.highlight.x {
+            c = mix(c, vec3<f32>(1.0, 0.78, 0.25), 0.35);
+        } else if part == frame.highlight.y {
+            c = mix(c, vec3<f32>(0.3, 0.6, 1.0), 0.3);
+        }
+    }
+    return vec4<f32>(linear_to_srgb(c), object.flags.y);
+}

@@ -1,0 +1,71 @@
+//! The real editor window under a display: `posa editor` is run on the demo room with a
+//! scripted population, waits for the worker to settle and saves a screenshot taken with
+//! egui's own `ViewportCommand::Screenshot`. On a machine without a display the test starts
+//! Xvfb (CI installs `xvfb` and `mesa-vulkan-drivers`, which gives wgpu Mesa's lavapipe).
+
+use std::process::{Command, Stdio};
+use std::time::Duration;
+
+/// A display to run the window on: the one we are in, or a new Xvfb (killed on drop).
+struct Display {
+    name: String,
+    xvfb: Option<std::process::Child>,
+}
+
+impl Drop for Display {
+    fn drop(&mut self) {
+        if let Some(x) = &mut self.xvfb {
+            let _ = x.kill();
+            let _ = x.wait();
+        }
+    }
+}
+
+fn display() -> Display {
+    if let Ok(d) = std::env::var("DISPLAY")
+        && !d.is_empty()
+    {
+        return Display { name: d, xvfb: None };
+    }
+    let name = format!(":{}", 90 + std::process::id() % 500);
+    let xvfb = Command::new("Xvfb")
+        .args([name.as_str(), "-screen", "0", "1280x800x24", "-nolisten", "tcp"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("Xvfb is needed for this test (apt-get install xvfb mesa-vulkan-drivers)");
+    std::thread::sleep(Duration::from_secs(2));
+    Display { name, xvfb: Some(xvfb) }
+}
+
+#[test]
+fn the_editor_window_populates_the_demo_room_and_takes_a_screenshot() {
+    let d = display();
+    let dir = tempfile::tempdir().unwrap();
+    let shot = dir.path().join("window.png");
+    let out = Command::new(env!("CARGO_BIN_EXE_posa"))
+        .args(["editor", "--populate", "3", "--screenshot"])
+        .arg(&shot)
+        .env("DISPLAY", &d.name)
+        .env("POSA_STATE_DIR", dir.path())
+        .env_remove("WAYLAND_DISPLAY")
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "the editor failed: {stderr}");
+    let img = image::open(&shot).expect("a screenshot was written").to_rgb8();
+    assert_eq!((img.width(), img.height()), (1280, 720));
+    // the 3D view (the middle of the window) shows a lit room, not one flat colour
+    let (w, h) = (img.width(), img.height());
+    let mut colours = std::collections::HashSet::new();
+    for y in (h / 5..h * 4 / 5).step_by(7) {
+        for x in (w / 4..w * 3 / 4).step_by(7) {
+            let p = img.get_pixel(x, y).0;
+            colours.insert([p[0] / 16, p[1] / 16, p[2] / 16]);
+        }
+    }
+    assert!(colours.len() > 40, "the view looks empty: {} colours", colours.len());
+    // and the people in it carry the contact ramp's blue
+    let bluish = img.pixels().filter(|p| p.0[2] > 200 && p.0[0] < 190 && p.0[1] > 150).count();
+    assert!(bluish > 2000, "no body visible ({bluish} bluish pixels)");
+}

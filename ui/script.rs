@@ -1,0 +1,233 @@
+//! Scripted runs of the real window (CI's Xvfb test, the README's screenshots, the frame-time
+//! figures): wait for the field, optionally populate, wait until the worker has settled, then
+//! measure frame times while bodies keep being refined and/or take a screenshot with egui's own
+//! `ViewportCommand::Screenshot`, and close.
+
+use super::app::App;
+use crate::cli::EditorArgs;
+use eframe::egui;
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Phase {
+    WaitField,
+    Populating,
+    Settling,
+    Measuring,
+    Screenshot,
+    Done,
+}
+
+/// The app driven by a script.
+pub struct Scripted {
+    app: App,
+    phase: Phase,
+    populate: Option<usize>,
+    poses: Vec<String>,
+    screenshot: Option<PathBuf>,
+    frame_times: Option<PathBuf>,
+    frames: usize,
+    started: Instant,
+    settled_frames: usize,
+    measured: Vec<(f32, f32, f32)>,
+    last_frame: Option<Instant>,
+    screenshot_asked: bool,
+    shot: std::sync::Arc<std::sync::Mutex<Option<std::sync::Arc<egui::ColorImage>>>>,
+}
+
+const TIMEOUT: Duration = Duration::from_secs(240);
+
+impl Scripted {
+    /// Wraps an app with the script the arguments ask for.
+    pub fn new(app: App, args: &EditorArgs) -> Self {
+        let poses = args
+            .poses
+            .as_deref()
+            .unwrap_or(
+                "sit_upright,lie_back,stand_arms_down,sit_relaxed,stand_hands_on_hips,sit_reclined",
+            )
+            .split(',')
+            .map(|s| s.trim().to_string())
+            .filter(|s| !s.is_empty())
+            .collect();
+        Self {
+            app,
+            phase: Phase::WaitField,
+            populate: args.populate,
+            poses,
+            screenshot: args.screenshot.clone(),
+            frame_times: args.frame_times.clone(),
+            frames: args.frames.max(10),
+            started: Instant::now(),
+            settled_frames: 0,
+            measured: Vec::new(),
+            last_frame: None,
+            screenshot_asked: false,
+            shot: Default::default(),
+        }
+    }
+
+    fn fail(&self, why: &str) -> ! {
+        eprintln!(
+            "posa editor script: {why} (phase {:?}, after {:.0} s)",
+            self.phase,
+            self.started.elapsed().as_secs_f32()
+        );
+        for m in &self.app.messages {
+            eprintln!("  message: {}", m.text);
+        }
+        std::process::exit(3);
+    }
+
+    fn write_frame_times(&self, path: &std::path::Path, size: egui::Vec2) {
+        let pct = |k: usize, p: f32| {
+            let mut v: Vec<f32> = self
+                .measured
+                .iter()
+                .map(|m| [m.0, m.1, m.2][k])
+                .filter(|x| x.is_finite())
+                .collect();
+            v.sort_by(f32::total_cmp);
+            v.get(((v.len() as f32 * p) as usize).min(v.len().saturating_sub(1)))
+                .copied()
+                .unwrap_or(f32::NAN)
+        };
+        let json = serde_json::json!({
+            "frames": self.measured.len(),
+            "bodies": self.app.project.bodies.len(),
+            "window_points": [size.x, size.y],
+            "refinements_finished": self.app.refinements,
+            "ui_ms": {"p50": pct(0, 0.5), "p95": pct(0, 0.95), "max": pct(0, 1.0)},
+            "cpu_usage_ms": {"p50": pct(1, 0.5), "p95": pct(1, 0.95), "max": pct(1, 1.0)},
+            "interval_ms": {"p50": pct(2, 0.5), "p95": pct(2, 0.95), "max": pct(2, 1.0)},
+            "note": "ui_ms: App::ui on the UI thread; cpu_usage_ms: eframe's whole frame on the UI thread (egui, tessellation, wgpu submission) as frame.info().cpu_usage reports it; interval_ms: between frames (includes present and vsync)",
+        });
+        let text = serde_json::to_string_pretty(&json).unwrap_or_default();
+        if let Err(e) = posa::atomic::write_atomic(path, text.as_bytes()) {
+            self.fail(&format!("writing {}: {e}", path.display()));
+        }
+        println!("{text}");
+    }
+}
+
+impl eframe::App for Scripted {
+    fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
+        let ctx = ui.ctx().clone();
+        let t0 = Instant::now();
+        eframe::App::ui(&mut self.app, ui, frame);
+        let ui_ms = t0.elapsed().as_secs_f32() * 1e3;
+        if self.started.elapsed() > TIMEOUT && self.phase != Phase::Done {
+            self.fail("timed out");
+        }
+        ctx.request_repaint();
+        match self.phase {
+            Phase::WaitField => {
+                if self.app.field == super::app::FieldState::Ready && self.app.scene.is_some() {
+                    self.phase = match self.populate {
+                        Some(n) if n > 0 => {
+                            let names: Vec<String> =
+                                self.app.library.poses().iter().map(|p| p.name.clone()).collect();
+                            self.app.populate_poses =
+                                names.iter().map(|n| self.poses.contains(n)).collect();
+                            if !self.app.populate_poses.iter().any(|b| *b) {
+                                self.fail(&format!(
+                                    "none of the poses {:?} is in the library",
+                                    self.poses
+                                ));
+                            }
+                            self.app.populate_count = n;
+                            self.app.populate();
+                            Phase::Populating
+                        }
+                        _ => Phase::Settling,
+                    };
+                }
+            }
+            Phase::Populating => {
+                if self.app.populating.is_none() {
+                    self.phase = Phase::Settling;
+                }
+            }
+            Phase::Settling => {
+                let colored = self.app.views.values().all(|v| v.contact.is_some());
+                if self.app.settled() && colored {
+                    self.settled_frames += 1;
+                } else {
+                    self.settled_frames = 0;
+                }
+                if self.settled_frames > 20 {
+                    self.phase = if self.frame_times.is_some() {
+                        Phase::Measuring
+                    } else if self.screenshot.is_some() {
+                        Phase::Screenshot
+                    } else {
+                        Phase::Done
+                    };
+                }
+            }
+            Phase::Measuring => {
+                let now = Instant::now();
+                let interval =
+                    self.last_frame.map(|t| (now - t).as_secs_f32() * 1e3).unwrap_or(f32::NAN);
+                self.last_frame = Some(now);
+                let cpu = frame.info().cpu_usage.map(|s| s * 1e3).unwrap_or(f32::NAN);
+                self.measured.push((ui_ms, cpu, interval));
+                // keep the worker busy: nudge a body every few frames, as a drag would
+                let ids: Vec<u64> = self.app.project.bodies.iter().map(|b| b.id).collect();
+                let k = self.measured.len();
+                if !ids.is_empty() && k % 8 == 0 {
+                    let id = ids[(k / 8) % ids.len()];
+                    if let Some(b) = self.app.project.body_mut(id) {
+                        let s = if (k / 8) % 2 == 0 { 0.05 } else { -0.05 };
+                        b.params.transl.x += s;
+                    }
+                    self.app.sync_views();
+                    self.app.refine(id);
+                }
+                if self.measured.len() >= self.frames {
+                    let size = ctx.content_rect().size();
+                    if let Some(p) = self.frame_times.clone() {
+                        self.write_frame_times(&p, size);
+                    }
+                    self.phase =
+                        if self.screenshot.is_some() { Phase::Settling } else { Phase::Done };
+                    self.frame_times = None;
+                    self.settled_frames = 0;
+                }
+            }
+            Phase::Screenshot => {
+                if !self.screenshot_asked {
+                    let slot = self.shot.clone();
+                    let waker = ctx.clone();
+                    ctx.request_screenshot(move |image| {
+                        *slot.lock().unwrap_or_else(|e| e.into_inner()) = Some(image);
+                        waker.request_repaint();
+                    });
+                    self.screenshot_asked = true;
+                }
+                let shot = self.shot.lock().unwrap_or_else(|e| e.into_inner()).take();
+                if let Some(image) = shot {
+                    let path = self.screenshot.clone().expect("phase needs a path");
+                    let [w, h] = image.size;
+                    let rgba: Vec<u8> = image.pixels.iter().flat_map(|c| c.to_array()).collect();
+                    let Some(img) = image::RgbaImage::from_raw(w as u32, h as u32, rgba) else {
+                        self.fail("the screenshot has the wrong size");
+                    };
+                    let mut bytes = Vec::new();
+                    if let Err(e) =
+                        img.write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png)
+                    {
+                        self.fail(&format!("encoding the screenshot: {e}"));
+                    }
+                    if let Err(e) = posa::atomic::write_atomic(&path, &bytes) {
+                        self.fail(&format!("writing {}: {e}", path.display()));
+                    }
+                    println!("screenshot {}x{} written to {}", w, h, path.display());
+                    self.phase = Phase::Done;
+                }
+            }
+            Phase::Done => ctx.send_viewport_cmd(egui::ViewportCommand::Close),
+        }
+    }
+}

@@ -1,0 +1,191 @@
+//! Tests of the editor through egui_kittest: the real app, rendered with wgpu on the software
+//! adapter (Mesa's lavapipe here and in CI), driven with keys and its public actions while its
+//! worker thread does the real work. Snapshots are in `tests/snapshots/`; `UPDATE_SNAPSHOTS=1`
+//! rewrites them, thresholds are in `kittest.toml`.
+
+use super::app::{App, BodyState, ColorMode, FieldState, Options};
+use super::files::{Dialog, ScriptedPicker};
+use eframe::egui;
+use egui_kittest::Harness;
+use glam::Vec3;
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+fn harness(picker: ScriptedPicker, scene: Option<PathBuf>) -> Harness<'static, App> {
+    // the autosave of a test must not land in the user's state folder
+    let state = std::env::temp_dir().join(format!("posa-ui-tests-{}", std::process::id()));
+    // SAFETY: set before any thread of this test reads the environment; every test sets the
+    // same value.
+    unsafe { std::env::set_var("POSA_STATE_DIR", &state) };
+    Harness::builder().with_size(egui::vec2(1280.0, 720.0)).wgpu().build_eframe(move |cc| {
+        let mut app = App::new(
+            cc,
+            Options { scene, project: None, picker: Box::new(picker), offer_recovery: false },
+        );
+        app.show_timings = false;
+        app
+    })
+}
+
+/// Steps the harness (real time passes, the worker works) until `done` or the timeout.
+fn step_until(h: &mut Harness<'static, App>, what: &str, done: impl Fn(&App) -> bool) {
+    let t0 = Instant::now();
+    while !done(h.state()) {
+        assert!(
+            t0.elapsed() < Duration::from_secs(120),
+            "timed out waiting for {what}; messages: {:?}",
+            h.state().messages.iter().map(|m| m.text.clone()).collect::<Vec<_>>()
+        );
+        h.step();
+        std::thread::sleep(Duration::from_millis(15));
+    }
+    h.step();
+}
+
+fn sofa_seat(app: &App) -> Vec3 {
+    let scene = app.scene.as_ref().expect("scene loaded");
+    let sofa = scene
+        .parts
+        .iter()
+        .position(|p| p.name.to_ascii_lowercase().contains("sofa"))
+        .expect("the demo room has a sofa");
+    let (mut lo, mut hi) = (Vec3::MAX, Vec3::MIN);
+    for (t, tri) in scene.triangles.iter().enumerate() {
+        if scene.triangle_part[t] as usize == sofa {
+            for &i in tri {
+                lo = lo.min(scene.vertices[i as usize]);
+                hi = hi.max(scene.vertices[i as usize]);
+            }
+        }
+    }
+    Vec3::new((lo.x + hi.x) / 2.0, lo.y + 0.45, (lo.z + hi.z) / 2.0)
+}
+
+#[test]
+fn place_a_body_let_it_settle_undo_redo_export_and_snapshot() {
+    let dir = tempfile::tempdir().unwrap();
+    let export = dir.path().join("room.glb");
+    let project = dir.path().join("room.posa.json");
+    let picker = ScriptedPicker::new([export.clone(), project.clone()]);
+    let mut h = harness(picker, None);
+    step_until(&mut h, "the demo room and its field", |a| {
+        a.field == FieldState::Ready && a.scene.is_some()
+    });
+
+    // a sitter dropped roughly onto the sofa settles onto it
+    let seat = sofa_seat(h.state());
+    let pose = h.state().library.poses().iter().position(|p| p.name == "sit_upright").unwrap();
+    let start = seat + Vec3::new(0.15, 0.0, 0.1);
+    let id = h.state_mut().add_body(pose, start, 0.0).expect("added");
+    step_until(&mut h, "the refinement", |a| a.settled() && a.refinements >= 1);
+    {
+        let app = h.state();
+        let v = &app.views[&id];
+        assert_eq!(v.state, BodyState::Idle, "{:?}", v.state);
+        let check = v.check.expect("refined");
+        assert!(check.non_collision > 0.9, "non-collision {}", check.non_collision);
+        assert!(
+            v.touches.iter().any(|(c, _)| c == "sofa" || c == "cushion"),
+            "touches {:?}",
+            v.touches
+        );
+        assert!(v.contact.as_ref().is_some_and(|c| c.iter().any(|p| *p > 0.5)), "contact colours");
+        assert!(app.dirty());
+    }
+    let placed = h.state().project.body(id).unwrap().params.clone();
+
+    // undo takes the body away, redo brings the settled one back
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
+    h.step();
+    assert!(h.state().project.body(id).is_none(), "undo removed the body");
+    h.key_press_modifiers(egui::Modifiers::COMMAND | egui::Modifiers::SHIFT, egui::Key::Z);
+    h.step();
+    assert_eq!(h.state().project.body(id).map(|b| b.params.clone()), Some(placed.clone()));
+
+    // R turns it and it settles again; one undo step brings back where it was
+    h.state_mut().selected = Some(id);
+    h.key_press(egui::Key::R);
+    step_until(&mut h, "the refinement after the turn", |a| a.settled() && a.refinements >= 2);
+    assert_ne!(h.state().project.body(id).unwrap().params, placed);
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
+    h.step();
+    assert_eq!(h.state().project.body(id).unwrap().params, placed);
+    step_until(&mut h, "colours after undo", |a| a.views[&id].contact.is_some());
+
+    // export through the (scripted) dialog, then save the project
+    h.state_mut().ask(Dialog::Export);
+    step_until(&mut h, "the export", |_| export.exists());
+    let exported = posa::export::read_exported(&export).unwrap();
+    assert_eq!(exported.bodies().count(), 1);
+    assert!(exported.scene_parts().count() > 10);
+    h.state_mut().save();
+    h.step();
+    assert!(project.exists() && !h.state().dirty());
+    let reopened = posa::project::Project::load(&project).unwrap();
+    assert_eq!(reopened.bodies.len(), 1);
+    assert_eq!(reopened.bodies[0].params, placed);
+
+    // the picture: the room with the sitter in contact colours
+    h.state_mut().selected = None;
+    h.state_mut().color_mode = ColorMode::Contact;
+    h.state_mut().messages.clear();
+    let app = h.state_mut();
+    app.camera.target = seat;
+    app.camera.distance = 3.0;
+    app.camera.yaw = 0.3;
+    app.camera.pitch = 0.4;
+    h.step();
+    h.step();
+    h.snapshot("sitter_on_sofa");
+}
+
+#[test]
+fn a_panic_in_the_worker_is_reported_and_the_app_keeps_running() {
+    let mut h = harness(ScriptedPicker::default(), None);
+    step_until(&mut h, "the field", |a| a.field == FieldState::Ready);
+    h.state().worker.send(super::worker::Command::Panic);
+    step_until(&mut h, "the panic report", |a| {
+        a.messages.iter().any(|m| m.error && m.text.contains("panicked"))
+    });
+    // the worker still works after it
+    let seat = sofa_seat(h.state());
+    let pose = h.state().library.poses().iter().position(|p| p.name == "sit_upright").unwrap();
+    h.state_mut().add_body(pose, seat, 0.0).unwrap();
+    step_until(&mut h, "a refinement after the panic", |a| a.refinements >= 1);
+}
+
+#[test]
+fn a_bad_scene_is_reported_in_the_ui() {
+    let dir = tempfile::tempdir().unwrap();
+    let bad = dir.path().join("broken.obj");
+    std::fs::write(&bad, "v 0 0 0\nv 1 0 0\nf 1 2 9\n").unwrap();
+    let mut h = harness(ScriptedPicker::default(), Some(bad.clone()));
+    step_until(&mut h, "the error", |a| {
+        a.messages.iter().any(|m| m.error && m.text.contains("broken.obj"))
+    });
+    assert!(h.state().scene.is_none());
+    // dropping the demo room then opens it
+    h.state_mut().open_scene(super::demo_room_path());
+    step_until(&mut h, "the demo room", |a| a.field == FieldState::Ready && a.scene.is_some());
+}
+
+#[test]
+fn relabelling_a_part_updates_the_scene_and_undo_restores_it() {
+    let mut h = harness(ScriptedPicker::default(), None);
+    step_until(&mut h, "the field", |a| a.field == FieldState::Ready);
+    let scene = h.state().scene.clone().unwrap();
+    let part =
+        scene.parts.iter().position(|p| p.name.to_ascii_lowercase().contains("stool")).unwrap();
+    let before = scene.parts[part].label;
+    let table = posa::scene::labels::class_id("table").unwrap();
+    h.state_mut().set_part_class(part, table);
+    step_until(&mut h, "the relabelled scene", |a| {
+        a.scene.as_ref().unwrap().parts[part].label == table
+    });
+    assert_eq!(h.state().project.labels.len(), 1);
+    h.state_mut().undo();
+    step_until(&mut h, "the label restored", |a| {
+        a.scene.as_ref().unwrap().parts[part].label == before
+    });
+    assert!(h.state().project.labels.is_empty());
+}

@@ -1,0 +1,158 @@
+//! The 3D viewport: the frame's draw data (built from the app's state and the camera, plain
+//! data, no device objects), the device resources ([`resources`]) and the one bridge into
+//! egui: a paint callback whose `prepare` renders the frame offscreen (own colour and depth
+//! targets, REFERENCE.md §7), drawn by egui as an image. This works in egui_kittest's test
+//! renderer, whose pass has no depth attachment, and under Xvfb with Mesa's llvmpipe.
+
+pub mod mesh;
+pub mod resources;
+pub mod shaders;
+
+use eframe::egui;
+use eframe::egui_wgpu::{self, wgpu};
+use resources::Resources;
+use shaders::{FrameUniform, GridUniform, ObjectUniform, Vertex};
+use std::sync::Arc;
+
+/// A mesh to draw: its vertices in a local frame and triangles. `id` names it across frames;
+/// a new `generation` means its data changed and is uploaded again.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MeshData {
+    /// Stable identity (the scene, a body).
+    pub id: u64,
+    /// Bumped whenever the data changes.
+    pub generation: u64,
+    /// The vertices.
+    pub vertices: Vec<Vertex>,
+    /// Triangle list.
+    pub indices: Vec<u32>,
+}
+
+/// One mesh placed in the frame.
+#[derive(Debug, Clone)]
+pub struct Draw {
+    /// The mesh.
+    pub mesh: Arc<MeshData>,
+    /// Its uniform block: placement, rim highlight, flags.
+    pub object: ObjectUniform,
+}
+
+/// What one frame of the viewport shows.
+#[derive(Debug, Clone)]
+pub struct ViewFrame {
+    /// The frame's globals (camera, light, highlighted parts).
+    pub frame: FrameUniform,
+    /// The meshes.
+    pub draws: Vec<Draw>,
+    /// Where the floor grid lies.
+    pub grid: GridUniform,
+    /// Whether the grid is drawn.
+    pub show_grid: bool,
+    /// The clear colour (linear, but written as is: it is the background's encoded value).
+    pub background: [f64; 3],
+}
+
+/// The paint callback: carries only the frame's data.
+struct ViewCallback {
+    view: Arc<ViewFrame>,
+}
+
+impl egui_wgpu::CallbackTrait for ViewCallback {
+    fn prepare(
+        &self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        _screen: &egui_wgpu::ScreenDescriptor,
+        encoder: &mut wgpu::CommandEncoder,
+        resources: &mut egui_wgpu::CallbackResources,
+    ) -> Vec<wgpu::CommandBuffer> {
+        match resources.get_mut::<Resources>() {
+            Some(r) => r.render(device, queue, encoder, &self.view),
+            None => log_once("the viewport's resources are missing; nothing is drawn"),
+        }
+        Vec::new()
+    }
+
+    fn paint(
+        &self,
+        _info: egui::PaintCallbackInfo,
+        _pass: &mut wgpu::RenderPass<'static>,
+        _resources: &egui_wgpu::CallbackResources,
+    ) {
+        // the frame was rendered offscreen in `prepare`; egui draws it as an image
+    }
+}
+
+fn log_once(message: &str) {
+    static LOGGED: std::sync::Once = std::sync::Once::new();
+    LOGGED.call_once(|| eprintln!("posa viewport: {message}"));
+}
+
+/// Installs the viewport's device objects; call once when the app starts.
+pub fn install(render_state: &egui_wgpu::RenderState) {
+    let r = Resources::new(&render_state.device, &render_state.adapter);
+    render_state.renderer.write().callback_resources.insert(r);
+}
+
+/// Draws `view` into `rect`: makes or resizes the offscreen target for the rect's pixel size,
+/// points an egui texture at it, adds the callback that renders it and the image that shows
+/// it. Without a wgpu render state (another renderer) it says so in the rect instead.
+pub fn show(
+    ui: &mut egui::Ui,
+    render_state: Option<&egui_wgpu::RenderState>,
+    rect: egui::Rect,
+    view: ViewFrame,
+) {
+    let Some(rs) = render_state else {
+        ui.painter().text(
+            rect.center(),
+            egui::Align2::CENTER_CENTER,
+            "the 3D view needs the wgpu renderer",
+            egui::FontId::proportional(16.0),
+            egui::Color32::LIGHT_RED,
+        );
+        return;
+    };
+    let ppp = ui.ctx().pixels_per_point();
+    let size = [(rect.width() * ppp).round() as u32, (rect.height() * ppp).round() as u32];
+    let texture_id = {
+        let mut renderer = rs.renderer.write();
+        let Some(res) = renderer.callback_resources.get_mut::<Resources>() else {
+            log_once("install() was not called");
+            return;
+        };
+        let changed = res.ensure_target(&rs.device, size);
+        let target = res.target.as_ref().expect("ensure_target made it");
+        let (view_tex, old_id) = (target.color.clone(), target.texture_id);
+        let id = match (changed, old_id) {
+            (false, Some(id)) => id,
+            (true, Some(id)) => {
+                renderer.update_egui_texture_from_wgpu_texture(
+                    &rs.device,
+                    &view_tex,
+                    wgpu::FilterMode::Linear,
+                    id,
+                );
+                id
+            }
+            (_, None) => {
+                renderer.register_native_texture(&rs.device, &view_tex, wgpu::FilterMode::Linear)
+            }
+        };
+        if let Some(t) =
+            renderer.callback_resources.get_mut::<Resources>().and_then(|r| r.target.as_mut())
+        {
+            t.texture_id = Some(id);
+        }
+        id
+    };
+    let painter = ui.painter_at(rect);
+    painter
+        .add(egui_wgpu::Callback::new_paint_callback(rect, ViewCallback { view: Arc::new(view) }));
+    painter.image(
+        texture_id,
+        rect,
+        egui::Rect::from_min_max(egui::pos2(0.0, 0.0), egui::pos2(1.0, 1.0)),
+        egui::Color32::WHITE,
+    );
+}

@@ -1,0 +1,367 @@
+//! Device objects of the viewport, made once and kept in egui-wgpu's callback resources: the
+//! two pipelines, the frame's uniform buffer, the offscreen colour and depth targets, and the
+//! meshes uploaded so far (keyed by mesh id, replaced when their generation changes).
+
+use super::shaders::{self, FrameUniform, GridUniform, ObjectUniform, Vertex};
+use super::{Draw, MeshData, ViewFrame};
+use eframe::wgpu;
+use std::collections::HashMap;
+
+/// The colour format of the offscreen target: egui samples it as sRGB-encoded values.
+pub const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
+/// The depth format of the offscreen target.
+pub const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
+
+/// A mesh on the device.
+struct GpuMesh {
+    generation: u64,
+    vertices: wgpu::Buffer,
+    indices: wgpu::Buffer,
+    index_count: u32,
+    object: wgpu::Buffer,
+    bind_group: wgpu::BindGroup,
+}
+
+/// The offscreen targets at one size.
+pub struct Target {
+    /// Size in pixels.
+    pub size: [u32; 2],
+    /// The multisampled colour attachment (when `samples > 1`).
+    msaa: Option<wgpu::TextureView>,
+    /// The resolved colour texture egui draws.
+    pub color: wgpu::TextureView,
+    depth: wgpu::TextureView,
+    /// The egui texture id of `color`.
+    pub texture_id: Option<eframe::egui::TextureId>,
+}
+
+/// Everything the viewport keeps on the device.
+pub struct Resources {
+    mesh_pipeline: wgpu::RenderPipeline,
+    grid_pipeline: wgpu::RenderPipeline,
+    object_layout: wgpu::BindGroupLayout,
+    frame_buffer: wgpu::Buffer,
+    frame_group: wgpu::BindGroup,
+    grid_buffer: wgpu::Buffer,
+    grid_group: wgpu::BindGroup,
+    samples: u32,
+    /// The current offscreen target.
+    pub target: Option<Target>,
+    meshes: HashMap<u64, GpuMesh>,
+}
+
+fn uniform_layout(device: &wgpu::Device, label: &str) -> wgpu::BindGroupLayout {
+    device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        label: Some(label),
+        entries: &[wgpu::BindGroupLayoutEntry {
+            binding: 0,
+            visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
+            ty: wgpu::BindingType::Buffer {
+                ty: wgpu::BufferBindingType::Uniform,
+                has_dynamic_offset: false,
+                min_binding_size: None,
+            },
+            count: None,
+        }],
+    })
+}
+
+fn uniform_buffer(device: &wgpu::Device, label: &str, size: usize) -> wgpu::Buffer {
+    device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some(label),
+        size: size as u64,
+        usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+        mapped_at_creation: false,
+    })
+}
+
+fn bind(
+    device: &wgpu::Device,
+    layout: &wgpu::BindGroupLayout,
+    buffer: &wgpu::Buffer,
+) -> wgpu::BindGroup {
+    device.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: None,
+        layout,
+        entries: &[wgpu::BindGroupEntry { binding: 0, resource: buffer.as_entire_binding() }],
+    })
+}
+
+impl Resources {
+    /// Makes the pipelines; `adapter` decides whether 4x multisampling is available.
+    pub fn new(device: &wgpu::Device, adapter: &wgpu::Adapter) -> Self {
+        let samples =
+            if adapter.get_texture_format_features(COLOR_FORMAT).flags.sample_count_supported(4)
+                && adapter.get_texture_format_features(DEPTH_FORMAT).flags.sample_count_supported(4)
+            {
+                4
+            } else {
+                1
+            };
+        let frame_layout = uniform_layout(device, "posa frame");
+        let object_layout = uniform_layout(device, "posa object");
+        let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("posa viewport"),
+            bind_group_layouts: &[Some(&frame_layout), Some(&object_layout)],
+            immediate_size: 0,
+        });
+        let multisample = wgpu::MultisampleState { count: samples, ..Default::default() };
+        let mesh_module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("mesh.wgsl"),
+            source: wgpu::ShaderSource::Wgsl(shaders::mesh_source().into()),
+        });
+        let grid_module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("grid.wgsl"),
+            source: wgpu::ShaderSource::Wgsl(shaders::grid_source().into()),
+        });
+        let blend = Some(wgpu::BlendState::ALPHA_BLENDING);
+        let mesh_pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("posa mesh"),
+            layout: Some(&layout),
+            vertex: wgpu::VertexState {
+                module: &mesh_module,
+                entry_point: Some("vs_main"),
+                compilation_options: Default::default(),
+                buffers: &[Some(wgpu::VertexBufferLayout {
+                    array_stride: std::mem::size_of::<Vertex>() as u64,
+                    step_mode: wgpu::VertexStepMode::Vertex,
+                    attributes: &wgpu::vertex_attr_array![
+                        0 => Float32x3, 1 => Float32x3, 2 => Unorm8x4, 3 => Uint32
+                    ],
+                })],
+            },
+            primitive: wgpu::PrimitiveState { cull_mode: None, ..Default::default() },
+            depth_stencil: Some(wgpu::DepthStencilState {
+                format: DEPTH_FORMAT,
+                depth_write_enabled: Some(true),
+                depth_compare: Some(wgpu::CompareFunction::Less),
+                stencil: Default::default(),
+                bias: Default::default(),
+            }),
+            multisample,
+            fragment: Some(wgpu::FragmentState {
+                module: &mesh_module,
+                entry_point: Some("fs_main"),
+                compilation_options: Default::default(),
+                targets: &[Some(wgpu::ColorTargetState {
+                    format: COLOR_FORMAT,
+                    blend,
+                    write_mask: wgpu::ColorWrites::ALL,
+                })],
+            }),
+            multiview_mask: None,
+            cache: None,
+        });
+        let grid_pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("posa grid"),
+            layout: Some(&layout),
+            vertex: wgpu::VertexState {
+                module: &grid_module,
+                entry_point: Some("vs_main"),
+                compilation_options: Default::default(),
+                buffers: &[],
+            },
+            primitive: wgpu::PrimitiveState { cull_mode: None, ..Default::default() },
+            depth_stencil: Some(wgpu::DepthStencilState {
+                format: DEPTH_FORMAT,
+                depth_write_enabled: Some(false),
+                depth_compare: Some(wgpu::CompareFunction::LessEqual),
+                stencil: Default::default(),
+                bias: Default::default(),
+            }),
+            multisample,
+            fragment: Some(wgpu::FragmentState {
+                module: &grid_module,
+                entry_point: Some("fs_main"),
+                compilation_options: Default::default(),
+                targets: &[Some(wgpu::ColorTargetState {
+                    format: COLOR_FORMAT,
+                    blend,
+                    write_mask: wgpu::ColorWrites::ALL,
+                })],
+            }),
+            multiview_mask: None,
+            cache: None,
+        });
+        let frame_buffer =
+            uniform_buffer(device, "posa frame", std::mem::size_of::<FrameUniform>());
+        let frame_group = bind(device, &frame_layout, &frame_buffer);
+        let grid_buffer = uniform_buffer(device, "posa grid", std::mem::size_of::<GridUniform>());
+        let grid_group = bind(device, &object_layout, &grid_buffer);
+        Self {
+            mesh_pipeline,
+            grid_pipeline,
+            object_layout,
+            frame_buffer,
+            frame_group,
+            grid_buffer,
+            grid_group,
+            samples,
+            target: None,
+            meshes: HashMap::new(),
+        }
+    }
+
+    /// Makes the targets for `size` unless they already have it; returns whether they changed
+    /// (the egui texture must then be pointed at the new colour view).
+    pub fn ensure_target(&mut self, device: &wgpu::Device, size: [u32; 2]) -> bool {
+        let size = [size[0].clamp(1, 8192), size[1].clamp(1, 8192)];
+        if self.target.as_ref().is_some_and(|t| t.size == size) {
+            return false;
+        }
+        let extent = wgpu::Extent3d { width: size[0], height: size[1], depth_or_array_layers: 1 };
+        let texture = |label, format, samples, usage| {
+            device
+                .create_texture(&wgpu::TextureDescriptor {
+                    label: Some(label),
+                    size: extent,
+                    mip_level_count: 1,
+                    sample_count: samples,
+                    dimension: wgpu::TextureDimension::D2,
+                    format,
+                    usage,
+                    view_formats: &[],
+                })
+                .create_view(&Default::default())
+        };
+        let color = texture(
+            "posa view colour",
+            COLOR_FORMAT,
+            1,
+            wgpu::TextureUsages::RENDER_ATTACHMENT
+                | wgpu::TextureUsages::TEXTURE_BINDING
+                | wgpu::TextureUsages::COPY_SRC,
+        );
+        let msaa = (self.samples > 1).then(|| {
+            texture(
+                "posa view msaa",
+                COLOR_FORMAT,
+                self.samples,
+                wgpu::TextureUsages::RENDER_ATTACHMENT,
+            )
+        });
+        let depth = texture(
+            "posa view depth",
+            DEPTH_FORMAT,
+            self.samples,
+            wgpu::TextureUsages::RENDER_ATTACHMENT,
+        );
+        let texture_id = self.target.as_ref().and_then(|t| t.texture_id);
+        self.target = Some(Target { size, msaa, color, depth, texture_id });
+        true
+    }
+
+    fn upload(&mut self, device: &wgpu::Device, queue: &wgpu::Queue, mesh: &MeshData) {
+        if self.meshes.get(&mesh.id).is_some_and(|m| m.generation == mesh.generation) {
+            return;
+        }
+        let bytes = bytemuck::cast_slice::<Vertex, u8>(&mesh.vertices);
+        let index_bytes = bytemuck::cast_slice::<u32, u8>(&mesh.indices);
+        let reuse = self.meshes.get(&mesh.id).is_some_and(|m| {
+            m.vertices.size() == bytes.len() as u64 && m.indices.size() == index_bytes.len() as u64
+        });
+        if reuse {
+            // same topology: overwrite in place (a body moving or changing colour mode)
+            let m = self.meshes.get_mut(&mesh.id).expect("checked above");
+            queue.write_buffer(&m.vertices, 0, bytes);
+            queue.write_buffer(&m.indices, 0, index_bytes);
+            m.generation = mesh.generation;
+            return;
+        }
+        let buffer = |label, usage, contents: &[u8]| {
+            let b = device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some(label),
+                size: (contents.len() as u64).max(4).next_multiple_of(4),
+                usage: usage | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            });
+            queue.write_buffer(&b, 0, contents);
+            b
+        };
+        let object = uniform_buffer(device, "posa object", std::mem::size_of::<ObjectUniform>());
+        let bind_group = bind(device, &self.object_layout, &object);
+        self.meshes.insert(
+            mesh.id,
+            GpuMesh {
+                generation: mesh.generation,
+                vertices: buffer("posa vertices", wgpu::BufferUsages::VERTEX, bytes),
+                indices: buffer("posa indices", wgpu::BufferUsages::INDEX, index_bytes),
+                index_count: mesh.indices.len() as u32,
+                object,
+                bind_group,
+            },
+        );
+    }
+
+    /// Uploads what changed and records the frame into the offscreen target.
+    pub fn render(
+        &mut self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        encoder: &mut wgpu::CommandEncoder,
+        view: &ViewFrame,
+    ) {
+        for d in &view.draws {
+            self.upload(device, queue, &d.mesh);
+        }
+        // meshes no longer drawn (deleted bodies, a replaced scene) leave the device
+        self.meshes.retain(|id, _| view.draws.iter().any(|d| d.mesh.id == *id));
+        queue.write_buffer(&self.frame_buffer, 0, bytemuck::bytes_of(&view.frame));
+        queue.write_buffer(&self.grid_buffer, 0, bytemuck::bytes_of(&view.grid));
+        for d in &view.draws {
+            let m = &self.meshes[&d.mesh.id];
+            queue.write_buffer(&m.object, 0, bytemuck::bytes_of(&d.object));
+        }
+        let Some(target) = &self.target else { return };
+        let (view_tex, resolve) = match &target.msaa {
+            Some(msaa) => (msaa, Some(&target.color)),
+            None => (&target.color, None),
+        };
+        let [r, g, b] = view.background;
+        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some("posa viewport"),
+            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                view: view_tex,
+                depth_slice: None,
+                resolve_target: resolve,
+                ops: wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(wgpu::Color { r, g, b, a: 1.0 }),
+                    store: wgpu::StoreOp::Store,
+                },
+            })],
+            depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                view: &target.depth,
+                depth_ops: Some(wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(1.0),
+                    store: wgpu::StoreOp::Discard,
+                }),
+                stencil_ops: None,
+            }),
+            ..Default::default()
+        });
+        pass.set_pipeline(&self.mesh_pipeline);
+        pass.set_bind_group(0, &self.frame_group, &[]);
+        let draw = |pass: &mut wgpu::RenderPass<'_>, d: &Draw| {
+            let m = &self.meshes[&d.mesh.id];
+            if m.index_count == 0 {
+                return;
+            }
+            pass.set_bind_group(1, &m.bind_group, &[]);
+            pass.set_vertex_buffer(0, m.vertices.slice(..));
+            pass.set_index_buffer(m.indices.slice(..), wgpu::IndexFormat::Uint32);
+            pass.draw_indexed(0..m.index_count, 0, 0..1);
+        };
+        // opaque first, then the see-through ones (a body being dragged), then the grid
+        for d in view.draws.iter().filter(|d| d.object.flags[1] >= 1.0) {
+            draw(&mut pass, d);
+        }
+        for d in view.draws.iter().filter(|d| d.object.flags[1] < 1.0) {
+            draw(&mut pass, d);
+        }
+        if view.show_grid {
+            pass.set_pipeline(&self.grid_pipeline);
+            pass.set_bind_group(1, &self.grid_group, &[]);
+            pass.draw(0..6, 0..1);
+        }
+    }
+}

@@ -1,0 +1,778 @@
+//! The background worker: it owns the library's heavy objects (the model, the scene's BVH and
+//! signed distance field, the occupants of placed bodies) and does everything slow — loading
+//! and building fields, sampling feature maps, refining placements, populating — on its own
+//! thread. The UI sends [`Command`]s and reads [`Event`]s; it never waits and never locks the
+//! worker's state. A newer ticket for the same slot (a body grabbed again, a cancel) stops the
+//! job that holds the older one. A panic in a job is caught and reported as an event.
+
+use glam::Vec3;
+use posa::body::{Body, BodyParams, DefaultBody};
+use posa::bvh::TriangleBvh;
+use posa::features::{self, FeatureMap, contact_probability_color};
+use posa::model::PosaModel;
+use posa::place::energy::{Rigid, Terms};
+use posa::place::populate::{Occupant, Outcome, Placed, PopulateSettings, Request, World};
+use posa::place::pose_refine::PoseSettings;
+use posa::place::search::NearSettings;
+use posa::place::{PlaceError, place_one, populate_with, refine_one};
+use posa::render::{ViewDir, render_views};
+use posa::scene::{ImportOptions, Scene};
+use posa::sdf::{Sdf, SdfSettings};
+use std::collections::HashMap;
+use std::path::PathBuf;
+use std::sync::mpsc::{Receiver, Sender, TryRecvError, channel};
+use std::sync::{Arc, Mutex};
+use std::time::Instant;
+
+/// The slot of the population job in [`Tickets`].
+pub const POPULATE_SLOT: u64 = u64::MAX;
+/// The slot of scene loading in [`Tickets`].
+pub const SCENE_SLOT: u64 = u64::MAX - 1;
+
+/// The newest ticket per slot (a body id, or one of the job slots). Jobs poll it to learn
+/// that they were superseded; the lock is held for a map lookup only.
+#[derive(Debug, Default)]
+pub struct Tickets {
+    latest: Mutex<HashMap<u64, u64>>,
+    counter: std::sync::atomic::AtomicU64,
+}
+
+impl Tickets {
+    /// A new ticket for `slot`; jobs holding older ones for it stop.
+    pub fn bump(&self, slot: u64) -> u64 {
+        let t = self.counter.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+        self.latest.lock().unwrap_or_else(|e| e.into_inner()).insert(slot, t);
+        t
+    }
+
+    /// Whether `ticket` is still the newest for `slot`.
+    pub fn is_current(&self, slot: u64, ticket: u64) -> bool {
+        self.latest.lock().unwrap_or_else(|e| e.into_inner()).get(&slot) == Some(&ticket)
+    }
+}
+
+/// A body already in the scene, as an obstacle for the one being placed.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Other {
+    /// The body's id.
+    pub id: u64,
+    /// Its placed parameters.
+    pub params: BodyParams,
+}
+
+/// What the UI asks of the worker.
+#[derive(Debug, Clone)]
+pub enum Command {
+    /// Import a scene, fix labels by hand, build (or read the cached) BVH and field.
+    LoadScene {
+        /// The file.
+        path: PathBuf,
+        /// Import options.
+        import: ImportOptions,
+        /// (part name, class id) fixed by hand.
+        labels: Vec<(String, u8)>,
+        /// Ticket in [`SCENE_SLOT`].
+        ticket: u64,
+    },
+    /// Sample a map for a body and refine its placement from where it is.
+    Refine {
+        /// The body's id (its ticket slot).
+        id: u64,
+        /// The ticket.
+        ticket: u64,
+        /// The body as it stands now.
+        request: Request,
+        /// The other bodies.
+        others: Vec<Other>,
+        /// The seed of its feature map.
+        map_seed: u64,
+        /// Also refine the pose.
+        optimise_pose: bool,
+    },
+    /// Search for placements of a body in a disc around where it stands (the population
+    /// search, local), keeping the alternatives.
+    SearchNear {
+        /// The body's id (its ticket slot).
+        id: u64,
+        /// The ticket.
+        ticket: u64,
+        /// The body as it stands now.
+        request: Request,
+        /// The other bodies.
+        others: Vec<Other>,
+        /// The seed of its feature map.
+        map_seed: u64,
+        /// Centre x, centre z and radius of the disc (metres).
+        region: [f32; 3],
+    },
+    /// Sample `seeds.len()` maps for a body (the strip to choose from), one per seed.
+    Sample {
+        /// The body's id.
+        id: u64,
+        /// The ticket (in slot `id ^ SAMPLE_SALT`).
+        ticket: u64,
+        /// The body's parameters.
+        params: BodyParams,
+        /// One map per seed.
+        seeds: Vec<u64>,
+    },
+    /// Place bodies automatically (the population search).
+    Populate {
+        /// Ticket in [`POPULATE_SLOT`].
+        ticket: u64,
+        /// The bodies to place, with the ids they will get.
+        requests: Vec<(u64, Request)>,
+        /// Bodies already there.
+        others: Vec<Other>,
+        /// The run's seed.
+        seed: u64,
+    },
+    /// Give a scene part a class by hand.
+    Relabel {
+        /// The part's index.
+        part: usize,
+        /// The class id.
+        class: u8,
+    },
+    /// Panic on purpose (tests that a panic is caught).
+    #[cfg(test)]
+    Panic,
+}
+
+/// Salt of the sampling slots, so a sample job and a refine job of one body do not cancel
+/// each other.
+pub const SAMPLE_SALT: u64 = 0x5a5a_0000_0000_0000;
+
+/// A sampled feature map on the full body, with a small picture of it.
+#[derive(Debug, Clone)]
+pub struct MapSample {
+    /// The seed that draws it.
+    pub seed: u64,
+    /// Contact probability per full-body vertex.
+    pub contact: Vec<f32>,
+    /// Most likely class per full-body vertex.
+    pub class: Vec<u8>,
+    /// A front view with contact colours (RGB, `size` x `size`).
+    pub thumbnail: image::RgbImage,
+}
+
+/// What the worker reports.
+#[derive(Clone)]
+pub enum Event {
+    /// The scene was imported (the field may still be building).
+    SceneLoaded {
+        /// The file.
+        path: PathBuf,
+        /// The scene.
+        scene: Arc<Scene>,
+        /// Its BVH (the UI picks with it).
+        bvh: Arc<TriangleBvh>,
+        /// Warnings of the import (unlabeled parts, ...).
+        warnings: Vec<String>,
+    },
+    /// Progress of the field's build (0..1).
+    SdfProgress(f32),
+    /// The field is ready.
+    SdfReady {
+        /// Read from the cache.
+        cached: bool,
+        /// Seconds it took.
+        seconds: f32,
+    },
+    /// A labels change was applied (the scene with its new classes).
+    Relabelled {
+        /// The scene.
+        scene: Arc<Scene>,
+    },
+    /// A state of a refinement in progress.
+    Step {
+        /// The body.
+        id: u64,
+        /// The job's ticket.
+        ticket: u64,
+        /// The motion from where the body stood.
+        rigid: Rigid,
+        /// The energy there.
+        terms: Terms,
+    },
+    /// A refinement finished.
+    Refined {
+        /// The body.
+        id: u64,
+        /// The job's ticket.
+        ticket: u64,
+        /// The result.
+        placed: Box<Placed>,
+        /// The observed feature map of the result (exact, full body).
+        observed: FeatureMap,
+    },
+    /// Maps sampled for the strip.
+    Sampled {
+        /// The body.
+        id: u64,
+        /// The job's ticket.
+        ticket: u64,
+        /// The maps, in the order of the seeds.
+        maps: Vec<MapSample>,
+    },
+    /// Population progress.
+    PopulateProgress {
+        /// Bodies done.
+        done: usize,
+        /// Bodies asked for.
+        of: usize,
+    },
+    /// Population finished (or was cancelled: `cancelled` and what was placed until then).
+    Populated {
+        /// The job's ticket.
+        ticket: u64,
+        /// (id, outcome) per request handled.
+        outcomes: Vec<(u64, Outcome, Option<FeatureMap>)>,
+        /// Whether it was cancelled.
+        cancelled: bool,
+    },
+    /// A job failed.
+    Failed {
+        /// The body it was for, if any.
+        id: Option<u64>,
+        /// The job's ticket (0 when none).
+        ticket: u64,
+        /// What went wrong.
+        message: String,
+    },
+    /// What the worker is doing now (empty: idle).
+    Status(String),
+}
+
+/// The scene's objects the worker keeps.
+struct Loaded {
+    scene: Arc<Scene>,
+    bvh: Arc<TriangleBvh>,
+    sdf: Option<Sdf>,
+}
+
+/// The worker's state, on its own thread.
+struct State {
+    body: Arc<DefaultBody>,
+    model: Option<PosaModel>,
+    loaded: Option<Loaded>,
+    occupants: HashMap<u64, (BodyParams, Occupant)>,
+    tickets: Arc<Tickets>,
+    events: Sender<Event>,
+    wake: Arc<dyn Fn() + Send + Sync>,
+}
+
+/// The UI's handle on the worker.
+pub struct Worker {
+    commands: Sender<Command>,
+    events: Receiver<Event>,
+    /// Tickets shared with the worker.
+    pub tickets: Arc<Tickets>,
+}
+
+impl Worker {
+    /// Starts the worker thread. `wake` is called after each event (the app's repaint request).
+    pub fn spawn(body: Arc<DefaultBody>, wake: Arc<dyn Fn() + Send + Sync>) -> Self {
+        let (commands, rx) = channel::<Command>();
+        let (events_tx, events) = channel::<Event>();
+        let tickets = Arc::new(Tickets::default());
+        let t = tickets.clone();
+        std::thread::Builder::new()
+            .name("posa worker".into())
+            .spawn(move || {
+                let model = match PosaModel::bundled() {
+                    Ok(m) => Some(m),
+                    Err(e) => {
+                        let _ = events_tx.send(Event::Failed {
+                            id: None,
+                            ticket: 0,
+                            message: format!("the model did not load: {e}"),
+                        });
+                        None
+                    }
+                };
+                let mut state = State {
+                    body,
+                    model,
+                    loaded: None,
+                    occupants: HashMap::new(),
+                    tickets: t,
+                    events: events_tx,
+                    wake,
+                };
+                state.run(rx);
+            })
+            .expect("spawning a thread");
+        Self { commands, events, tickets }
+    }
+
+    /// Sends a command (a stopped worker is reported by [`Worker::poll`]).
+    pub fn send(&self, command: Command) {
+        let _ = self.commands.send(command);
+    }
+
+    /// The events that arrived since the last call.
+    pub fn poll(&self) -> Vec<Event> {
+        let mut out = Vec::new();
+        loop {
+            match self.events.try_recv() {
+                Ok(e) => out.push(e),
+                Err(TryRecvError::Empty) => break,
+                Err(TryRecvError::Disconnected) => {
+                    out.push(Event::Failed {
+                        id: None,
+                        ticket: 0,
+                        message: "the worker stopped; restart the editor".into(),
+                    });
+                    break;
+                }
+            }
+        }
+        out
+    }
+}
+
+fn panic_message(p: &(dyn std::any::Any + Send)) -> String {
+    p.downcast_ref::<&str>()
+        .map(|s| s.to_string())
+        .or_else(|| p.downcast_ref::<String>().cloned())
+        .unwrap_or_else(|| "unknown panic".into())
+}
+
+impl State {
+    fn emit(&self, e: Event) {
+        let _ = self.events.send(e);
+        (self.wake)();
+    }
+
+    fn run(&mut self, rx: Receiver<Command>) {
+        while let Ok(first) = rx.recv() {
+            let mut queue = vec![first];
+            while let Ok(c) = rx.try_recv() {
+                queue.push(c);
+            }
+            for c in queue {
+                if self.superseded(&c) {
+                    continue;
+                }
+                let (id, ticket) = match &c {
+                    Command::Refine { id, ticket, .. }
+                    | Command::SearchNear { id, ticket, .. }
+                    | Command::Sample { id, ticket, .. } => (Some(*id), *ticket),
+                    Command::Populate { ticket, .. } | Command::LoadScene { ticket, .. } => {
+                        (None, *ticket)
+                    }
+                    _ => (None, 0),
+                };
+                let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| self.handle(c)));
+                let message = match r {
+                    Ok(Ok(())) => None,
+                    Ok(Err(PlaceError::Cancelled)) => None,
+                    Ok(Err(e)) => Some(e.to_string()),
+                    Err(p) => Some(format!("the worker panicked: {}", panic_message(&*p))),
+                };
+                if let Some(message) = message {
+                    self.emit(Event::Failed { id, ticket, message });
+                }
+                self.emit(Event::Status(String::new()));
+            }
+        }
+    }
+
+    /// Whether a queued command was overtaken by a newer ticket before it started.
+    fn superseded(&self, c: &Command) -> bool {
+        let t = &self.tickets;
+        match c {
+            Command::Refine { id, ticket, .. } | Command::SearchNear { id, ticket, .. } => {
+                !t.is_current(*id, *ticket)
+            }
+            Command::Sample { id, ticket, .. } => !t.is_current(id ^ SAMPLE_SALT, *ticket),
+            Command::Populate { ticket, .. } => !t.is_current(POPULATE_SLOT, *ticket),
+            Command::LoadScene { ticket, .. } => !t.is_current(SCENE_SLOT, *ticket),
+            _ => false,
+        }
+    }
+
+    fn model(&self) -> Result<&PosaModel, PlaceError> {
+        self.model.as_ref().ok_or_else(|| PlaceError::Input("the model did not load".into()))
+    }
+
+    fn world(&self) -> Result<World<'_>, PlaceError> {
+        let l = self.loaded.as_ref().ok_or_else(|| PlaceError::Input("no scene is open".into()))?;
+        let sdf = l.sdf.as_ref().ok_or_else(|| {
+            PlaceError::Input("the scene's distance field is still building".into())
+        })?;
+        Ok(World { scene: &l.scene, bvh: &l.bvh, sdf })
+    }
+
+    /// Occupants of the other bodies, made once per body and parameters.
+    fn occupants(&mut self, others: &[Other]) -> Result<Vec<Occupant>, PlaceError> {
+        let mut out = Vec::with_capacity(others.len());
+        for o in others {
+            match self.occupants.get(&o.id) {
+                Some((p, occ)) if *p == o.params => out.push(occ.clone()),
+                _ => {
+                    let occ = Occupant::new(&*self.body, &o.params)?;
+                    self.occupants.insert(o.id, (o.params.clone(), occ.clone()));
+                    out.push(occ);
+                }
+            }
+        }
+        let keep: Vec<u64> = others.iter().map(|o| o.id).collect();
+        self.occupants.retain(|id, _| keep.contains(id));
+        Ok(out)
+    }
+
+    fn handle(&mut self, c: Command) -> Result<(), PlaceError> {
+        match c {
+            Command::LoadScene { path, import, labels, ticket } => {
+                self.load_scene(path, import, labels, ticket)
+            }
+            Command::Refine { id, ticket, request, others, map_seed, optimise_pose } => {
+                self.emit(Event::Status(format!("refining {}", request.name)));
+                let sent_transl = request.params.transl;
+                let occupants = self.occupants(&others)?;
+                let settings = PopulateSettings {
+                    seed: map_seed,
+                    pose: optimise_pose.then(PoseSettings::default),
+                    ..Default::default()
+                };
+                let world = self.world()?;
+                let model = self.model()?;
+                let request =
+                    settle_height(&world, &*self.body, model, &request, &occupants, map_seed)?;
+                let shift = request.params.transl - sent_transl;
+                let tickets = self.tickets.clone();
+                let events = self.events.clone();
+                let wake = self.wake.clone();
+                let mut last = Instant::now();
+                let placed = refine_one(
+                    &world,
+                    &*self.body,
+                    model,
+                    &request,
+                    &occupants,
+                    &settings,
+                    &NearSettings::default(),
+                    &mut |s| {
+                        if !tickets.is_current(id, ticket) {
+                            return false;
+                        }
+                        // at most one state per 8 ms: the UI draws at most that often
+                        if last.elapsed().as_secs_f32() > 0.008 {
+                            last = Instant::now();
+                            let _ = events.send(Event::Step {
+                                id,
+                                ticket,
+                                rigid: Rigid {
+                                    translation: s.rigid.translation + shift,
+                                    ..s.rigid
+                                },
+                                terms: s.terms,
+                            });
+                            wake();
+                        }
+                        true
+                    },
+                )?;
+                if !self.tickets.is_current(id, ticket) {
+                    return Err(PlaceError::Cancelled);
+                }
+                let observed = features::exact(&placed.vertices, world.scene, world.bvh, world.sdf);
+                // the motion is from the request as the UI sent it, which the height choice moved
+                let mut placed = placed;
+                placed.rigid =
+                    Rigid { translation: placed.rigid.translation + shift, ..placed.rigid };
+                self.emit(Event::Refined { id, ticket, placed: Box::new(placed), observed });
+                Ok(())
+            }
+            Command::SearchNear { id, ticket, request, others, map_seed, region } => {
+                self.emit(Event::Status(format!("searching around {}", request.name)));
+                let occupants = self.occupants(&others)?;
+                let mut settings = PopulateSettings { seed: map_seed, ..Default::default() };
+                settings.search.region = Some(region);
+                let world = self.world()?;
+                let model = self.model()?;
+                let tickets = self.tickets.clone();
+                let outcome = place_one(
+                    &world,
+                    &*self.body,
+                    model,
+                    &request,
+                    &occupants,
+                    &settings,
+                    map_seed,
+                    &|_| tickets.is_current(id, ticket),
+                )?;
+                match outcome {
+                    Outcome::Placed(placed) => {
+                        let observed =
+                            features::exact(&placed.vertices, world.scene, world.bvh, world.sdf);
+                        self.emit(Event::Refined { id, ticket, placed, observed });
+                        Ok(())
+                    }
+                    Outcome::Unplaced { reason, .. } => Err(PlaceError::NoPlace(reason)),
+                }
+            }
+            Command::Sample { id, ticket, params, seeds } => {
+                self.emit(Event::Status("sampling feature maps".into()));
+                let posed =
+                    self.body.pose(&params).map_err(|e| PlaceError::Input(e.to_string()))?;
+                let model = self.model()?;
+                let mut maps = Vec::with_capacity(seeds.len());
+                for &seed in &seeds {
+                    if !self.tickets.is_current(id ^ SAMPLE_SALT, ticket) {
+                        return Err(PlaceError::Cancelled);
+                    }
+                    let m = model
+                        .sample(&posed, &params, 1, seed)
+                        .map_err(|e| PlaceError::Input(e.to_string()))?;
+                    let (contact, class) = model.on_full_body(&m[0]);
+                    let colors: Vec<[u8; 3]> =
+                        contact.iter().map(|&p| contact_probability_color(p)).collect();
+                    let thumbnail = render_views(
+                        &posed.vertices,
+                        self.body.faces(),
+                        Some(&colors),
+                        &[ViewDir::Front],
+                        120,
+                    );
+                    maps.push(MapSample { seed, contact, class, thumbnail });
+                }
+                self.emit(Event::Sampled { id, ticket, maps });
+                Ok(())
+            }
+            Command::Populate { ticket, requests, others, seed } => {
+                self.populate(ticket, requests, others, seed)
+            }
+            Command::Relabel { part, class } => {
+                let l = self
+                    .loaded
+                    .as_mut()
+                    .ok_or_else(|| PlaceError::Input("no scene is open".into()))?;
+                let mut scene = (*l.scene).clone();
+                scene.set_part_label(part, class).map_err(|e| PlaceError::Input(e.to_string()))?;
+                if let Some(sdf) = &mut l.sdf
+                    && sdf.relabel(&scene).is_err()
+                {
+                    // floor changed: distances change too, build again
+                    l.sdf = None;
+                }
+                l.scene = Arc::new(scene);
+                let scene = l.scene.clone();
+                let rebuild = l.sdf.is_none();
+                self.emit(Event::Relabelled { scene });
+                if rebuild {
+                    self.build_sdf(SCENE_SLOT, self.tickets_current_scene())?;
+                }
+                Ok(())
+            }
+            #[cfg(test)]
+            Command::Panic => panic!("a test asked the worker to panic"),
+        }
+    }
+
+    fn tickets_current_scene(&self) -> u64 {
+        self.tickets
+            .latest
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .get(&SCENE_SLOT)
+            .copied()
+            .unwrap_or(0)
+    }
+
+    fn load_scene(
+        &mut self,
+        path: PathBuf,
+        import: ImportOptions,
+        labels: Vec<(String, u8)>,
+        ticket: u64,
+    ) -> Result<(), PlaceError> {
+        self.emit(Event::Status(format!("opening {}", path.display())));
+        let mut scene =
+            Scene::import(&path, &import).map_err(|e| PlaceError::Input(e.to_string()))?;
+        let mut warnings: Vec<String> =
+            scene.warnings.iter().map(|w| format!("{}: {w}", path.display())).collect();
+        for (name, class) in &labels {
+            match scene.parts.iter().position(|p| &p.name == name) {
+                Some(i) => {
+                    scene.set_part_label(i, *class).map_err(|e| PlaceError::Input(e.to_string()))?
+                }
+                None => warnings.push(format!(
+                    "{}: the project fixes the label of part `{name}`, which the scene does not have",
+                    path.display()
+                )),
+            }
+        }
+        let bvh = Arc::new(TriangleBvh::build(&scene.vertices, &scene.triangles));
+        let scene = Arc::new(scene);
+        self.loaded = Some(Loaded { scene: scene.clone(), bvh: bvh.clone(), sdf: None });
+        self.occupants.clear();
+        self.emit(Event::SceneLoaded { path, scene, bvh, warnings });
+        self.build_sdf(SCENE_SLOT, ticket)
+    }
+
+    fn build_sdf(&mut self, slot: u64, ticket: u64) -> Result<(), PlaceError> {
+        let Some(l) = &self.loaded else { return Ok(()) };
+        self.emit(Event::Status("building the distance field".into()));
+        let t0 = Instant::now();
+        let tickets = self.tickets.clone();
+        let events = self.events.clone();
+        let wake = self.wake.clone();
+        let last = Mutex::new(Instant::now());
+        let progress = move |f: f32| {
+            let mut l = last.lock().unwrap_or_else(|e| e.into_inner());
+            if l.elapsed().as_secs_f32() > 0.05 {
+                *l = Instant::now();
+                let _ = events.send(Event::SdfProgress(f));
+                wake();
+            }
+            tickets.is_current(slot, ticket)
+        };
+        let (sdf, outcome) =
+            posa::sdf_cache::build_cached(&l.scene, &l.bvh, SdfSettings::default(), &progress)
+                .map_err(|e| match e {
+                    posa::sdf::SdfError::Cancelled => PlaceError::Cancelled,
+                    e => PlaceError::Input(e.to_string()),
+                })?;
+        let cached = matches!(outcome, posa::sdf_cache::CacheOutcome::Hit(_));
+        if let Some(l) = &mut self.loaded {
+            l.sdf = Some(sdf);
+        }
+        self.emit(Event::SdfReady { cached, seconds: t0.elapsed().as_secs_f32() });
+        Ok(())
+    }
+
+    fn populate(
+        &mut self,
+        ticket: u64,
+        requests: Vec<(u64, Request)>,
+        others: Vec<Other>,
+        seed: u64,
+    ) -> Result<(), PlaceError> {
+        self.emit(Event::Status(format!("populating: {} bodies", requests.len())));
+        let occupants = self.occupants(&others)?;
+        let world = self.world()?;
+        let model = self.model()?;
+        let settings = PopulateSettings { seed, ..Default::default() };
+        let reqs: Vec<Request> = requests.iter().map(|(_, r)| r.clone()).collect();
+        let tickets = self.tickets.clone();
+        let events = self.events.clone();
+        let wake = self.wake.clone();
+        let of = reqs.len();
+        let last_done = Mutex::new(usize::MAX);
+        let result =
+            populate_with(&world, &*self.body, model, &reqs, occupants, &settings, &|i, _f| {
+                let mut l = last_done.lock().unwrap_or_else(|e| e.into_inner());
+                if *l != i {
+                    *l = i;
+                    let _ = events.send(Event::PopulateProgress { done: i, of });
+                    wake();
+                }
+                tickets.is_current(POPULATE_SLOT, ticket)
+            });
+        let (outcomes, cancelled) = match result {
+            Ok(o) => (o, false),
+            Err((PlaceError::Cancelled, partial)) => (partial, true),
+            Err((e, _)) => return Err(e),
+        };
+        let outcomes = outcomes
+            .into_iter()
+            .zip(&requests)
+            .map(|(o, (id, _))| {
+                let observed = o
+                    .placed()
+                    .map(|p| features::exact(&p.vertices, world.scene, world.bvh, world.sdf));
+                (*id, o, observed)
+            })
+            .collect();
+        self.emit(Event::Populated { ticket, outcomes, cancelled });
+        Ok(())
+    }
+}
+
+/// Heights of the surfaces below a point: every hit of a ray cast straight down from above the
+/// scene (a seat, the floor under it), highest first, 3 cm apart at least.
+fn surfaces_below(world: &World, x: f32, z: f32) -> Vec<f32> {
+    let (_, hi) = world.scene.bounds();
+    let mut out: Vec<f32> = Vec::new();
+    let mut origin = Vec3::new(x, hi.y + 0.5, z);
+    for _ in 0..8 {
+        let Some(hit) = world.bvh.ray_cast(origin, Vec3::NEG_Y, 1e3) else { break };
+        if out.iter().all(|h| (h - hit.point.y).abs() > 0.03) {
+            out.push(hit.point.y);
+        }
+        origin = hit.point - Vec3::Y * 0.01;
+    }
+    out
+}
+
+/// Chooses the height a dropped body starts its refinement from. Where the cursor put it, its
+/// lowest point rests on the surface under the cursor, which is right for a stander and wrong
+/// for a sitter dropped on a seat (feet on the cushion). So the start is moved so that one of
+/// its generated contact regions (feet, buttocks, back: the contact vertices binned by height)
+/// rests on one of the surfaces below it, and of those starts, and the start as sent, the one
+/// of lowest energy wins; the refinement then settles it from there.
+fn settle_height(
+    world: &World,
+    body: &DefaultBody,
+    model: &PosaModel,
+    request: &Request,
+    others: &[Occupant],
+    map_seed: u64,
+) -> Result<Request, PlaceError> {
+    use posa::place::{Energy, EnergyWeights, Obstacle};
+    let posed = body.pose(&request.params).map_err(|e| PlaceError::Input(e.to_string()))?;
+    let maps = model
+        .sample(&posed, &request.params, 1, map_seed)
+        .map_err(|e| PlaceError::Input(e.to_string()))?;
+    let level: Vec<Vec3> =
+        model.level_vertices().iter().map(|&i| posed.vertices[i as usize]).collect();
+    let pivot = posed.body_joints[0];
+    let obstacles: Vec<&dyn Obstacle> =
+        others.iter().map(|o| &o.obstacle as &dyn Obstacle).collect();
+    let energy = Energy::new(world.sdf, &level, pivot, &maps[0], EnergyWeights::default())?
+        .with_obstacles(obstacles);
+    let lowest = posed.vertices.iter().map(|v| v.y).fold(f32::INFINITY, f32::min);
+    let mut regions: Vec<f32> = Vec::new();
+    for (i, v) in level.iter().enumerate() {
+        if maps[0].in_contact(i) {
+            let d = ((v.y - lowest) / 0.05).round() * 0.05;
+            if !regions.contains(&d) {
+                regions.push(d);
+            }
+        }
+    }
+    regions.sort_by(f32::total_cmp);
+    regions.truncate(12);
+    // a 0.5 m square around the drop point: a sitter dropped on a sofa's middle may need to
+    // slide forward onto the seat
+    let offsets: Vec<Vec3> = (-2..=2)
+        .flat_map(|i| (-2..=2).map(move |k| Vec3::new(i as f32 * 0.1, 0.0, k as f32 * 0.1)))
+        .collect();
+    let mut surfaces = Vec::new();
+    for o in [Vec3::ZERO, Vec3::X * 0.2, Vec3::X * -0.2, Vec3::Z * 0.2, Vec3::Z * -0.2] {
+        for h in surfaces_below(world, pivot.x + o.x, pivot.z + o.z) {
+            if surfaces.iter().all(|s: &f32| (s - h).abs() > 0.03) {
+                surfaces.push(h);
+            }
+        }
+    }
+    let mut best = (energy.terms(&Rigid::IDENTITY).total(), Vec3::ZERO);
+    for &h in &surfaces {
+        for &d in &regions {
+            let dy = h - (lowest + d);
+            for o in &offsets {
+                let t = *o + Vec3::Y * dy;
+                let e = energy.terms(&Rigid { translation: t, ..Rigid::IDENTITY }).total();
+                if e < best.0 {
+                    best = (e, t);
+                }
+            }
+        }
+    }
+    let mut out = request.clone();
+    out.params.transl += best.1;
+    Ok(out)
+}
