@@ -264,6 +264,12 @@ fn procrustes_undoes_a_similarity_and_errors_are_zero_on_the_truth() {
 fn a_fit_from_clean_keypoints_recovers_the_pose_and_translation() {
     let lib = PoseLibrary::bundled().unwrap();
     let mut truth = lib.get("stand_wave").unwrap().to_params();
+    // not a library pose: the left knee and elbow bent, the head turned, an arm raised
+    let j = |n: &str| posa::body::smplx_joint_index(n).unwrap() - 1;
+    truth.body_pose[j("left_knee")] += Vec3::new(0.35, 0.0, 0.0);
+    truth.body_pose[j("left_elbow")] += Vec3::new(0.0, -0.5, 0.0);
+    truth.body_pose[j("head")] += Vec3::new(0.0, 0.4, 0.0);
+    truth.body_pose[j("right_shoulder")] += Vec3::new(0.0, 0.0, 0.4);
     truth.global_orient = Vec3::new(0.0, 2.4, 0.0);
     truth.transl = Vec3::new(3.0, 0.0, 2.5);
     let posed = body().pose(&truth).unwrap();
@@ -272,38 +278,59 @@ fn a_fit_from_clean_keypoints_recovers_the_pose_and_translation() {
     let settings = FitSettings { contacts: ContactMode::None, ..Default::default() };
     let f = fitter().fit(&camera, &k, None, &settings, &mut |_| true).unwrap();
     let e = errors_of(body(), &truth, &f).unwrap();
-    assert!(e.pje < 40.0 && e.p_pje < 30.0, "{e:?}");
-    assert!(e.pelvis < 120.0, "{e:?}");
+    eprintln!("clean keypoints: {e:?}");
+    assert!(e.pje < 25.0 && e.p_pje < 20.0, "{e:?}");
+    assert!(e.pelvis < 50.0, "{e:?}");
     let reproj = f.stage1.reprojection / 25.0;
     assert!(reproj < 4.0, "mean squared re-projection error {reproj} px²");
     assert!(f.timing.total_ms < 20_000.0);
 }
 
-/// Noisy, partly occluded keypoints of a body the population search placed in the demo room:
-/// every mode gives a finite fit near the truth, and the POSA fit touches the scene.
+/// Noisy, partly occluded keypoints of bodies the population search placed in the demo room:
+/// every mode gives a fit near the truth, and POSA's stage 2 brings the vertices its map puts in
+/// contact nearer the scene than the RGB-only fit has them.
 #[test]
-fn a_fit_from_noisy_keypoints_in_the_room_lands_near_the_truth() {
+fn fits_from_noisy_keypoints_in_the_room_land_near_the_truth() {
     let r = room();
     let world = World { scene: &r.scene, bvh: &r.bvh, sdf: &r.sdf };
     let fitter = fitter();
     let generator = pose_generator(body(), 5, 20).unwrap();
     let settings = SetSettings { seed: 5, ..Default::default() };
-    let case = (0..20)
-        .find_map(|i| {
+    let cases: Vec<_> = (0..20)
+        .filter_map(|i| {
             make_case(&world, body(), model(), fitter.landmarks(), &generator, i, &settings)
                 .unwrap()
         })
-        .expect("a case");
-    assert!(case.keypoints.detected() >= 6);
-    for mode in [ContactMode::None, ContactMode::Posa] {
-        let s = FitSettings { contacts: mode, ..Default::default() };
-        let f = fitter.fit(&case.camera, &case.keypoints, Some(&r.sdf), &s, &mut |_| true).unwrap();
-        let e = errors_of(body(), &case.truth, &f).unwrap();
-        assert!(e.pje < 250.0 && e.p_pje < 150.0 && e.pelvis < 1000.0, "{mode:?} {e:?}");
-        assert!(f.params.validate(10, 0).is_ok());
-        if mode == ContactMode::Posa {
-            assert!(!f.contact_vertices.is_empty());
-            assert!(f.stage2.is_some());
-        }
+        .take(3)
+        .collect();
+    assert_eq!(cases.len(), 3);
+    // mean distance to the scene of some vertices of a fitted body
+    let gap = |vertices: &[Vec3], set: &[u32]| {
+        set.iter().map(|&i| r.sdf.value(vertices[i as usize]).abs()).sum::<f32>() / set.len() as f32
+    };
+    for case in &cases {
+        assert!(case.keypoints.detected() >= 6);
+        let fit = |mode| {
+            let s = FitSettings { contacts: mode, ..Default::default() };
+            let f = fitter.fit(&case.camera, &case.keypoints, Some(&r.sdf), &s, &mut |_| true);
+            let f = f.unwrap();
+            let e = errors_of(body(), &case.truth, &f).unwrap();
+            eprintln!("{} {mode:?}: {e:?}", case.name);
+            assert!(e.pje < 150.0 && e.p_pje < 100.0 && e.pelvis < 600.0, "{mode:?} {e:?}");
+            assert!(f.params.validate(10, 0).is_ok());
+            f
+        };
+        let rgb = fit(ContactMode::None);
+        assert!(rgb.stage2.is_none() && rgb.contact_vertices.is_empty());
+        let prox = fit(ContactMode::Prox);
+        assert!(prox.stage2.is_some_and(|t| t.contact > 0.0));
+        // POSA's term is not robust: every vertex of its map ends nearer the scene
+        let posa = fit(ContactMode::Posa);
+        assert!(posa.stage2.is_some_and(|t| t.contact > 0.0));
+        let (with, without) = (
+            gap(&posa.vertices, &posa.contact_vertices),
+            gap(&rgb.vertices, &posa.contact_vertices),
+        );
+        assert!(with < without, "contact vertices {with} m from the scene, {without} m without");
     }
 }

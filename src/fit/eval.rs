@@ -329,6 +329,8 @@ pub fn procrustes(src: &[DVec3], dst: &[DVec3]) -> Vec<DVec3> {
 }
 
 /// The eigenvector of a symmetric 4x4 matrix's largest eigenvalue (cyclic Jacobi).
+// Jacobi rotations update two rows and two columns at once: clearest with indices.
+#[allow(clippy::needless_range_loop)]
 fn largest_eigenvector(mut a: [[f64; 4]; 4]) -> [f64; 4] {
     let mut v = [[0.0f64; 4]; 4];
     for (i, row) in v.iter_mut().enumerate() {

@@ -10,7 +10,8 @@
 //! 2. **stage 1**, SMPLify-X style (Eq. 14): robust confidence-weighted re-projection, the
 //!    Gaussian-mixture pose prior ([`prior`], standing in for VPoser), the elbow and knee
 //!    bending prior, the shape prior and, with a scene, the scene penetration term; three
-//!    rounds with the pose prior's weight lowered each time, as SMPLify-X anneals;
+//!    rounds with the pose prior's weight lowered each time, as SMPLify-X anneals, the
+//!    penetration term in the last ([`FitSettings::penetration_rounds`]);
 //! 3. **stage 2** (Eq. 15), with a contact mode: POSA samples a feature map for the stage-1 body
 //!    ([`PosaModel::sample`]), keeps it fixed and adds `||f_c · f_d||²` and the penetration term;
 //!    PROX instead uses its fixed hand-picked contact vertices ([`ProxContacts`]), robustly.
@@ -141,12 +142,16 @@ pub struct FitSettings {
     pub bending: f32,
     /// λ_p, the penetration term.
     pub penetration: f32,
-    /// λ_c, the contact term (POSA's and PROX's).
+    /// λ_c of POSA's contact term.
     pub contact: f32,
+    /// λ_c of PROX's contact term.
+    pub prox_contact: f32,
     /// PROX's robust σ_c (metres).
     pub prox_sigma: f32,
     /// PROX's largest angle between a contact vertex's normal and the surface's (degrees).
     pub prox_angle: f32,
+    /// How many of stage 1's three rounds (the last ones) have the penetration term.
+    pub penetration_rounds: usize,
     /// Shape coefficients optimised (at most the body's).
     pub shapes: usize,
     /// Starts carried from the rigid fits into stage 1.
@@ -166,9 +171,11 @@ impl Default for FitSettings {
             shape: 10.0,
             bending: 10.0,
             penetration: 1e4,
-            contact: 2e3,
+            contact: 600.0,
+            prox_contact: 2e4,
             prox_sigma: 0.05,
             prox_angle: 45.0,
+            penetration_rounds: 1,
             shapes: 10,
             starts: 2,
             iterations: [12, 20],
@@ -490,11 +497,18 @@ impl<'a> Fitter<'a> {
         if !(settings.sigma > 0.0
             && finite(settings.sigma)
             && settings.pose.iter().all(|v| finite(*v))
-            && [settings.shape, settings.bending, settings.penetration, settings.contact]
-                .iter()
-                .all(|v| finite(*v))
+            && [
+                settings.shape,
+                settings.bending,
+                settings.penetration,
+                settings.contact,
+                settings.prox_contact,
+            ]
+            .iter()
+            .all(|v| finite(*v))
             && settings.prox_sigma > 0.0
-            && (0.0..=180.0).contains(&settings.prox_angle))
+            && (0.0..=180.0).contains(&settings.prox_angle)
+            && settings.penetration_rounds <= 3)
         {
             return Err(FitError::Input(format!("unusable fit settings {settings:?}")));
         }
@@ -524,7 +538,7 @@ impl<'a> Fitter<'a> {
         let total_iters =
             (starts.len() * 3 * settings.iterations[0] + settings.iterations[1]) as f32;
         let mut iterations = 0usize;
-        let mut posings = starts.len() * 8 + self.starts.len() * 8;
+        let mut posings = self.starts.len() * 8;
         let mut best: Option<(f64, Vec<f64>, PosedBody, Terms, usize)> = None;
         for (si, s) in starts.iter().enumerate() {
             let mut x = to_vars(&s.params, shapes);
@@ -532,6 +546,10 @@ impl<'a> Fitter<'a> {
             let mut terms = Terms::default();
             for round in 0..3 {
                 problem.weights.pose = settings.pose[round];
+                // the scene's penetration term in the last rounds only: from an image-only
+                // start a body deep in the furniture would be pushed out of whichever side is
+                // nearer
+                problem.sdf = if round + settings.penetration_rounds >= 3 { scene } else { None };
                 let done = iterations;
                 let r = objective::solve(&problem, &mut x, &mut posed, &stage1_solve, &mut |t| {
                     let f = (done + 1) as f32 / total_iters;
@@ -578,8 +596,12 @@ impl<'a> Fitter<'a> {
             }
         }
         let mut stage2 = None;
+        problem.sdf = scene;
         if settings.contacts != ContactMode::None {
-            problem.weights.contact = settings.contact;
+            problem.weights.contact = match settings.contacts {
+                ContactMode::Prox => settings.prox_contact,
+                _ => settings.contact,
+            };
             problem.weights.pose = settings.pose[2];
             let done = iterations;
             let r = objective::solve(

@@ -110,18 +110,18 @@ impl ProxContacts {
                 adjacent[i as usize].push(*f);
             }
         }
-        let raw = |i: usize| -> Vec3 {
-            adjacent[i].iter().map(|f| face_normal(v, f)).sum::<Vec3>().normalize_or_zero()
+        // a vertex whose faces have no area has no normal (and is never a contact vertex)
+        let raw = |i: usize| -> Option<Vec3> {
+            adjacent[i].iter().map(|f| face_normal(v, f)).sum::<Vec3>().try_normalize()
         };
         // the top of the head faces up on an outward-wound mesh
         let top = (0..v.len()).max_by(|&a, &b| v[a].y.total_cmp(&v[b].y)).unwrap_or(0);
-        let orientation = if raw(top).y >= 0.0 { 1.0 } else { -1.0 };
-        let normal = |i: usize| raw(i) * orientation;
+        let orientation = if raw(top).is_none_or(|n| n.y >= 0.0) { 1.0 } else { -1.0 };
         let mut level_index = Vec::new();
         let mut vertices = Vec::new();
         for (k, &i) in level.iter().enumerate() {
             let i = i as usize;
-            let n = normal(i);
+            let Some(n) = raw(i).map(|n| n * orientation) else { continue };
             let keep = match regions.region[i] {
                 Region::Foot => n.y < -0.7,
                 Region::Buttocks => true,
@@ -138,10 +138,11 @@ impl ProxContacts {
         Ok(Self { level_index, vertices, faces, orientation })
     }
 
-    /// The outward normal of listed vertex `k` on posed vertices `v`.
-    fn normal(&self, k: usize, v: &[Vec3]) -> Vec3 {
-        self.faces[k].iter().map(|f| face_normal(v, f)).sum::<Vec3>().normalize_or_zero()
-            * self.orientation
+    /// The outward normal of listed vertex `k` on posed vertices `v` (none where its faces
+    /// have collapsed).
+    fn normal(&self, k: usize, v: &[Vec3]) -> Option<Vec3> {
+        let n = self.faces[k].iter().map(|f| face_normal(v, f)).sum::<Vec3>().try_normalize()?;
+        Some(n * self.orientation)
     }
 }
 
@@ -431,8 +432,13 @@ impl Problem<'_> {
                     for (k, &i) in list.level_index.iter().enumerate() {
                         let (d, g) = field[i];
                         // the vertex must face the surface: its normal against the field's
-                        let n = list.normal(k, &posed.vertices);
-                        if n.dot(g.normalize_or_zero()) > -cos {
+                        // (no normal, or no gradient where the field is flat: no contact)
+                        let (Some(n), Some(gn)) =
+                            (list.normal(k, &posed.vertices), g.try_normalize())
+                        else {
+                            continue;
+                        };
+                        if n.dot(gn) > -cos {
                             continue;
                         }
                         let d = f64::from(d);
