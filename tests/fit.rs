@@ -334,3 +334,66 @@ fn fits_from_noisy_keypoints_in_the_room_land_near_the_truth() {
         assert!(with < without, "contact vertices {with} m from the scene, {without} m without");
     }
 }
+
+fn posa(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_posa")).args(args).output().expect("runs")
+}
+
+/// `posa fit-eval` writes a set that `posa fit` reads; `posa fit` exports the fit and reports
+/// it, and refuses bad input with a message naming the file, not a panic.
+#[test]
+fn the_cli_makes_a_set_fits_a_case_and_refuses_bad_input() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = |name: &str| dir.path().join(name).to_string_lossy().into_owned();
+    let room = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/scenes/demo_room.glb");
+    let set = d("set");
+    let o = posa(&["fit-eval", "--scene", room, "--count", "1", "--seed", "3", "--out", &set]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{out}{}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        out.contains("| posa |") && out.contains("| prox |") && out.contains("| none |"),
+        "{out}"
+    );
+    let case = std::fs::read_dir(&set).unwrap().next().unwrap().unwrap().path();
+    let cam = case.join("camera.json").to_string_lossy().into_owned();
+    let kp = case.join("keypoints.json").to_string_lossy().into_owned();
+    let (glb, report) = (d("fit.glb"), d("fit.json"));
+    let args = ["fit", "--scene", room, "--camera", &cam, "--keypoints", &kp, "--out", &glb];
+    let o = posa(&[&args[..], &["--report", &report]].concat());
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    assert_eq!(r["fit"]["contacts"], "posa");
+    assert!(r["fit"]["stage2"]["contact"].as_f64().unwrap() >= 0.0);
+    let back = posa::export::read_exported(Path::new(&glb)).unwrap();
+    let bodies: Vec<_> = back.bodies().collect();
+    assert_eq!(bodies.len(), 1);
+    assert_eq!(bodies[0].vertex_count, body().vertex_count());
+    assert!(back.scene_parts().count() > 10);
+    // bad input: the message names the file, the exit code is 1, nothing panics
+    let nobody = d("nobody.json");
+    std::fs::write(&nobody, r#"{"people":[]}"#).unwrap();
+    let away = d("away.json");
+    std::fs::write(
+        &away,
+        r#"{"width":1280,"height":720,"fx":1000,"fy":1000,"cx":640,"cy":360,
+            "position":[-1,1.6,2],"look_at":[-5,1.6,2]}"#,
+    )
+    .unwrap();
+    for (camera, keypoints, file) in [(&cam, &nobody, &nobody), (&away, &kp, &away)] {
+        let o = posa(&[
+            "fit",
+            "--scene",
+            room,
+            "--camera",
+            camera,
+            "--keypoints",
+            keypoints,
+            "--out",
+            &glb,
+        ]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "{err}");
+        assert!(err.contains(file.as_str()) && !err.contains("panicked"), "{err}");
+    }
+}
