@@ -489,6 +489,22 @@ impl App {
         Some(id)
     }
 
+    /// The top centre of a scene part's box (where a body dropped "on" it lands), by name.
+    pub fn part_top(&self, name: &str) -> Option<Vec3> {
+        let scene = self.scene.as_ref()?;
+        let part = scene.parts.iter().position(|p| p.name == name)?;
+        let (mut lo, mut hi) = (Vec3::MAX, Vec3::MIN);
+        for (t, tri) in scene.triangles.iter().enumerate() {
+            if scene.triangle_part[t] as usize == part {
+                for &i in tri {
+                    lo = lo.min(scene.vertices[i as usize]);
+                    hi = hi.max(scene.vertices[i as usize]);
+                }
+            }
+        }
+        (lo.x <= hi.x).then(|| Vec3::new((lo.x + hi.x) / 2.0, hi.y, (lo.z + hi.z) / 2.0))
+    }
+
     /// Deletes the selected body.
     pub fn delete_selected(&mut self) {
         if let Some(id) = self.selected.take() {
@@ -851,11 +867,15 @@ impl App {
                         v.terms = Some(terms);
                     }
                 }
-                Event::Refined { id, ticket, placed, observed } => {
+                Event::Refined { id, ticket, placed, observed, last } => {
                     if self.views.get(&id).is_some_and(|v| v.ticket == ticket) {
                         // the result belongs to the edit that started it: one undo step
                         self.apply_placed(id, &placed, observed);
-                        self.refinements += 1;
+                        if last {
+                            self.refinements += 1;
+                        } else if let Some(v) = self.views.get_mut(&id) {
+                            v.state = BodyState::Refining(Instant::now());
+                        }
                     }
                 }
                 Event::Sampled { id, ticket, maps } => {

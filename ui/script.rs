@@ -25,6 +25,8 @@ pub struct Scripted {
     phase: Phase,
     populate: Option<usize>,
     poses: Vec<String>,
+    place: Vec<String>,
+    camera: Option<String>,
     screenshot: Option<PathBuf>,
     frame_times: Option<PathBuf>,
     frames: usize,
@@ -56,6 +58,8 @@ impl Scripted {
             phase: Phase::WaitField,
             populate: args.populate,
             poses,
+            place: args.place.clone(),
+            camera: args.camera.clone(),
             screenshot: args.screenshot.clone(),
             frame_times: args.frame_times.clone(),
             frames: args.frames.max(10),
@@ -124,6 +128,39 @@ impl eframe::App for Scripted {
         match self.phase {
             Phase::WaitField => {
                 if self.app.field == super::app::FieldState::Ready && self.app.scene.is_some() {
+                    for spec in self.place.clone() {
+                        let Some((pose, part)) = spec.split_once('@') else {
+                            self.fail(&format!("--place {spec}: expected POSE@PART"));
+                        };
+                        let Some(i) = self.app.library.poses().iter().position(|p| p.name == pose)
+                        else {
+                            self.fail(&format!("--place {spec}: no pose `{pose}` in the library"));
+                        };
+                        let Some(at) = self.app.part_top(part) else {
+                            self.fail(&format!("--place {spec}: the scene has no part `{part}`"));
+                        };
+                        let yaw = self.app.camera.yaw;
+                        self.app.add_body(i, at, yaw);
+                    }
+                    if let Some(c) = self.camera.clone() {
+                        let (angles, part) =
+                            c.split_once('@').map(|(a, p)| (a, Some(p))).unwrap_or((&c, None));
+                        if let Some(part) = part {
+                            match self.app.part_top(part) {
+                                Some(t) => self.app.camera.target = t,
+                                None => self
+                                    .fail(&format!("--camera {c}: the scene has no part `{part}`")),
+                            }
+                        }
+                        let v: Vec<f32> =
+                            angles.split(',').filter_map(|x| x.trim().parse().ok()).collect();
+                        if v.len() != 3 {
+                            self.fail(&format!("--camera {c}: expected YAW,PITCH,DISTANCE"));
+                        }
+                        self.app.camera.yaw = v[0].to_radians();
+                        self.app.camera.pitch = v[1].to_radians();
+                        self.app.camera.distance = v[2];
+                    }
                     self.phase = match self.populate {
                         Some(n) if n > 0 => {
                             let names: Vec<String> =
@@ -145,7 +182,7 @@ impl eframe::App for Scripted {
                 }
             }
             Phase::Populating => {
-                if self.app.populating.is_none() {
+                if self.app.populating.is_none() && self.app.settled() {
                     self.phase = Phase::Settling;
                 }
             }

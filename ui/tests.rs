@@ -43,22 +43,7 @@ fn step_until(h: &mut Harness<'static, App>, what: &str, done: impl Fn(&App) -> 
 }
 
 fn sofa_seat(app: &App) -> Vec3 {
-    let scene = app.scene.as_ref().expect("scene loaded");
-    let sofa = scene
-        .parts
-        .iter()
-        .position(|p| p.name.to_ascii_lowercase().contains("sofa"))
-        .expect("the demo room has a sofa");
-    let (mut lo, mut hi) = (Vec3::MAX, Vec3::MIN);
-    for (t, tri) in scene.triangles.iter().enumerate() {
-        if scene.triangle_part[t] as usize == sofa {
-            for &i in tri {
-                lo = lo.min(scene.vertices[i as usize]);
-                hi = hi.max(scene.vertices[i as usize]);
-            }
-        }
-    }
-    Vec3::new((lo.x + hi.x) / 2.0, lo.y + 0.45, (lo.z + hi.z) / 2.0)
+    app.part_top("sofa_seat_1").expect("the demo room has a sofa seat")
 }
 
 #[test]
@@ -132,7 +117,7 @@ fn place_a_body_let_it_settle_undo_redo_export_and_snapshot() {
     let app = h.state_mut();
     app.camera.target = seat;
     app.camera.distance = 3.0;
-    app.camera.yaw = 0.3;
+    app.camera.yaw = 0.3 + std::f32::consts::PI;
     app.camera.pitch = 0.4;
     h.step();
     h.step();

@@ -205,6 +205,9 @@ pub enum Event {
         placed: Box<Placed>,
         /// The observed feature map of the result (exact, full body).
         observed: FeatureMap,
+        /// Whether this is the job's final result (a drop sends the quick refinement first,
+        /// then the better of it and the local search).
+        last: bool,
     },
     /// Maps sampled for the strip.
     Sampled {
@@ -429,64 +432,31 @@ impl State {
                 self.load_scene(path, import, labels, ticket)
             }
             Command::Refine { id, ticket, request, others, map_seed, optimise_pose } => {
-                self.emit(Event::Status(format!("refining {}", request.name)));
-                let sent_transl = request.params.transl;
-                let occupants = self.occupants(&others)?;
-                let settings = PopulateSettings {
-                    seed: map_seed,
-                    pose: optimise_pose.then(PoseSettings::default),
-                    ..Default::default()
-                };
-                let world = self.world()?;
-                let model = self.model()?;
-                let request =
-                    settle_height(&world, &*self.body, model, &request, &occupants, map_seed)?;
-                let shift = request.params.transl - sent_transl;
-                let tickets = self.tickets.clone();
-                let events = self.events.clone();
-                let wake = self.wake.clone();
-                let mut last = Instant::now();
-                let placed = refine_one(
-                    &world,
-                    &*self.body,
-                    model,
-                    &request,
-                    &occupants,
-                    &settings,
-                    &NearSettings::default(),
-                    &mut |s| {
-                        if !tickets.is_current(id, ticket) {
-                            return false;
-                        }
-                        // at most one state per 8 ms: the UI draws at most that often
-                        if last.elapsed().as_secs_f32() > 0.008 {
-                            last = Instant::now();
-                            let _ = events.send(Event::Step {
-                                id,
-                                ticket,
-                                rigid: Rigid {
-                                    translation: s.rigid.translation + shift,
-                                    ..s.rigid
-                                },
-                                terms: s.terms,
-                            });
-                            wake();
-                        }
-                        true
-                    },
-                )?;
-                if !self.tickets.is_current(id, ticket) {
-                    return Err(PlaceError::Cancelled);
-                }
-                let observed = features::exact(&placed.vertices, world.scene, world.bvh, world.sdf);
-                // the motion is from the request as the UI sent it, which the height choice moved
-                let mut placed = placed;
-                placed.rigid =
-                    Rigid { translation: placed.rigid.translation + shift, ..placed.rigid };
-                self.emit(Event::Refined { id, ticket, placed: Box::new(placed), observed });
+                let (placed, observed) =
+                    self.refine_streaming(id, ticket, &request, &others, map_seed, optimise_pose)?;
+                self.emit(Event::Refined {
+                    id,
+                    ticket,
+                    placed: Box::new(placed),
+                    observed,
+                    last: true,
+                });
                 Ok(())
             }
             Command::SearchNear { id, ticket, request, others, map_seed, region } => {
+                // first the quick local refinement, drawn as it goes, then the search of the
+                // disc around the drop point (every support surface and orientation there);
+                // the better of the two that passes the check stays
+                let near = self.refine_streaming(id, ticket, &request, &others, map_seed, false);
+                if let Ok((placed, observed)) = &near {
+                    self.emit(Event::Refined {
+                        id,
+                        ticket,
+                        placed: Box::new(placed.clone()),
+                        observed: observed.clone(),
+                        last: false,
+                    });
+                }
                 self.emit(Event::Status(format!("searching around {}", request.name)));
                 let occupants = self.occupants(&others)?;
                 let mut settings = PopulateSettings { seed: map_seed, ..Default::default() };
@@ -494,7 +464,7 @@ impl State {
                 let world = self.world()?;
                 let model = self.model()?;
                 let tickets = self.tickets.clone();
-                let outcome = place_one(
+                let searched = place_one(
                     &world,
                     &*self.body,
                     model,
@@ -503,16 +473,49 @@ impl State {
                     &settings,
                     map_seed,
                     &|_| tickets.is_current(id, ticket),
-                )?;
-                match outcome {
-                    Outcome::Placed(placed) => {
-                        let observed =
-                            features::exact(&placed.vertices, world.scene, world.bvh, world.sdf);
-                        self.emit(Event::Refined { id, ticket, placed, observed });
-                        Ok(())
-                    }
-                    Outcome::Unplaced { reason, .. } => Err(PlaceError::NoPlace(reason)),
+                );
+                if !self.tickets.is_current(id, ticket) {
+                    return Err(PlaceError::Cancelled);
                 }
+                let acceptable = |p: &Placed| {
+                    p.check.non_collision >= settings.min_non_collision
+                        && p.check.deep <= settings.max_deep
+                        && p.check.overlapping_vertices == 0
+                };
+                let found = match searched {
+                    Ok(Outcome::Placed(p)) => Some(p),
+                    Ok(Outcome::Unplaced { .. }) | Err(PlaceError::NoPlace(_)) => None,
+                    Err(e) => return Err(e),
+                };
+                let (placed, observed) = match (near, found) {
+                    (Ok((n, obs)), Some(f)) => {
+                        let search_wins = !acceptable(&n) || f.terms.total() < n.terms.total();
+                        if search_wins {
+                            let o = features::exact(&f.vertices, world.scene, world.bvh, world.sdf);
+                            (*f, o)
+                        } else {
+                            let mut n = n;
+                            n.alternatives = std::iter::once((f.params.clone(), f.terms.total()))
+                                .chain(f.alternatives.iter().cloned())
+                                .collect();
+                            (n, obs)
+                        }
+                    }
+                    (Ok(n), None) => n,
+                    (Err(_), Some(f)) => {
+                        let o = features::exact(&f.vertices, world.scene, world.bvh, world.sdf);
+                        (*f, o)
+                    }
+                    (Err(e), None) => return Err(e),
+                };
+                self.emit(Event::Refined {
+                    id,
+                    ticket,
+                    placed: Box::new(placed),
+                    observed,
+                    last: true,
+                });
+                Ok(())
             }
             Command::Sample { id, ticket, params, seeds } => {
                 self.emit(Event::Status("sampling feature maps".into()));
@@ -570,6 +573,64 @@ impl State {
             #[cfg(test)]
             Command::Panic => panic!("a test asked the worker to panic"),
         }
+    }
+
+    /// Samples the body's map and refines it from where it stands (after choosing its start
+    /// height), sending the intermediate states to the UI.
+    fn refine_streaming(
+        &mut self,
+        id: u64,
+        ticket: u64,
+        request: &Request,
+        others: &[Other],
+        map_seed: u64,
+        optimise_pose: bool,
+    ) -> Result<(Placed, FeatureMap), PlaceError> {
+        self.emit(Event::Status(format!("refining {}", request.name)));
+        let sent_transl = request.params.transl;
+        let occupants = self.occupants(others)?;
+        let settings = PopulateSettings {
+            seed: map_seed,
+            pose: optimise_pose.then(PoseSettings::default),
+            ..Default::default()
+        };
+        let world = self.world()?;
+        let model = self.model()?;
+        let request = settle_height(&world, &*self.body, model, request, &occupants, map_seed)?;
+        let shift = request.params.transl - sent_transl;
+        let tickets = self.tickets.clone();
+        let events = self.events.clone();
+        let wake = self.wake.clone();
+        let mut last = Instant::now();
+        let mut placed = refine_one(
+            &world,
+            &*self.body,
+            model,
+            &request,
+            &occupants,
+            &settings,
+            &NearSettings::default(),
+            &mut |s| {
+                if !tickets.is_current(id, ticket) {
+                    return false;
+                }
+                // at most one state per 8 ms: the UI draws at most that often
+                if last.elapsed().as_secs_f32() > 0.008 {
+                    last = Instant::now();
+                    let rigid = Rigid { translation: s.rigid.translation + shift, ..s.rigid };
+                    let _ = events.send(Event::Step { id, ticket, rigid, terms: s.terms });
+                    wake();
+                }
+                true
+            },
+        )?;
+        if !self.tickets.is_current(id, ticket) {
+            return Err(PlaceError::Cancelled);
+        }
+        let observed = features::exact(&placed.vertices, world.scene, world.bvh, world.sdf);
+        // the motion is from the request as the UI sent it, which the height choice moved
+        placed.rigid = Rigid { translation: placed.rigid.translation + shift, ..placed.rigid };
+        Ok((placed, observed))
     }
 
     fn tickets_current_scene(&self) -> u64 {

@@ -176,6 +176,14 @@ pub struct EditorArgs {
     /// Poses of --populate, comma separated (default: a mix of sitting, lying and standing).
     #[arg(long)]
     pub poses: Option<String>,
+    /// Scripted run: drop a pose on a scene part, as a drag from the library would
+    /// (POSE@PART, e.g. sit_upright@sofa_seat_1; repeatable), before --populate.
+    #[arg(long)]
+    pub place: Vec<String>,
+    /// Scripted run: camera yaw, pitch (degrees) and distance (metres) for the screenshot,
+    /// optionally aimed at a scene part: YAW,PITCH,DISTANCE[@PART].
+    #[arg(long)]
+    pub camera: Option<String>,
     /// Scripted run: when the worker has settled, save a screenshot of the window (PNG,
     /// through egui's own screenshot) and close.
     #[arg(long)]

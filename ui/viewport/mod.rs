@@ -52,6 +52,25 @@ pub struct ViewFrame {
     pub background: [f64; 3],
 }
 
+impl ViewFrame {
+    /// The bytes that decide what the frame looks like: equal signatures, equal pictures.
+    pub fn signature(&self) -> Vec<u8> {
+        let mut s = Vec::with_capacity(160 + self.draws.len() * 112);
+        s.extend_from_slice(bytemuck::bytes_of(&self.frame));
+        s.extend_from_slice(bytemuck::bytes_of(&self.grid));
+        s.push(self.show_grid as u8);
+        for c in self.background {
+            s.extend_from_slice(&c.to_le_bytes());
+        }
+        for d in &self.draws {
+            s.extend_from_slice(&d.mesh.id.to_le_bytes());
+            s.extend_from_slice(&d.mesh.generation.to_le_bytes());
+            s.extend_from_slice(bytemuck::bytes_of(&d.object));
+        }
+        s
+    }
+}
+
 /// The paint callback: carries only the frame's data.
 struct ViewCallback {
     view: Arc<ViewFrame>,

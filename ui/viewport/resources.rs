@@ -48,6 +48,8 @@ pub struct Resources {
     /// The current offscreen target.
     pub target: Option<Target>,
     meshes: HashMap<u64, GpuMesh>,
+    /// What the target shows now: a frame with the same signature is not drawn again.
+    shown: Vec<u8>,
 }
 
 fn uniform_layout(device: &wgpu::Device, label: &str) -> wgpu::BindGroupLayout {
@@ -90,14 +92,17 @@ fn bind(
 impl Resources {
     /// Makes the pipelines; `adapter` decides whether 4x multisampling is available.
     pub fn new(device: &wgpu::Device, adapter: &wgpu::Adapter) -> Self {
-        let samples =
-            if adapter.get_texture_format_features(COLOR_FORMAT).flags.sample_count_supported(4)
-                && adapter.get_texture_format_features(DEPTH_FORMAT).flags.sample_count_supported(4)
-            {
-                4
-            } else {
-                1
-            };
+        let supported = |f| adapter.get_texture_format_features(f).flags.sample_count_supported(4);
+        // POSA_VIEW_SAMPLES=1|4 overrides the choice (measurements, a slow driver)
+        let forced = std::env::var("POSA_VIEW_SAMPLES").ok().and_then(|s| s.parse::<u32>().ok());
+        let samples = match forced {
+            Some(1) => 1,
+            Some(4) if supported(COLOR_FORMAT) && supported(DEPTH_FORMAT) => 4,
+            // a software rasteriser (llvmpipe) pays about 4x the frame time for it
+            _ if adapter.get_info().device_type == wgpu::DeviceType::Cpu => 1,
+            _ if supported(COLOR_FORMAT) && supported(DEPTH_FORMAT) => 4,
+            _ => 1,
+        };
         let frame_layout = uniform_layout(device, "posa frame");
         let object_layout = uniform_layout(device, "posa object");
         let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
@@ -199,6 +204,7 @@ impl Resources {
             samples,
             target: None,
             meshes: HashMap::new(),
+            shown: Vec::new(),
         }
     }
 
@@ -248,6 +254,7 @@ impl Resources {
         );
         let texture_id = self.target.as_ref().and_then(|t| t.texture_id);
         self.target = Some(Target { size, msaa, color, depth, texture_id });
+        self.shown.clear();
         true
     }
 
@@ -301,6 +308,13 @@ impl Resources {
         encoder: &mut wgpu::CommandEncoder,
         view: &ViewFrame,
     ) {
+        // egui repaints for many reasons (a tooltip, the status bar); the 3D view only when
+        // what it shows changed, which on a software rasteriser is most of the frame's cost
+        let signature = view.signature();
+        if signature == self.shown && self.target.is_some() {
+            return;
+        }
+        self.shown = signature;
         for d in &view.draws {
             self.upload(device, queue, &d.mesh);
         }
