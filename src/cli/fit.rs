@@ -69,6 +69,9 @@ pub struct FitArgs {
     /// SDF grid spacing (metres); the field is cached beside the scene.
     #[arg(long, default_value_t = 0.02)]
     voxel: f32,
+    /// Starts carried from the rigid fits (library poses at 8 headings) into stage 1.
+    #[arg(long, default_value_t = 2)]
+    starts: usize,
     /// A pose prior file written by `posa fit-prior` instead of the shipped one.
     #[arg(long)]
     prior: Option<PathBuf>,
@@ -98,6 +101,9 @@ pub struct FitEvalArgs {
     /// Also write a JSON report (every case's errors per mode).
     #[arg(long)]
     report: Option<PathBuf>,
+    /// Starts carried from the rigid fits (library poses at 8 headings) into stage 1.
+    #[arg(long, default_value_t = 2)]
+    starts: usize,
     /// SDF grid spacing (metres).
     #[arg(long, default_value_t = 0.02)]
     voxel: f32,
@@ -163,8 +169,16 @@ fn fitted_json(f: &Fitted, mode: ContactMode) -> serde_json::Value {
     })
 }
 
+fn check_starts(starts: usize) -> anyhow::Result<()> {
+    if !(1..=16).contains(&starts) {
+        anyhow::bail!("--starts must be 1..=16, got {starts}");
+    }
+    Ok(())
+}
+
 /// `posa fit`.
 pub fn fit(args: &FitArgs) -> anyhow::Result<()> {
+    check_starts(args.starts)?;
     let keypoints = Keypoints::load(&args.keypoints)?;
     let camera = Camera::load(&args.camera)?;
     let loaded = load_scene(&args.scene, &args.import, args.voxel)?;
@@ -178,7 +192,8 @@ pub fn fit(args: &FitArgs) -> anyhow::Result<()> {
     };
     let fitter = Fitter::new(&body, &model, &prior)?;
     let mode = ContactMode::from(args.contacts);
-    let settings = FitSettings { contacts: mode, seed: args.seed, ..Default::default() };
+    let settings =
+        FitSettings { contacts: mode, seed: args.seed, starts: args.starts, ..Default::default() };
     let b = bar(1000, "fit {bar:40} {percent:>3}% stage {msg} {elapsed}");
     let fitted = fitter.fit(&camera, &keypoints, Some(&loaded.sdf), &settings, &mut |p| {
         b.set_position((p.fraction * 1000.0) as u64);
@@ -259,6 +274,7 @@ pub fn fit_eval(args: &FitEvalArgs) -> anyhow::Result<()> {
     if args.count == 0 || args.count > 10_000 {
         anyhow::bail!("--count must be 1..=10000, got {}", args.count);
     }
+    check_starts(args.starts)?;
     let start = Instant::now();
     let loaded = load_scene(&args.scene, &args.import, args.voxel)?;
     let world = World { scene: &loaded.scene, bvh: &loaded.bvh, sdf: &loaded.sdf };
@@ -312,7 +328,12 @@ pub fn fit_eval(args: &FitEvalArgs) -> anyhow::Result<()> {
     let mut rows: Vec<(ContactMode, Vec<Errors>, Vec<f64>)> = Vec::new();
     let mut per_case = vec![serde_json::Map::new(); cases.len()];
     for &mode in &modes {
-        let settings = FitSettings { contacts: mode, seed: args.seed, ..Default::default() };
+        let settings = FitSettings {
+            contacts: mode,
+            seed: args.seed,
+            starts: args.starts,
+            ..Default::default()
+        };
         let mut errs = Vec::new();
         let mut times = Vec::new();
         for (i, c) in cases.iter().enumerate() {

@@ -550,9 +550,10 @@ impl<'a> Fitter<'a> {
                 // start a body deep in the furniture would be pushed out of whichever side is
                 // nearer
                 problem.sdf = if round + settings.penetration_rounds >= 3 { scene } else { None };
-                let done = iterations;
+                let mut done = iterations;
                 let r = objective::solve(&problem, &mut x, &mut posed, &stage1_solve, &mut |t| {
-                    let f = (done + 1) as f32 / total_iters;
+                    done += 1;
+                    let f = done as f32 / total_iters;
                     progress(&Progress { stage: 1, fraction: f.min(0.95), energy: t.total() })
                 })?;
                 iterations += r.iterations;
@@ -603,14 +604,15 @@ impl<'a> Fitter<'a> {
                 _ => settings.contact,
             };
             problem.weights.pose = settings.pose[2];
-            let done = iterations;
+            let mut done = iterations;
             let r = objective::solve(
                 &problem,
                 &mut x,
                 &mut posed,
                 &Solve { iterations: settings.iterations[1], tolerance: 1e-5 },
                 &mut |t| {
-                    let f = (done + 1) as f32 / total_iters;
+                    done += 1;
+                    let f = done as f32 / total_iters;
                     progress(&Progress { stage: 2, fraction: f.min(0.99), energy: t.total() })
                 },
             )?;
