@@ -72,6 +72,9 @@ pub struct FitArgs {
     /// Starts carried from the rigid fits (library poses at 8 headings) into stage 1.
     #[arg(long, default_value_t = 2)]
     starts: usize,
+    /// λ_c of the contact term instead of the mode's default (0: stage 2 with penetration only).
+    #[arg(long)]
+    contact_weight: Option<f32>,
     /// A pose prior file written by `posa fit-prior` instead of the shipped one.
     #[arg(long)]
     prior: Option<PathBuf>,
@@ -104,6 +107,9 @@ pub struct FitEvalArgs {
     /// Starts carried from the rigid fits (library poses at 8 headings) into stage 1.
     #[arg(long, default_value_t = 2)]
     starts: usize,
+    /// λ_c of the contact term instead of the mode's default (0: stage 2 with penetration only).
+    #[arg(long)]
+    contact_weight: Option<f32>,
     /// SDF grid spacing (metres).
     #[arg(long, default_value_t = 0.02)]
     voxel: f32,
@@ -176,6 +182,24 @@ fn check_starts(starts: usize) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// The settings of a mode with the command line's overrides.
+fn settings_of(
+    mode: ContactMode,
+    seed: u64,
+    starts: usize,
+    contact_weight: Option<f32>,
+) -> anyhow::Result<FitSettings> {
+    let mut s = FitSettings { contacts: mode, seed, starts, ..Default::default() };
+    if let Some(w) = contact_weight {
+        if !(w.is_finite() && w >= 0.0) {
+            anyhow::bail!("--contact-weight must be a finite number >= 0, got {w}");
+        }
+        s.contact = w;
+        s.prox_contact = w;
+    }
+    Ok(s)
+}
+
 /// `posa fit`.
 pub fn fit(args: &FitArgs) -> anyhow::Result<()> {
     check_starts(args.starts)?;
@@ -192,8 +216,7 @@ pub fn fit(args: &FitArgs) -> anyhow::Result<()> {
     };
     let fitter = Fitter::new(&body, &model, &prior)?;
     let mode = ContactMode::from(args.contacts);
-    let settings =
-        FitSettings { contacts: mode, seed: args.seed, starts: args.starts, ..Default::default() };
+    let settings = settings_of(mode, args.seed, args.starts, args.contact_weight)?;
     let b = bar(1000, "fit {bar:40} {percent:>3}% stage {msg} {elapsed}");
     let fitted = fitter.fit(&camera, &keypoints, Some(&loaded.sdf), &settings, &mut |p| {
         b.set_position((p.fraction * 1000.0) as u64);
@@ -328,12 +351,7 @@ pub fn fit_eval(args: &FitEvalArgs) -> anyhow::Result<()> {
     let mut rows: Vec<(ContactMode, Vec<Errors>, Vec<f64>)> = Vec::new();
     let mut per_case = vec![serde_json::Map::new(); cases.len()];
     for &mode in &modes {
-        let settings = FitSettings {
-            contacts: mode,
-            seed: args.seed,
-            starts: args.starts,
-            ..Default::default()
-        };
+        let settings = settings_of(mode, args.seed, args.starts, args.contact_weight)?;
         let mut errs = Vec::new();
         let mut times = Vec::new();
         for (i, c) in cases.iter().enumerate() {
