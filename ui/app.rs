@@ -251,6 +251,7 @@ pub struct App {
     next_mesh_id: u64,
     mesh_ids: HashMap<u64, u64>,
     view_rect: egui::Rect,
+    drop_pos: Option<egui::Pos2>,
 }
 
 const BODY_MESH_BASE: u64 = 1 << 32;
@@ -351,6 +352,7 @@ impl App {
             next_mesh_id: BODY_MESH_BASE,
             mesh_ids: HashMap::new(),
             view_rect: egui::Rect::NOTHING,
+            drop_pos: None,
         };
         app.load_scene();
         app.sync_views();
@@ -1305,12 +1307,7 @@ impl App {
             glam::Vec2::new(pos.x - rect.min.x, pos.y - rect.min.y),
             glam::Vec2::new(rect.width(), rect.height()),
         );
-        let scene_hit = match (&self.bvh, &self.scene) {
-            (Some(bvh), Some(scene)) => bvh
-                .ray_cast(o, d, 1e4)
-                .map(|h| (o + d * h.t, scene.triangle_part[h.triangle as usize] as usize, h.t)),
-            _ => None,
-        };
+        let scene_hit = self.ray_scene(o, d);
         let mut body_hit: Option<(u64, f32)> = None;
         for (id, v) in &self.views {
             let m = Self::body_transform(v);
@@ -1324,6 +1321,40 @@ impl App {
         (body_hit, scene_hit)
     }
 
+    /// The first scene hit of a ray that the view shows: walls the cutaway hides (seen from
+    /// outside the room) are passed through, as the eye passes through them. Point, part, t.
+    fn ray_scene(&self, o: Vec3, d: Vec3) -> Option<(Vec3, usize, f32)> {
+        let (bvh, scene) = (self.bvh.as_ref()?, self.scene.as_ref()?);
+        let (lo, hi) = scene.bounds();
+        let center = (lo + hi) * 0.5;
+        let mut start = 0.0;
+        for _ in 0..16 {
+            let h = bvh.ray_cast(o + d * start, d, 1e4)?;
+            let t = start + h.t;
+            let part = scene.triangle_part[h.triangle as usize] as usize;
+            let hidden = self.cutaway
+                && scene.parts.get(part).is_some_and(|p| {
+                    super::viewport::mesh::CUTAWAY_CLASSES
+                        .contains(&CLASSES.get(p.label as usize).copied().unwrap_or(""))
+                })
+                && {
+                    let [a, b, c] =
+                        scene.triangles[h.triangle as usize].map(|i| scene.vertices[i as usize]);
+                    let mut n = (b - a).cross(c - a);
+                    if n.dot(-d) < 0.0 {
+                        n = -n;
+                    }
+                    // the same rule as the shader: the camera-facing side looks away from the centre
+                    n.dot(center - h.point) < 0.0
+                };
+            if !hidden {
+                return Some((h.point, part, t));
+            }
+            start = t + 1e-3;
+        }
+        None
+    }
+
     /// The point on the scene under the cursor, ignoring bodies.
     fn surface_under(&self, pos: egui::Pos2) -> Option<Vec3> {
         let rect = self.view_rect;
@@ -1332,7 +1363,7 @@ impl App {
             glam::Vec2::new(rect.width(), rect.height()),
         );
         match &self.bvh {
-            Some(bvh) => bvh.ray_cast(o, d, 1e4).map(|h| o + d * h.t),
+            Some(_) => self.ray_scene(o, d).map(|h| h.0),
             None => {
                 // no scene: the ground plane
                 (d.y < -1e-4).then(|| o + d * (-o.y / d.y))
@@ -1503,13 +1534,18 @@ impl App {
                 d => self.drag = d.filter(|d| matches!(d, Drag::NewBody { .. })),
             }
         }
-        // a pose dragged in from the library
+        // a pose dragged in from the library: dropped where the pointer last was over the view
+        if matches!(self.drag, Some(Drag::NewBody { .. })) {
+            let latest = ui.input(|i| i.pointer.latest_pos());
+            if latest.is_some() {
+                self.drop_pos = latest.filter(|p| rect.contains(*p));
+            }
+        }
         if let Some(Drag::NewBody { pose }) = self.drag.clone()
             && ui.input(|i| i.pointer.any_released())
         {
             self.drag = None;
-            if let Some(pos) = ui.input(|i| i.pointer.interact_pos())
-                && rect.contains(pos)
+            if let Some(pos) = self.drop_pos.take()
                 && let Some(at) = self.surface_under(pos)
             {
                 let yaw = self.camera.yaw;
@@ -1584,6 +1620,11 @@ impl App {
         {
             ui.ctx().request_repaint();
         }
+    }
+
+    /// The 3D view's rectangle in the last frame (points).
+    pub fn view_rect(&self) -> egui::Rect {
+        self.view_rect
     }
 
     /// Starts dragging a pose from the library into the view.

@@ -7,6 +7,7 @@ use super::app::{App, BodyState, ColorMode, FieldState, Options};
 use super::files::{Dialog, ScriptedPicker};
 use eframe::egui;
 use egui_kittest::Harness;
+use egui_kittest::kittest::Queryable;
 use glam::Vec3;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
@@ -173,4 +174,56 @@ fn relabelling_a_part_updates_the_scene_and_undo_restores_it() {
         a.scene.as_ref().unwrap().parts[part].label == before
     });
     assert!(h.state().project.labels.is_empty());
+}
+
+#[test]
+fn a_pose_dragged_from_the_library_lands_in_the_view_and_keys_edit_it() {
+    let mut h = harness(ScriptedPicker::default(), None);
+    step_until(&mut h, "the field", |a| a.field == FieldState::Ready);
+    let button = h.get_by_label("stand_arms_down").rect().center();
+    let target = {
+        let app = h.state();
+        let floor = Vec3::new(1.2, 0.0, 3.2);
+        let r = app.view_rect();
+        let p = app
+            .camera
+            .project(floor, glam::Vec2::new(r.width(), r.height()))
+            .expect("the floor spot is in view");
+        egui::pos2(r.min.x + p.x, r.min.y + p.y)
+    };
+    h.drag_at(button);
+    h.step();
+    for k in 1..=6 {
+        let t = k as f32 / 6.0;
+        h.hover_at(button + (target - button) * t);
+        h.step();
+    }
+    h.drop_at(target);
+    h.step();
+    assert_eq!(h.state().project.bodies.len(), 1, "the drop added a body");
+    let id = h.state().project.bodies[0].id;
+    assert_eq!(h.state().selected, Some(id));
+    let dropped = h.state().views[&id].pivot;
+    step_until(&mut h, "the body to settle", |a| a.settled() && a.refinements >= 1);
+    let b = h.state().views[&id].vertices.iter().fold(Vec3::MAX, |l, v| l.min(*v));
+    assert!(b.y.abs() < 0.05, "the stander rests on the floor (lowest point {})", b.y);
+    let at = h.state().views[&id].pivot;
+    // the local search covers 0.5 m around the drop point, the refinement 0.3 m more
+    let moved = glam::Vec2::new(at.x - dropped.x, at.z - dropped.z).length();
+    assert!(moved < 0.85, "stays near the drop point: {dropped} -> {at}");
+    // Ctrl+D duplicates, Delete removes the selection, Ctrl+Z brings it back
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::D);
+    h.step();
+    assert_eq!(h.state().project.bodies.len(), 2);
+    h.key_press(egui::Key::Delete);
+    h.step();
+    assert_eq!(h.state().project.bodies.len(), 1);
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
+    h.step();
+    assert_eq!(h.state().project.bodies.len(), 2);
+    // F1 opens the help with the shortcuts
+    h.key_press(egui::Key::F1);
+    h.step();
+    assert!(h.state().show_help);
+    let _ = h.get_by_label("Shortcuts");
 }
