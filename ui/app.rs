@@ -256,6 +256,11 @@ pub struct App {
 
 const BODY_MESH_BASE: u64 = 1 << 32;
 
+/// A body under the cursor: its id and the distance along the ray.
+type BodyHit = (u64, f32);
+/// A scene point under the cursor: the point, its part and the distance along the ray.
+type SceneHit = (Vec3, usize, f32);
+
 fn seed_from(id: u64, n: u64) -> u64 {
     id.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ n.wrapping_mul(0xBF58_476D_1CE4_E5B9)
 }
@@ -1301,7 +1306,7 @@ impl App {
     }
 
     /// What lies under a point of the view: a body (id, distance) or a scene point and part.
-    fn pick(&self, pos: egui::Pos2) -> (Option<(u64, f32)>, Option<(Vec3, usize, f32)>) {
+    fn pick(&self, pos: egui::Pos2) -> (Option<BodyHit>, Option<SceneHit>) {
         let rect = self.view_rect;
         let (o, d) = self.camera.ray(
             glam::Vec2::new(pos.x - rect.min.x, pos.y - rect.min.y),
@@ -1323,7 +1328,7 @@ impl App {
 
     /// The first scene hit of a ray that the view shows: walls the cutaway hides (seen from
     /// outside the room) are passed through, as the eye passes through them. Point, part, t.
-    fn ray_scene(&self, o: Vec3, d: Vec3) -> Option<(Vec3, usize, f32)> {
+    fn ray_scene(&self, o: Vec3, d: Vec3) -> Option<SceneHit> {
         let (bvh, scene) = (self.bvh.as_ref()?, self.scene.as_ref()?);
         let (lo, hi) = scene.bounds();
         let center = (lo + hi) * 0.5;
@@ -1471,7 +1476,7 @@ impl App {
             let delta = response.drag_delta();
             match self.drag.clone() {
                 Some(Drag::Camera) => {
-                    if shift || response.dragged_by(egui::PointerButton::Middle) && shift {
+                    if shift {
                         self.camera.pan(glam::Vec2::new(delta.x, delta.y), rect.height());
                     } else {
                         self.camera.orbit(glam::Vec2::new(delta.x, delta.y));
@@ -1553,18 +1558,18 @@ impl App {
             }
         }
         // click: select a body or a part
-        if response.clicked() {
-            if let Some(pos) = response.interact_pointer_pos() {
-                let (body_hit, scene_hit) = self.pick(pos);
-                match body_hit {
-                    Some((id, t)) if scene_hit.is_none_or(|s| t <= s.2 + 1e-3) => {
-                        self.selected = Some(id);
-                        self.selected_part = None;
-                    }
-                    _ => {
-                        self.selected = None;
-                        self.selected_part = scene_hit.map(|h| h.1);
-                    }
+        if response.clicked()
+            && let Some(pos) = response.interact_pointer_pos()
+        {
+            let (body_hit, scene_hit) = self.pick(pos);
+            match body_hit {
+                Some((id, t)) if scene_hit.is_none_or(|s| t <= s.2 + 1e-3) => {
+                    self.selected = Some(id);
+                    self.selected_part = None;
+                }
+                _ => {
+                    self.selected = None;
+                    self.selected_part = scene_hit.map(|h| h.1);
                 }
             }
         }
@@ -1623,6 +1628,7 @@ impl App {
     }
 
     /// The 3D view's rectangle in the last frame (points).
+    #[cfg(test)]
     pub fn view_rect(&self) -> egui::Rect {
         self.view_rect
     }

@@ -213,10 +213,10 @@ impl eframe::App for Scripted {
                 // keep the worker busy: nudge a body every few frames, as a drag would
                 let ids: Vec<u64> = self.app.project.bodies.iter().map(|b| b.id).collect();
                 let k = self.measured.len();
-                if !ids.is_empty() && k % 8 == 0 {
+                if !ids.is_empty() && k.is_multiple_of(8) {
                     let id = ids[(k / 8) % ids.len()];
                     if let Some(b) = self.app.project.body_mut(id) {
-                        let s = if (k / 8) % 2 == 0 { 0.05 } else { -0.05 };
+                        let s = if (k / 8).is_multiple_of(2) { 0.05 } else { -0.05 };
                         b.params.transl.x += s;
                     }
                     self.app.sync_views();

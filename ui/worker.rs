@@ -596,7 +596,7 @@ impl State {
         };
         let world = self.world()?;
         let model = self.model()?;
-        let request = settle_height(&world, &*self.body, model, request, &occupants, map_seed)?;
+        let request = settle_height(&world, &self.body, model, request, &occupants, map_seed)?;
         let shift = request.params.transl - sent_transl;
         let tickets = self.tickets.clone();
         let events = self.events.clone();
