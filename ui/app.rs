@@ -16,7 +16,7 @@ use posa::body::{Body, BodyParams, DefaultBody};
 use posa::bvh::TriangleBvh;
 use posa::features::{FeatureMap, class_color, contact_color, contact_probability_color};
 use posa::place::populate::{Outcome, Placed, Request};
-use posa::place::{Check, Rigid, Terms};
+use posa::place::{Check, Rigid, Scan, Terms};
 use posa::pose::PoseLibrary;
 use posa::project::{Autosave, History, Project, Recovery, autosave_path, recovery};
 use posa::scene::Scene;
@@ -234,6 +234,8 @@ pub struct App {
     pub populate_seed: u64,
     /// A running population: (ticket, done, of).
     pub populating: Option<(u64, usize, usize)>,
+    /// The seed of the population run last started.
+    populate_run_seed: u64,
     /// The worker.
     pub worker: Worker,
     /// What the worker is doing.
@@ -241,7 +243,14 @@ pub struct App {
     /// Messages (newest last).
     pub messages: VecDeque<Message>,
     picker: Box<dyn FilePicker>,
+    /// Scan files already tried (not loaded again every frame when they fail).
+    failed_scans: Vec<PathBuf>,
     exports: Vec<Receiver<Result<String, String>>>,
+    /// Clothed scans by file (loaded on a thread, shared by the bodies bound to them).
+    scans: HashMap<PathBuf, Arc<Scan>>,
+    scan_jobs: Vec<Receiver<(PathBuf, Result<Scan, String>)>>,
+    /// Scans asked for whose body is added once they are loaded (the pose to bind them to).
+    pending_scans: Vec<(PathBuf, usize)>,
     /// Show the help window.
     pub show_help: bool,
     /// Frame times of the UI thread (ms), newest last.
@@ -346,11 +355,16 @@ impl App {
             populate_poses: (0..n_poses).map(|i| i == pose).collect(),
             populate_seed: 0,
             populating: None,
+            populate_run_seed: 0,
             worker,
             status: String::new(),
             messages,
             picker: options.picker,
+            failed_scans: Vec::new(),
             exports: Vec::new(),
+            scans: HashMap::new(),
+            scan_jobs: Vec::new(),
+            pending_scans: Vec::new(),
             show_help: false,
             frame_ms: VecDeque::new(),
             refinements: 0,
@@ -418,19 +432,14 @@ impl App {
         let ticket = self.worker.tickets.bump(id);
         let request = Request { name: b.pose.clone(), params: b.params.clone() };
         let map_seed = b.map_seed;
+        // a clothed scan keeps its proxy's pose (it was captured in it)
+        let optimise_pose = self.optimise_pose && b.scan.is_none();
         let others = self.others(Some(id));
         if let Some(v) = self.views.get_mut(&id) {
             v.state = BodyState::Refining(Instant::now());
             v.ticket = ticket;
         }
-        self.worker.send(Command::Refine {
-            id,
-            ticket,
-            request,
-            others,
-            map_seed,
-            optimise_pose: self.optimise_pose,
-        });
+        self.worker.send(Command::Refine { id, ticket, request, others, map_seed, optimise_pose });
     }
 
     /// Searches for placements in a disc of 0.5 m around a body (with alternatives).
@@ -510,6 +519,112 @@ impl App {
             }
         }
         (lo.x <= hi.x).then(|| Vec3::new((lo.x + hi.x) / 2.0, hi.y, (lo.z + hi.z) / 2.0))
+    }
+
+    /// Loads a clothed scan (on a thread) and, once loaded, adds a body of the selected pose
+    /// bound to it as its proxy, in the middle of the view.
+    pub fn add_scan(&mut self, path: PathBuf) {
+        self.pending_scans.push((path.clone(), self.pose));
+        self.load_scan(path);
+    }
+
+    fn load_scan(&mut self, path: PathBuf) {
+        if self.scans.contains_key(&path) {
+            return;
+        }
+        let (tx, rx) = std::sync::mpsc::channel();
+        let options = posa::scene::ImportOptions::default();
+        std::thread::spawn(move || {
+            let r = Scan::load(&path, &options, Vec3::ZERO).map_err(|e| e.to_string());
+            let _ = tx.send((path, r));
+        });
+        self.scan_jobs.push(rx);
+    }
+
+    fn poll_scans(&mut self) {
+        let mut done = Vec::new();
+        self.scan_jobs.retain(|rx| match rx.try_recv() {
+            Ok(r) => {
+                done.push(r);
+                false
+            }
+            Err(std::sync::mpsc::TryRecvError::Empty) => true,
+            Err(_) => false,
+        });
+        for (path, r) in done {
+            match r {
+                Ok(scan) => {
+                    self.scans.insert(path.clone(), Arc::new(scan));
+                    let waiting: Vec<usize> = self
+                        .pending_scans
+                        .iter()
+                        .filter(|(p, _)| *p == path)
+                        .map(|(_, pose)| *pose)
+                        .collect();
+                    self.pending_scans.retain(|(p, _)| *p != path);
+                    for pose in waiting {
+                        let at = self
+                            .surface_under(self.view_rect.center())
+                            .unwrap_or(self.camera.target);
+                        let yaw = self.camera.yaw;
+                        if let Some(id) = self.add_body(pose, at, yaw)
+                            && let Some(b) = self.project.body_mut(id)
+                        {
+                            b.scan = Some(posa::project::ScanBinding {
+                                path: path.clone(),
+                                offset: Vec3::ZERO,
+                            });
+                            b.name = format!(
+                                "{} ({})",
+                                b.name,
+                                path.file_stem().map(|s| s.to_string_lossy()).unwrap_or_default()
+                            );
+                        }
+                    }
+                    for v in self.views.values_mut() {
+                        v.mesh = None;
+                    }
+                }
+                Err(e) => {
+                    self.pending_scans.retain(|(p, _)| *p != path);
+                    self.tell(e, true);
+                }
+            }
+        }
+        // scans the project names (opened, undone to) that are not loaded yet
+        let wanted: Vec<PathBuf> = self
+            .project
+            .bodies
+            .iter()
+            .filter_map(|b| b.scan.as_ref().map(|s| s.path.clone()))
+            .filter(|p| !self.scans.contains_key(p))
+            .collect();
+        for p in wanted {
+            if self.scan_jobs.is_empty() && !self.failed_scans.contains(&p) {
+                self.failed_scans.push(p.clone());
+                self.load_scan(p);
+            }
+        }
+    }
+
+    /// The motion that takes a scan from the frame of its proxy as bound (the pose-library
+    /// pose with the body's shape, at the library's place) to the body as it is drawn.
+    fn scan_transform(&self, id: u64) -> Option<(Arc<Scan>, Mat4)> {
+        let b = self.project.body(id)?;
+        let binding = b.scan.as_ref()?;
+        let scan = self.scans.get(&binding.path)?.clone();
+        let v = self.views.get(&id)?;
+        let pose = self.library.resolve(&b.pose).ok()?;
+        let mut bound = pose.to_params();
+        bound.betas = b.params.betas.clone();
+        let at_bind = self.body.pose(&bound).ok()?.body_joints[0];
+        let r_bind = Quat::from_scaled_axis(bound.global_orient);
+        let r_now = Quat::from_scaled_axis(v.params.global_orient);
+        let placed = Mat4::from_translation(v.pivot)
+            * Mat4::from_quat(r_now * r_bind.inverse())
+            * Mat4::from_translation(-at_bind)
+            * Mat4::from_translation(binding.offset);
+        Some((scan, Self::body_transform(v) * placed))
     }
 
     /// Deletes the selected body.
@@ -667,6 +782,7 @@ impl App {
             })
             .collect::<Vec<_>>();
         self.populating = Some((ticket, 0, requests.len()));
+        self.populate_run_seed = self.populate_seed;
         self.worker.send(Command::Populate {
             ticket,
             requests,
@@ -936,10 +1052,13 @@ impl App {
                         self.record("populate");
                     }
                     let mut failures = Vec::new();
-                    for (_, o, observed) in outcomes {
+                    let run_seed = self.populate_run_seed;
+                    for (k, (_, o, observed)) in outcomes.into_iter().enumerate() {
                         match o {
                             Outcome::Placed(p) => {
-                                let seed = seed_from(self.project.next_id, 7);
+                                // the map the run sampled for it, so that a later refinement
+                                // uses the same one
+                                let seed = posa::place::body_seed(run_seed, k);
                                 let id = self.project.add_body(
                                     p.name.clone(),
                                     p.name.clone(),
@@ -1022,6 +1141,7 @@ impl App {
         }
         self.exports
             .retain(|rx| matches!(rx.try_recv(), Err(std::sync::mpsc::TryRecvError::Empty)));
+        self.poll_scans();
         for (dialog, path) in self.picker.poll() {
             if let Some(path) = path {
                 self.open_path(dialog, path);
@@ -1036,6 +1156,7 @@ impl App {
             Dialog::OpenProject => self.open_project(path),
             Dialog::SaveProject => self.save_as(path),
             Dialog::Export => self.export(path),
+            Dialog::Scan => self.add_scan(path),
         }
     }
 
@@ -1110,7 +1231,17 @@ impl App {
             .iter()
             .filter_map(|b| {
                 let v = self.views.get(&b.id)?;
+                let scan = self.scan_transform(b.id).map(|(s, m)| {
+                    let world = s.vertices.iter().map(|p| m.transform_point3(*p)).collect();
+                    super::files::ExportScan {
+                        positions: world,
+                        triangles: s.triangles.clone(),
+                        base_color: s.base_color,
+                        file: s.path.clone(),
+                    }
+                });
                 Some(ExportBody {
+                    scan,
                     name: b.name.clone(),
                     pose: b.pose.clone(),
                     params: v.params.clone(),
@@ -1194,6 +1325,33 @@ impl App {
         Some(mesh)
     }
 
+    fn scan_mesh(&mut self, id: u64, scan: &Scan) -> Option<Arc<MeshData>> {
+        let v = self.views.get(&id)?;
+        if let Some((ColorMode::Plain, mesh)) = &v.mesh
+            && mesh.vertices.len() == scan.vertices.len()
+        {
+            return Some(mesh.clone());
+        }
+        let c = posa::render::linear_to_srgb8(scan.base_color);
+        let colors = vec![c; scan.vertices.len()];
+        let mesh_id = *self.mesh_ids.entry(id).or_insert_with(|| {
+            self.next_mesh_id += 1;
+            self.next_mesh_id
+        });
+        self.scene_generation += 1;
+        let mesh = Arc::new(colored_mesh(
+            &scan.vertices,
+            &scan.triangles,
+            &colors,
+            mesh_id,
+            self.scene_generation,
+        ));
+        if let Some(v) = self.views.get_mut(&id) {
+            v.mesh = Some((ColorMode::Plain, mesh.clone()));
+        }
+        Some(mesh)
+    }
+
     /// The world transform of a body's mesh (its live motion about its pivot).
     pub fn body_transform(v: &BodyView) -> Mat4 {
         Mat4::from_translation(v.pivot + v.live.translation)
@@ -1251,7 +1409,12 @@ impl App {
         }
         let ids: Vec<u64> = self.project.bodies.iter().map(|b| b.id).collect();
         for id in ids {
-            let Some(mesh) = self.body_mesh(id) else { continue };
+            let scan = self.scan_transform(id);
+            let mesh = match &scan {
+                Some((s, _)) => self.scan_mesh(id, s),
+                None => self.body_mesh(id),
+            };
+            let Some(mesh) = mesh else { continue };
             let v = &self.views[&id];
             let selected = self.selected == Some(id);
             let locked = self.project.body(id).is_some_and(|b| b.locked);
@@ -1266,7 +1429,11 @@ impl App {
             draws.push(viewport::Draw {
                 mesh,
                 object: ObjectUniform {
-                    world_from_local: Self::body_transform(v).to_cols_array_2d(),
+                    world_from_local: scan
+                        .as_ref()
+                        .map(|s| s.1)
+                        .unwrap_or_else(|| Self::body_transform(v))
+                        .to_cols_array_2d(),
                     rim,
                     flags: [0.0, if dragging { 0.75 } else { 1.0 }, 0.0, 0.0],
                 },

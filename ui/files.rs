@@ -24,6 +24,8 @@ pub enum Dialog {
     SaveProject,
     /// Export the populated scene.
     Export,
+    /// A clothed scan to bind to a body proxy.
+    Scan,
 }
 
 /// Asks the user for paths. Implementations must not block: the answer comes later, through
@@ -59,6 +61,10 @@ impl FilePicker for NativePicker {
                     .add_filter("posa project", &["json"])
                     .set_file_name("room.posa.json")
                     .save_file(),
+                Dialog::Scan => d
+                    .set_title("Add a clothed scan (bound to the selected pose as its proxy)")
+                    .add_filter("Meshes", &["glb", "gltf", "obj", "ply"])
+                    .pick_file(),
                 Dialog::Export => d
                     .set_title("Export the populated scene")
                     .add_filter("glTF", &["glb", "gltf"])
@@ -130,6 +136,21 @@ pub struct ExportBody {
     pub terms: Option<Terms>,
     /// Check, if refined.
     pub check: Option<Check>,
+    /// A clothed scan exported instead of the body.
+    pub scan: Option<ExportScan>,
+}
+
+/// A clothed scan as exported: moved with its proxy.
+#[derive(Debug, Clone)]
+pub struct ExportScan {
+    /// World vertices.
+    pub positions: Vec<Vec3>,
+    /// Triangles.
+    pub triangles: Vec<[u32; 3]>,
+    /// Base colour (linear RGBA).
+    pub base_color: [f32; 4],
+    /// The scan's file.
+    pub file: PathBuf,
 }
 
 /// Writes the populated scene on a thread; the receiver gets the outcome.
@@ -145,18 +166,39 @@ pub fn export_in_background(
             let bodies: Vec<MeshExport> = people
                 .iter()
                 .enumerate()
-                .map(|(i, p)| MeshExport {
-                    name: format!("{}_{i}", p.name),
-                    positions: p.vertices.clone(),
-                    triangles: body.faces().to_vec(),
-                    colors: p
-                        .contact
-                        .as_ref()
-                        .map(|c| c.iter().map(|&x| contact_probability_color(x)).collect()),
-                    base_color: [1.0; 4],
-                    extras: Some(serde_json::json!({
-                        "posa": body_extras(body.name(), &p.pose, &p.params, p.terms.as_ref(), p.check.as_ref())
-                    })),
+                .map(|(i, p)| {
+                    let mut extras = body_extras(
+                        body.name(),
+                        &p.pose,
+                        &p.params,
+                        p.terms.as_ref(),
+                        p.check.as_ref(),
+                    );
+                    match &p.scan {
+                        // the scan replaces its proxy in the file, as `posa place --scan` does
+                        Some(s) => {
+                            extras["scan"] = serde_json::json!(s.file);
+                            MeshExport {
+                                name: format!("{}_{i}", p.name),
+                                positions: s.positions.clone(),
+                                triangles: s.triangles.clone(),
+                                colors: None,
+                                base_color: s.base_color,
+                                extras: Some(serde_json::json!({ "posa": extras })),
+                            }
+                        }
+                        None => MeshExport {
+                            name: format!("{}_{i}", p.name),
+                            positions: p.vertices.clone(),
+                            triangles: body.faces().to_vec(),
+                            colors: p
+                                .contact
+                                .as_ref()
+                                .map(|c| c.iter().map(|&x| contact_probability_color(x)).collect()),
+                            base_color: [1.0; 4],
+                            extras: Some(serde_json::json!({ "posa": extras })),
+                        },
+                    }
                 })
                 .collect();
             write_populated(&path, &Populated { scene: Some(&scene), bodies: &bodies })

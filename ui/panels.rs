@@ -180,6 +180,14 @@ fn library_ui(ui: &mut egui::Ui, app: &mut App) {
         app.betas.iter_mut().for_each(|b| *b = 0.0);
     }
     ui.separator();
+    if ui
+        .button("Add clothed scan...")
+        .on_hover_text("a mesh bound to the selected pose as its proxy: the proxy is placed, the scan moves with it and is exported instead")
+        .clicked()
+    {
+        app.ask(Dialog::Scan);
+    }
+    ui.separator();
     ui.checkbox(&mut app.optimise_pose, "Refine the pose too (slower)");
     ui.small(&app.body.meta().attribution);
 }

@@ -14,10 +14,14 @@ use std::time::{Duration, Instant};
 
 fn harness(picker: ScriptedPicker, scene: Option<PathBuf>) -> Harness<'static, App> {
     // the autosave of a test must not land in the user's state folder
-    let state = std::env::temp_dir().join(format!("posa-ui-tests-{}", std::process::id()));
-    // SAFETY: set before any thread of this test reads the environment; every test sets the
-    // same value.
-    unsafe { std::env::set_var("POSA_STATE_DIR", &state) };
+    static STATE: std::sync::Once = std::sync::Once::new();
+    STATE.call_once(|| {
+        let state = std::env::temp_dir().join(format!("posa-ui-tests-{}", std::process::id()));
+        // SAFETY: the first test to get here sets it once, before its harness (and so any
+        // worker, wgpu or winit thread of this process) starts; nothing else writes the
+        // environment.
+        unsafe { std::env::set_var("POSA_STATE_DIR", &state) };
+    });
     Harness::builder().with_size(egui::vec2(1280.0, 720.0)).wgpu().build_eframe(move |cc| {
         let mut app = App::new(
             cc,
@@ -226,4 +230,63 @@ fn a_pose_dragged_from_the_library_lands_in_the_view_and_keys_edit_it() {
     h.step();
     assert!(h.state().show_help);
     let _ = h.get_by_label("Shortcuts");
+}
+
+#[test]
+fn a_clothed_scan_follows_its_proxy_and_is_exported_instead_of_it() {
+    let dir = tempfile::tempdir().unwrap();
+    // a "scan": a box around the standing proxy as the library poses it
+    let lib = posa::pose::PoseLibrary::bundled().unwrap();
+    let body = posa::body::DefaultBody::bundled().unwrap();
+    let posed = posa::body::Body::pose(&body, &lib.resolve("stand_arms_down").unwrap().to_params())
+        .unwrap();
+    let (lo, hi) =
+        posed.vertices.iter().fold((Vec3::MAX, Vec3::MIN), |(l, h), v| (l.min(*v), h.max(*v)));
+    let mut obj = String::new();
+    for i in 0..8 {
+        let c = |bit: usize, a: f32, b: f32| if i & bit == 0 { a - 0.02 } else { b + 0.02 };
+        obj += &format!("v {} {} {}\n", c(1, lo.x, hi.x), c(2, lo.y, hi.y), c(4, lo.z, hi.z));
+    }
+    for f in [
+        [1, 3, 2],
+        [2, 3, 4],
+        [5, 6, 7],
+        [6, 8, 7],
+        [1, 2, 5],
+        [2, 6, 5],
+        [3, 7, 4],
+        [4, 7, 8],
+        [1, 5, 3],
+        [3, 5, 7],
+        [2, 4, 6],
+        [4, 8, 6],
+    ] {
+        obj += &format!("f {} {} {}\n", f[0], f[1], f[2]);
+    }
+    let scan_path = dir.path().join("coat.obj");
+    std::fs::write(&scan_path, obj).unwrap();
+    let export = dir.path().join("with_scan.glb");
+    let mut h = harness(ScriptedPicker::new([scan_path.clone(), export.clone()]), None);
+    step_until(&mut h, "the field", |a| a.field == FieldState::Ready);
+    h.state_mut().pose = lib.poses().iter().position(|p| p.name == "stand_arms_down").unwrap();
+    h.state_mut().ask(Dialog::Scan);
+    step_until(&mut h, "the scan's body", |a| a.project.bodies.iter().any(|b| b.scan.is_some()));
+    step_until(&mut h, "the proxy to settle", |a| a.settled() && a.refinements >= 1);
+    h.state_mut().ask(Dialog::Export);
+    step_until(&mut h, "the export", |_| export.exists());
+    let exported = posa::export::read_exported(&export).unwrap();
+    let people: Vec<_> = exported.bodies().collect();
+    assert_eq!(people.len(), 1);
+    assert_eq!(people[0].vertex_count, 8, "the scan, not the proxy, is exported");
+    // it moved with the proxy: the box still holds the placed body's pelvis
+    let app = h.state();
+    let v = app.views.values().next().unwrap();
+    let (slo, shi) =
+        people[0].positions.iter().fold((Vec3::MAX, Vec3::MIN), |(l, h), p| (l.min(*p), h.max(*p)));
+    assert!(
+        v.pivot.cmpgt(slo).all() && v.pivot.cmplt(shi).all(),
+        "pelvis {} outside the scan {slo}..{shi}",
+        v.pivot
+    );
+    assert!(slo.y.abs() < 0.06, "the scan stands on the floor: {}", slo.y);
 }

@@ -287,8 +287,10 @@ fn touches(map: &features::FeatureMap) -> Vec<(String, usize)> {
     out
 }
 
-/// A seed per body derived from the run's seed (SplitMix64's mixer).
-fn body_seed(seed: u64, index: usize) -> u64 {
+/// The seed of the feature map of the `index`-th body of a population run with `seed`
+/// (SplitMix64's mixer): `PosaModel::sample(.., 1, body_seed(seed, i))` draws the map the run
+/// used for it (with `maps` = 1), so a caller can keep it (the editor does).
+pub fn body_seed(seed: u64, index: usize) -> u64 {
     let mut z = seed.wrapping_add((index as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15));
     z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
     z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
