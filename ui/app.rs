@@ -482,6 +482,37 @@ impl App {
         let mut params = p.to_params();
         params.betas = self.betas.clone();
         let name = p.name.clone();
+        self.add_body_with(name.clone(), name, params, at, yaw)
+    }
+
+    /// Adds a body posed and shaped by a parameter file (an SMPL-X fit's `.npz` with
+    /// `body_pose`, `betas`, ...; or the params JSON an export keeps) in the middle of the view:
+    /// the default body takes the SMPL-X joint rotations and shape coefficients.
+    pub fn add_params_body(&mut self, path: PathBuf) -> Option<u64> {
+        match posa::body::params_file::read_params(&path) {
+            Ok(mut params) => {
+                params.transl = Vec3::ZERO;
+                let name =
+                    path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+                let at = self.surface_under(self.view_rect.center()).unwrap_or(self.camera.target);
+                let yaw = self.camera.yaw;
+                self.add_body_with(name, path.display().to_string(), params, at, yaw)
+            }
+            Err(e) => {
+                self.tell(e.to_string(), true);
+                None
+            }
+        }
+    }
+
+    fn add_body_with(
+        &mut self,
+        name: String,
+        pose: String,
+        params: BodyParams,
+        at: Vec3,
+        yaw: f32,
+    ) -> Option<u64> {
         let posed = match self.body.pose(&params) {
             Ok(posed) => posed,
             Err(e) => {
@@ -498,7 +529,7 @@ impl App {
         let params = rigid.apply_to_params(&params);
         self.record("add body");
         let seed = seed_from(self.project.next_id, 7);
-        let id = self.project.add_body(name.clone(), name, params, seed);
+        let id = self.project.add_body(name, pose, params, seed);
         self.selected = Some(id);
         self.sync_views();
         self.search_here(id);
@@ -1157,6 +1188,9 @@ impl App {
             Dialog::SaveProject => self.save_as(path),
             Dialog::Export => self.export(path),
             Dialog::Scan => self.add_scan(path),
+            Dialog::Params => {
+                self.add_params_body(path);
+            }
         }
     }
 

@@ -26,6 +26,8 @@ pub enum Dialog {
     Export,
     /// A clothed scan to bind to a body proxy.
     Scan,
+    /// Body parameters (an SMPL-X fit's `.npz`, a params `.json`).
+    Params,
 }
 
 /// Asks the user for paths. Implementations must not block: the answer comes later, through
@@ -64,6 +66,10 @@ impl FilePicker for NativePicker {
                 Dialog::Scan => d
                     .set_title("Add a clothed scan (bound to the selected pose as its proxy)")
                     .add_filter("Meshes", &["glb", "gltf", "obj", "ply"])
+                    .pick_file(),
+                Dialog::Params => d
+                    .set_title("Add a body from parameters (SMPL-X fit .npz or params .json)")
+                    .add_filter("Body parameters", &["npz", "json"])
                     .pick_file(),
                 Dialog::Export => d
                     .set_title("Export the populated scene")

@@ -181,6 +181,13 @@ fn library_ui(ui: &mut egui::Ui, app: &mut App) {
     }
     ui.separator();
     if ui
+        .button("Add body from parameters...")
+        .on_hover_text("an SMPL-X fit (.npz: body_pose, betas, ...) or a params .json: the default body takes its pose and shape")
+        .clicked()
+    {
+        app.ask(Dialog::Params);
+    }
+    if ui
         .button("Add clothed scan...")
         .on_hover_text("a mesh bound to the selected pose as its proxy: the proxy is placed, the scan moves with it and is exported instead")
         .clicked()

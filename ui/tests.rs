@@ -290,3 +290,28 @@ fn a_clothed_scan_follows_its_proxy_and_is_exported_instead_of_it() {
     );
     assert!(slo.y.abs() < 0.06, "the scan stands on the floor: {}", slo.y);
 }
+
+#[test]
+fn a_body_from_a_parameter_file_is_added_and_a_bad_file_is_reported() {
+    let dir = tempfile::tempdir().unwrap();
+    let lib = posa::pose::PoseLibrary::bundled().unwrap();
+    let mut params = lib.resolve("sit_upright").unwrap().to_params();
+    params.betas = vec![0.5, -0.3];
+    let good = dir.path().join("fit.json");
+    std::fs::write(&good, serde_json::to_string(&params).unwrap()).unwrap();
+    let bad = dir.path().join("bad.json");
+    std::fs::write(&bad, "{\"betas\": [1, 2").unwrap();
+    let mut h = harness(ScriptedPicker::new([bad.clone(), good.clone()]), None);
+    step_until(&mut h, "the field", |a| a.field == FieldState::Ready);
+    h.state_mut().ask(Dialog::Params);
+    step_until(&mut h, "the error", |a| {
+        a.messages.iter().any(|m| m.error && m.text.contains("bad.json"))
+    });
+    assert!(h.state().project.bodies.is_empty());
+    h.state_mut().ask(Dialog::Params);
+    step_until(&mut h, "the body", |a| !a.project.bodies.is_empty());
+    let b = &h.state().project.bodies[0];
+    assert_eq!(b.params.betas, params.betas);
+    assert_eq!(b.params.body_pose, params.body_pose);
+    step_until(&mut h, "it to settle", |a| a.settled() && a.refinements >= 1);
+}
