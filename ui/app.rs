@@ -957,14 +957,7 @@ impl App {
                         self.camera.frame(lo, hi);
                         self.camera.distance *= 0.75;
                     }
-                    self.scene_generation += 1;
-                    self.scene_mesh = Some(Arc::new(scene_mesh(
-                        &scene,
-                        1,
-                        self.scene_generation,
-                        self.scene_colors,
-                    )));
-                    self.scene = Some(scene);
+                    self.set_scene(scene);
                     self.bvh = Some(bvh);
                     self.applied_labels.clear();
                     for w in warnings {
@@ -1001,16 +994,7 @@ impl App {
                         }
                     }
                 }
-                Event::Relabelled { scene } => {
-                    self.scene_generation += 1;
-                    self.scene_mesh = Some(Arc::new(scene_mesh(
-                        &scene,
-                        1,
-                        self.scene_generation,
-                        self.scene_colors,
-                    )));
-                    self.scene = Some(scene);
-                }
+                Event::Relabelled { scene } => self.set_scene(scene),
                 Event::Step { id, ticket, rigid, terms } => {
                     if let Some(v) = self.views.get_mut(&id)
                         && v.ticket == ticket
@@ -1393,13 +1377,20 @@ impl App {
             * Mat4::from_translation(-v.pivot)
     }
 
+    /// Takes a scene from the worker and builds its mesh for the view.
+    fn set_scene(&mut self, scene: Arc<Scene>) {
+        self.scene_generation += 1;
+        self.scene_mesh =
+            Some(Arc::new(scene_mesh(&scene, 1, self.scene_generation, self.scene_colors)));
+        self.scene = Some(scene);
+    }
+
     /// Rebuilds the scene mesh's colours (mode change).
     pub fn set_scene_colors(&mut self, c: SceneColors) {
         if self.scene_colors != c {
             self.scene_colors = c;
-            if let Some(s) = &self.scene {
-                self.scene_generation += 1;
-                self.scene_mesh = Some(Arc::new(scene_mesh(s, 1, self.scene_generation, c)));
+            if let Some(s) = self.scene.clone() {
+                self.set_scene(s);
             }
         }
     }

@@ -434,13 +434,7 @@ impl State {
             Command::Refine { id, ticket, request, others, map_seed, optimise_pose } => {
                 let (placed, observed) =
                     self.refine_streaming(id, ticket, &request, &others, map_seed, optimise_pose)?;
-                self.emit(Event::Refined {
-                    id,
-                    ticket,
-                    placed: Box::new(placed),
-                    observed,
-                    last: true,
-                });
+                self.emit_refined(id, ticket, placed, observed, true);
                 Ok(())
             }
             Command::SearchNear { id, ticket, request, others, map_seed, region } => {
@@ -449,13 +443,7 @@ impl State {
                 // the better of the two that passes the check stays
                 let near = self.refine_streaming(id, ticket, &request, &others, map_seed, false);
                 if let Ok((placed, observed)) = &near {
-                    self.emit(Event::Refined {
-                        id,
-                        ticket,
-                        placed: Box::new(placed.clone()),
-                        observed: observed.clone(),
-                        last: false,
-                    });
+                    self.emit_refined(id, ticket, placed.clone(), observed.clone(), false);
                 }
                 self.emit(Event::Status(format!("searching around {}", request.name)));
                 let occupants = self.occupants(&others)?;
@@ -508,13 +496,7 @@ impl State {
                     }
                     (Err(e), None) => return Err(e),
                 };
-                self.emit(Event::Refined {
-                    id,
-                    ticket,
-                    placed: Box::new(placed),
-                    observed,
-                    last: true,
-                });
+                self.emit_refined(id, ticket, placed, observed, true);
                 Ok(())
             }
             Command::Sample { id, ticket, params, seeds } => {
@@ -573,6 +555,10 @@ impl State {
             #[cfg(test)]
             Command::Panic => panic!("a test asked the worker to panic"),
         }
+    }
+
+    fn emit_refined(&self, id: u64, ticket: u64, placed: Placed, observed: FeatureMap, last: bool) {
+        self.emit(Event::Refined { id, ticket, placed: Box::new(placed), observed, last });
     }
 
     /// Samples the body's map and refines it from where it stands (after choosing its start
