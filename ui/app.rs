@@ -205,6 +205,7 @@ pub struct App {
     /// The selected scene part.
     pub selected_part: Option<usize>,
     hovered_part: Option<usize>,
+    hovered_body: Option<u64>,
     /// The camera.
     pub camera: OrbitCamera,
     drag: Option<Drag>,
@@ -340,6 +341,7 @@ impl App {
             selected: None,
             selected_part: None,
             hovered_part: None,
+            hovered_body: None,
             camera: OrbitCamera::default(),
             drag: None,
             color_mode: ColorMode::Contact,
@@ -1447,6 +1449,8 @@ impl App {
                 if locked { [0.6, 0.6, 0.65, 0.9] } else { [1.0, 0.62, 0.1, 1.0] }
             } else if matches!(v.state, BodyState::Failed(_)) {
                 [0.9, 0.1, 0.1, 0.6]
+            } else if self.hovered_body == Some(id) {
+                [1.0, 1.0, 1.0, 0.45]
             } else {
                 [0.0; 4]
             };
@@ -1580,11 +1584,25 @@ impl App {
             && self.drag.is_none()
             && ui.input(|i| i.pointer.delta() != egui::Vec2::ZERO || i.pointer.is_moving())
         {
-            let (_, scene_hit) = self.pick(pos);
-            self.hovered_part = scene_hit.map(|h| h.1);
+            let (body_hit, scene_hit) = self.pick(pos);
+            // a body in front of the scene point takes the hover
+            let body_first = body_hit.filter(|b| scene_hit.is_none_or(|s| b.1 <= s.2 + 1e-3));
+            self.hovered_body = body_first.map(|b| b.0);
+            self.hovered_part = if body_first.is_some() { None } else { scene_hit.map(|h| h.1) };
         }
         if pointer.is_none() && self.drag.is_none() {
             self.hovered_part = None;
+            self.hovered_body = None;
+        }
+        if let Some(id) = self.hovered_body
+            && self.drag.is_none()
+        {
+            let hint = if self.project.body(id).is_some_and(|b| b.locked) {
+                "locked: L unlocks it"
+            } else {
+                "drag to move, R to turn, N for a new map, Tab for the next alternative"
+            };
+            response.clone().on_hover_text_at_pointer(hint);
         }
         // zoom: wheel and pinch
         if response.hovered() {
