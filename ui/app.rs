@@ -447,6 +447,9 @@ impl App {
     /// Searches for placements in a disc of 0.5 m around a body (with alternatives).
     pub fn search_here(&mut self, id: u64) {
         let Some(b) = self.project.body(id) else { return };
+        if b.locked {
+            return;
+        }
         let Some(v) = self.views.get(&id) else { return };
         let ticket = self.worker.tickets.bump(id);
         let at = v.pivot + v.live.translation;
@@ -743,6 +746,9 @@ impl App {
     /// Shows the next alternative placement of the selected body.
     pub fn next_alternative(&mut self) {
         let Some(id) = self.selected else { return };
+        if self.project.body(id).is_none_or(|b| b.locked) {
+            return;
+        }
         let Some(v) = self.views.get_mut(&id) else { return };
         if v.alternatives.is_empty() {
             return;
