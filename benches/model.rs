@@ -3,8 +3,10 @@
 
 use burn::optim::{AdamConfig, GradientsParams};
 use burn::prelude::*;
+use burn::tensor::Distribution;
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use posa::mesh::Hierarchy;
+use posa::model::infer::Decoder;
 use posa::model::train::{Examples, normal};
 use posa::model::{CvaeConfig, MeshLevels, cvae::loss};
 use rand::SeedableRng;
@@ -25,14 +27,28 @@ fn model_benches(c: &mut Criterion) {
     let mut rng = rand::rngs::StdRng::seed_from_u64(1);
     let mut g = c.benchmark_group("model");
     g.sample_size(20);
+    // the path `PosaModel::sample` takes: the inference decoder, parameters pulled out once
+    let decoder = Decoder::new(&model, &mesh);
     for batch in [1usize, 50] {
-        let xyz = Tensor::<3>::random([batch, v, 3], burn::tensor::Distribution::Default, &device);
+        let xyz: Vec<f32> = Tensor::<3>::random([batch, v, 3], Distribution::Default, &device)
+            .into_data()
+            .try_into_vec()
+            .expect("f32");
         g.throughput(Throughput::Elements(batch as u64));
+        // the differentiable decoder on the same inputs, the reference (and the path before)
+        let xyz_t = Tensor::<3>::from_data(TensorData::new(xyz.clone(), [batch, v, 3]), &device);
+        g.bench_function(format!("Cvae::decode {batch} feature map(s), {v} vertices"), |b| {
+            b.iter(|| {
+                let z = normal(&mut rng, batch, config.z_dim, &device);
+                let d = model.decode(xyz_t.clone(), z, &mesh);
+                d.contact_probability().into_data()
+            })
+        });
         g.bench_function(format!("sample {batch} feature map(s), {v} vertices"), |b| {
             b.iter(|| {
                 let z = normal(&mut rng, batch, config.z_dim, &device);
-                let d = model.decode(xyz.clone(), z, &mesh);
-                d.contact_probability().into_data()
+                let z: Vec<f32> = z.into_data().try_into_vec().expect("f32");
+                decoder.decode(&xyz, &z).contact_probability()
             })
         });
     }

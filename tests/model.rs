@@ -277,3 +277,53 @@ fn a_loss_that_turns_nan_stops_training_and_keeps_the_last_good_checkpoint() {
         std::fs::write(&path, good).unwrap();
     }
 }
+
+#[test]
+fn the_inference_decoder_samples_what_the_differentiable_decoder_does() {
+    // `PosaModel::sample` runs `infer::Decoder`; `Cvae::decode` (the training path) is the
+    // reference: same maps for the same seed, within 1e-5 (they are bitwise equal: the same
+    // float operations in the same order), on the shipped weights
+    use burn::tensor::activation::log_softmax;
+    let model = PosaModel::bundled().unwrap();
+    let device = Device::flex();
+    let body = DefaultBody::bundled().unwrap();
+    let library = PoseLibrary::bundled().unwrap();
+    let z_dim = model.cvae().z_dim();
+    let mut worst = (0.0f32, 0.0f32);
+    for pose in ["stand_arms_down", "sit_upright", "lie_back"] {
+        let params = library.get(pose).unwrap().to_params();
+        let posed = body.pose(&params).unwrap();
+        let canon = model.canonical_input(&posed, &params);
+        let v = canon.len();
+        for (seed, n) in [(0u64, 1usize), (7, 3), (1234, 2)] {
+            let maps = model.sample(&posed, &params, n, seed).unwrap();
+            let flat: Vec<f32> = canon.iter().flat_map(|p| p.to_array()).collect();
+            let xyz =
+                Tensor::<3>::from_data(TensorData::new(flat, [1, v, 3]), &device).repeat_dim(0, n);
+            let mut rng = <rand::rngs::StdRng as rand::SeedableRng>::seed_from_u64(seed);
+            let z = posa::model::train::normal(&mut rng, n, z_dim, &device);
+            let d = model.cvae().decode(xyz, z, model.mesh());
+            let contact = d.contact_probability().into_data().try_into_vec::<f32>().unwrap();
+            let log_p = log_softmax(d.class_logits, 2).into_data().try_into_vec::<f32>().unwrap();
+            let classes = maps[0].classes;
+            for (k, m) in maps.iter().enumerate() {
+                for i in 0..v {
+                    let dc = (m.contact[i] - contact[k * v + i]).abs();
+                    worst.0 = worst.0.max(dc);
+                    assert!(dc <= 1e-5, "{pose} seed {seed} map {k} vertex {i}: contact {dc}");
+                    let row = &log_p[(k * v + i) * classes..(k * v + i + 1) * classes];
+                    for (c, &lp) in row.iter().enumerate() {
+                        let dl = (m.log_prob(i, c as u8) - lp).abs();
+                        worst.1 = worst.1.max(dl);
+                        assert!(dl <= 1e-5, "{pose} seed {seed} map {k} vertex {i}: log p {dl}");
+                    }
+                    let best = (1..classes)
+                        .max_by(|&a, &b| row[a].total_cmp(&row[b]).then(b.cmp(&a)))
+                        .unwrap();
+                    assert_eq!(m.class[i] as usize, best, "{pose} seed {seed} vertex {i}");
+                }
+            }
+        }
+    }
+    eprintln!("largest differences: contact {:e}, log-probability {:e}", worst.0, worst.1);
+}

@@ -67,20 +67,20 @@ impl MeshLevels {
 /// The cVAE.
 #[derive(Module, Debug)]
 pub struct Cvae {
-    enc_conv: Vec<SpiralConv>,
-    enc_norm: Vec<VertexGroupNorm>,
-    enc_fc: Linear,
-    enc_fc_norm: LayerNorm,
-    mu: Linear,
-    logvar: Linear,
-    dec_in: Linear,
-    dec_in_norm: VertexGroupNorm,
-    dec_mid: Linear,
-    dec_mid_norm: VertexGroupNorm,
-    dec_conv: Vec<SpiralConv>,
-    dec_norm: Vec<VertexGroupNorm>,
-    dec_out: SpiralConv,
-    z_dim: usize,
+    pub(super) enc_conv: Vec<SpiralConv>,
+    pub(super) enc_norm: Vec<VertexGroupNorm>,
+    pub(super) enc_fc: Linear,
+    pub(super) enc_fc_norm: LayerNorm,
+    pub(super) mu: Linear,
+    pub(super) logvar: Linear,
+    pub(super) dec_in: Linear,
+    pub(super) dec_in_norm: VertexGroupNorm,
+    pub(super) dec_mid: Linear,
+    pub(super) dec_mid_norm: VertexGroupNorm,
+    pub(super) dec_conv: Vec<SpiralConv>,
+    pub(super) dec_norm: Vec<VertexGroupNorm>,
+    pub(super) dec_out: SpiralConv,
+    pub(super) z_dim: usize,
 }
 
 impl CvaeConfig {

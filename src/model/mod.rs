@@ -5,11 +5,13 @@
 //! - [`train`]: the training loop (seeded, checkpointed, resumable).
 //! - [`store`]: weights files with a header that names the topology they fit.
 //! - [`plot`]: the loss plot.
+//! - [`infer`]: the decoder for inference (plain passes around burn's matmuls).
 //! - [`sample`]: [`PosaModel`], sampling feature maps for a posed body.
 //! - [`eval`]: held-out scores against two baselines.
 
 pub mod cvae;
 pub mod eval;
+pub mod infer;
 pub mod plot;
 pub mod sample;
 pub mod spiral;

@@ -12,6 +12,7 @@
 
 use super::ModelError;
 use super::cvae::{Cvae, MeshLevels};
+use super::infer::Decoder;
 use super::store::{self, ModelHeader};
 use super::train::normal;
 use crate::body::{BodyParams, PosedBody, canonical_frame};
@@ -69,6 +70,7 @@ impl SampledMap {
 #[derive(Debug, Clone)]
 pub struct PosaModel {
     model: Cvae,
+    decoder: Decoder,
     header: ModelHeader,
     mesh: MeshLevels,
     hierarchy: Arc<Hierarchy>,
@@ -120,7 +122,26 @@ impl PosaModel {
         let model = store::load_bytes(&header, bytes, path, &device)?;
         let mesh = mesh_levels(&hierarchy, level, &device);
         let full_indices = hierarchy.full_indices(level);
-        Ok(Self { model, header, mesh, hierarchy: Arc::new(hierarchy), full_indices, device })
+        let decoder = Decoder::new(&model, &mesh);
+        Ok(Self {
+            model,
+            decoder,
+            header,
+            mesh,
+            hierarchy: Arc::new(hierarchy),
+            full_indices,
+            device,
+        })
+    }
+
+    /// The cVAE (its `decode` is the differentiable reference of the sampling path).
+    pub fn cvae(&self) -> &Cvae {
+        &self.model
+    }
+
+    /// The mesh tensors the model runs on.
+    pub fn mesh(&self) -> &MeshLevels {
+        &self.mesh
     }
 
     /// The header: architecture and how it was trained.
@@ -184,11 +205,13 @@ impl PosaModel {
             return Ok(Vec::new());
         }
         let flat: Vec<f32> = canonical.iter().flat_map(|p| p.to_array()).collect();
-        let xyz =
-            Tensor::<3>::from_data(TensorData::new(flat, [1, v, 3]), &self.device).repeat_dim(0, n);
         let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
-        let z = normal(&mut rng, n, self.model.z_dim(), &self.device);
-        let decoded = self.model.decode(xyz, z, &self.mesh);
+        let z = normal(&mut rng, n, self.model.z_dim(), &self.device)
+            .into_data()
+            .try_into_vec::<f32>()
+            .map_err(|e| ModelError::Data(format!("{e:?}")))?;
+        // the inference decoder: `Cvae::decode`'s computation with the weights pulled out once
+        let decoded = self.decoder.decode(&flat, &z).to_decoded(&self.device);
         let contact = decoded.contact_probability().into_data();
         // the class of a contact: the most likely non-void class (void is what a vertex out of
         // contact has, so it would win wherever the seat could be a chair, a sofa or a stool)
