@@ -3,7 +3,6 @@
 
 use glam::{Vec2, Vec3};
 use posa::body::{Body, BodyParams, DefaultBody};
-use posa::bvh::TriangleBvh;
 use posa::fit::eval::{SetSettings, errors, errors_of, make_case, pose_generator, procrustes};
 use posa::fit::prior::{PriorSettings, training_poses};
 use posa::fit::{
@@ -12,28 +11,11 @@ use posa::fit::{
 use posa::model::PosaModel;
 use posa::place::World;
 use posa::pose::PoseLibrary;
-use posa::scene::{ImportOptions, Scene};
-use posa::sdf::{Sdf, SdfSettings};
 use std::path::Path;
 use std::sync::OnceLock;
 
-struct Room {
-    scene: Scene,
-    bvh: TriangleBvh,
-    sdf: Sdf,
-}
-
-fn room() -> &'static Room {
-    static ROOM: OnceLock<Room> = OnceLock::new();
-    ROOM.get_or_init(|| {
-        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/scenes/demo_room.glb");
-        let scene = Scene::import(path.as_ref(), &ImportOptions::default()).unwrap();
-        let bvh = TriangleBvh::build(&scene.vertices, &scene.triangles);
-        let (sdf, _) =
-            posa::sdf_cache::build_cached(&scene, &bvh, SdfSettings::default(), &|_| true).unwrap();
-        Room { scene, bvh, sdf }
-    })
-}
+mod common;
+use common::room::room;
 
 fn body() -> &'static DefaultBody {
     static BODY: OnceLock<DefaultBody> = OnceLock::new();

@@ -12,23 +12,8 @@ use posa::scene::{ImportOptions, Scene};
 use posa::sdf::{Sdf, SdfSettings};
 use std::sync::OnceLock;
 
-struct Room {
-    scene: Scene,
-    bvh: TriangleBvh,
-    sdf: Sdf,
-}
-
-fn room() -> &'static Room {
-    static ROOM: OnceLock<Room> = OnceLock::new();
-    ROOM.get_or_init(|| {
-        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/scenes/demo_room.glb");
-        let scene = Scene::import(path.as_ref(), &ImportOptions::default()).unwrap();
-        let bvh = TriangleBvh::build(&scene.vertices, &scene.triangles);
-        let (sdf, _) =
-            posa::sdf_cache::build_cached(&scene, &bvh, SdfSettings::default(), &|_| true).unwrap();
-        Room { scene, bvh, sdf }
-    })
-}
+mod common;
+use common::room::room;
 
 fn world() -> World<'static> {
     let r = room();

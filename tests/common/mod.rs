@@ -1,6 +1,8 @@
 //! Helpers shared by the integration tests: synthetic SMPL-X files of the real schema.
 #![allow(dead_code)]
 
+pub mod room;
+
 use ndarray::{Array1, Array2, Array3};
 use ndarray_npy::NpzWriter;
 use std::path::Path;
