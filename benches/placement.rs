@@ -12,26 +12,20 @@ use posa::export::{MeshExport, scene_meshes, write_glb};
 use posa::model::PosaModel;
 use posa::place::*;
 use posa::pose::PoseLibrary;
-use posa::scene::{ImportOptions, Scene};
+use posa::scene::Scene;
 use posa::sdf::{Sdf, SdfSettings};
 use std::hint::black_box;
 
 #[path = "common/rooms.rs"]
 mod rooms;
 
-struct Room {
-    scene: Scene,
-    bvh: TriangleBvh,
-    sdf: Sdf,
-}
+#[path = "../tests/common/room.rs"]
+#[allow(dead_code)]
+mod room;
+use room::Room;
 
 fn demo_room() -> Room {
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/scenes/demo_room.glb");
-    let scene = Scene::import(path.as_ref(), &ImportOptions::default()).unwrap();
-    let bvh = TriangleBvh::build(&scene.vertices, &scene.triangles);
-    let (sdf, _) =
-        posa::sdf_cache::build_cached(&scene, &bvh, SdfSettings::default(), &|_| true).unwrap();
-    Room { scene, bvh, sdf }
+    Room::load(room::demo_room_path())
 }
 
 /// The demo room and a copy of it beside it (twice the area and the triangles).
@@ -50,11 +44,7 @@ fn double_room(room: &Scene) -> Room {
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("double_room.glb");
     write_glb(&path, &parts).unwrap();
-    let scene = Scene::import(&path, &ImportOptions::default()).unwrap();
-    let bvh = TriangleBvh::build(&scene.vertices, &scene.triangles);
-    let (sdf, _) =
-        posa::sdf_cache::build_cached(&scene, &bvh, SdfSettings::default(), &|_| true).unwrap();
-    Room { scene, bvh, sdf }
+    Room::load(&path)
 }
 
 fn bench(c: &mut Criterion) {

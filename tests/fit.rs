@@ -2,30 +2,19 @@
 //! prior, and fits from clean and noisy keypoints.
 
 use glam::{Vec2, Vec3};
-use posa::body::{Body, BodyParams, DefaultBody};
+use posa::body::{Body, BodyParams};
 use posa::fit::eval::{SetSettings, errors, errors_of, make_case, pose_generator, procrustes};
 use posa::fit::prior::{PriorSettings, training_poses};
 use posa::fit::{
     Camera, ContactMode, FitError, FitSettings, Fitter, KEYPOINTS, Keypoints, PosePrior,
 };
-use posa::model::PosaModel;
 use posa::place::World;
 use posa::pose::PoseLibrary;
 use std::path::Path;
 use std::sync::OnceLock;
 
 mod common;
-use common::room::room;
-
-fn body() -> &'static DefaultBody {
-    static BODY: OnceLock<DefaultBody> = OnceLock::new();
-    BODY.get_or_init(|| DefaultBody::bundled().unwrap())
-}
-
-fn model() -> &'static PosaModel {
-    static MODEL: OnceLock<PosaModel> = OnceLock::new();
-    MODEL.get_or_init(|| PosaModel::bundled().unwrap())
-}
+use common::room::{body, model, room};
 
 fn prior() -> &'static PosePrior {
     static PRIOR: OnceLock<PosePrior> = OnceLock::new();

@@ -2,32 +2,20 @@
 //! population with bodies as obstacles, and bad input.
 
 use glam::{Quat, Vec3};
-use posa::body::{Body, DefaultBody};
+use posa::body::Body;
 use posa::bvh::TriangleBvh;
-use posa::model::PosaModel;
 use posa::place::obstacle::MeshVolume;
 use posa::place::*;
 use posa::pose::PoseLibrary;
 use posa::scene::{ImportOptions, Scene};
 use posa::sdf::{Sdf, SdfSettings};
-use std::sync::OnceLock;
 
 mod common;
-use common::room::room;
+use common::room::{body, model, room};
 
 fn world() -> World<'static> {
     let r = room();
     World { scene: &r.scene, bvh: &r.bvh, sdf: &r.sdf }
-}
-
-fn body() -> &'static DefaultBody {
-    static BODY: OnceLock<DefaultBody> = OnceLock::new();
-    BODY.get_or_init(|| DefaultBody::bundled().unwrap())
-}
-
-fn model() -> &'static PosaModel {
-    static MODEL: OnceLock<PosaModel> = OnceLock::new();
-    MODEL.get_or_init(|| PosaModel::bundled().unwrap())
 }
 
 fn request(pose: &str) -> Request {
