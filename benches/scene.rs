@@ -46,6 +46,13 @@ fn scene_benches(c: &mut Criterion) {
             black_box(acc)
         })
     });
+    g.bench_function("sdf values+gradients batched (1 M points, 1 thread)", |b| {
+        let mut out = Vec::new();
+        b.iter(|| {
+            sdf.values_and_gradients_into(&pts, &mut out);
+            black_box(out.len())
+        })
+    });
     let body = DefaultBody::bundled().unwrap();
     let mut params = PoseLibrary::bundled().unwrap().get("sit_upright").unwrap().to_params();
     params.transl = Vec3::new(3.15, 0.55, 3.5);
@@ -60,6 +67,13 @@ fn scene_benches(c: &mut Criterion) {
                 acc += v + gr.x;
             }
             black_box(acc)
+        })
+    });
+    g.bench_function("sdf values+gradients batched, body vertices (13718, 1 thread)", |b| {
+        let mut out = Vec::new();
+        b.iter(|| {
+            sdf.values_and_gradients_into(&posed.vertices, &mut out);
+            black_box(out.len())
         })
     });
     g.bench_function("exact feature map, full body (13718 vertices)", |b| {

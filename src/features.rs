@@ -40,7 +40,10 @@ impl FeatureMap {
 
 /// The feature map from the SDF alone.
 pub fn from_sdf(vertices: &[Vec3], sdf: &Sdf) -> FeatureMap {
-    let distance = vertices.par_iter().map(|v| sdf.value(*v)).collect();
+    let distance = vertices
+        .par_chunks(1024)
+        .flat_map_iter(|c| sdf.values_and_gradients(c).into_iter().map(|(d, _)| d))
+        .collect();
     let labels = vertices.par_iter().map(|v| sdf.label(*v)).collect();
     FeatureMap::from_parts(distance, labels)
 }

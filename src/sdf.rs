@@ -349,45 +349,69 @@ impl Sdf {
     }
 
     /// Trilinear value and its analytic gradient at `p`, clamped to the grid's borders.
+    /// [`Sdf::values_and_gradients`] gives the same numbers, bit for bit, for many points
+    /// at a time, faster.
     #[inline]
     pub fn value_and_gradient(&self, p: Vec3) -> (f32, Vec3) {
-        let (nx, ny, nz) = (self.dims.x as usize, self.dims.y as usize, self.dims.z as usize);
-        let max = (self.dims - UVec3::ONE).as_vec3();
-        let g = ((p - self.origin) / self.voxel).clamp(Vec3::ZERO, max);
-        // the cell's lower corner, one below the last point so that the cell is inside
-        let i = g.floor().min((max - Vec3::ONE).max(Vec3::ZERO));
-        let f = g - i;
-        let (x, y, z) = (i.x as usize, i.y as usize, i.z as usize);
-        // strides to the cell's far corners (0 along an axis with a single point)
-        let sx = usize::from(nx > 1);
-        let sy = if ny > 1 { nx } else { 0 };
-        let sz = if nz > 1 { nx * ny } else { 0 };
-        let base = x + nx * (y + ny * z);
-        // one bounds check for the whole cell
-        let c = &self.values[base..=base + sx + sy + sz];
-        let c000 = c[0];
-        let c100 = c[sx];
-        let c010 = c[sy];
-        let c110 = c[sx + sy];
-        let c001 = c[sz];
-        let c101 = c[sx + sz];
-        let c011 = c[sy + sz];
-        let c111 = c[sx + sy + sz];
-        let c00 = c000 + (c100 - c000) * f.x;
-        let c10 = c010 + (c110 - c010) * f.x;
-        let c01 = c001 + (c101 - c001) * f.x;
-        let c11 = c011 + (c111 - c011) * f.x;
-        let c0 = c00 + (c10 - c00) * f.y;
-        let c1 = c01 + (c11 - c01) * f.y;
-        let v = c0 + (c1 - c0) * f.z;
-        let dx = {
-            let a = (c100 - c000) + ((c110 - c010) - (c100 - c000)) * f.y;
-            let b = (c101 - c001) + ((c111 - c011) - (c101 - c001)) * f.y;
-            a + (b - a) * f.z
-        };
-        let dy = (c10 - c00) + ((c11 - c01) - (c10 - c00)) * f.z;
-        let dz = c1 - c0;
-        (v, Vec3::new(dx, dy, dz) / self.voxel)
+        let q = Query::new(self);
+        let g = [q.grid(p.x, 0), q.grid(p.y, 1), q.grid(p.z, 2)];
+        let c = [q.cell(g[0], 0), q.cell(g[1], 1), q.cell(g[2], 2)];
+        let k = q.corners(q.base(c));
+        let (v, d) = q.interpolate(k, [g[0] - c[0], g[1] - c[1], g[2] - c[2]]);
+        (v, Vec3::from(d))
+    }
+
+    /// [`Sdf::value_and_gradient`] at every point of `points`, in order, into `out` (cleared
+    /// first, so that a caller can keep one buffer).
+    pub fn values_and_gradients_into(&self, points: &[Vec3], out: &mut Vec<(f32, Vec3)>) {
+        // Sixteen points at a time, each step over all lanes in plain arrays: the compiler
+        // vectorises the arithmetic, and the lanes' cell loads are independent, so their cache
+        // misses overlap. 16 lanes measured faster than 8 and 32 (BENCHMARKS.md).
+        const L: usize = 16;
+        out.clear();
+        out.resize(points.len(), (0.0, Vec3::ZERO));
+        let q = Query::new(self);
+        let mut chunks = points.chunks_exact(L);
+        for (chunk, o) in (&mut chunks).zip(out.chunks_exact_mut(L)) {
+            let mut g = [[0.0f32; L]; 3];
+            let mut c = [[0.0f32; L]; 3];
+            let mut x = [[0.0f32; L]; 3];
+            for a in 0..3 {
+                for l in 0..L {
+                    x[a][l] = chunk[l][a];
+                }
+            }
+            for a in 0..3 {
+                for l in 0..L {
+                    g[a][l] = q.grid(x[a][l], a);
+                }
+            }
+            for a in 0..3 {
+                for l in 0..L {
+                    c[a][l] = q.cell(g[a][l], a);
+                }
+            }
+            let mut k = [[0.0f32; 8]; L];
+            for l in 0..L {
+                k[l] = q.corners(q.base([c[0][l], c[1][l], c[2][l]]));
+            }
+            for l in 0..L {
+                let f = [g[0][l] - c[0][l], g[1][l] - c[1][l], g[2][l] - c[2][l]];
+                let (v, d) = q.interpolate(k[l], f);
+                o[l] = (v, Vec3::from(d));
+            }
+        }
+        let done = points.len() - chunks.remainder().len();
+        for (p, o) in chunks.remainder().iter().zip(&mut out[done..]) {
+            *o = self.value_and_gradient(*p);
+        }
+    }
+
+    /// [`Sdf::value_and_gradient`] at every point of `points`, in order.
+    pub fn values_and_gradients(&self, points: &[Vec3]) -> Vec<(f32, Vec3)> {
+        let mut out = Vec::new();
+        self.values_and_gradients_into(points, &mut out);
+        out
     }
 
     /// The trilinear value at `p` (clamped to the borders).
@@ -433,6 +457,96 @@ impl Sdf {
 }
 
 /// The label grid of a part grid.
+/// What a trilinear query needs from a field, computed once per call (or per batch). The
+/// one-point and the batched query share these steps, so that they agree bit for bit.
+struct Query<'a> {
+    values: &'a [f32],
+    origin: [f32; 3],
+    voxel: f32,
+    /// The largest grid coordinate along each axis.
+    max: [f32; 3],
+    /// The largest cell's lower corner along each axis (one below the last point, so that the
+    /// cell is inside; 0 along an axis with a single point).
+    last_cell: [f32; 3],
+    /// Points along x and y.
+    nx: usize,
+    ny: usize,
+    /// Strides to the cell's far corners along x, y, z (0 along an axis with a single point).
+    stride: [usize; 3],
+}
+
+impl<'a> Query<'a> {
+    #[inline(always)]
+    fn new(sdf: &'a Sdf) -> Self {
+        let d = sdf.dims;
+        let (nx, ny, nz) = (d.x as usize, d.y as usize, d.z as usize);
+        Self {
+            values: &sdf.values,
+            origin: sdf.origin.to_array(),
+            voxel: sdf.voxel,
+            max: (d.max(UVec3::ONE) - UVec3::ONE).as_vec3().to_array(),
+            last_cell: (d.max(UVec3::splat(2)) - UVec3::splat(2)).as_vec3().to_array(),
+            nx,
+            ny,
+            stride: [
+                usize::from(nx > 1),
+                if ny > 1 { nx } else { 0 },
+                if nz > 1 { nx * ny } else { 0 },
+            ],
+        }
+    }
+
+    /// The grid coordinate of world coordinate `x` along axis `a`, clamped to the grid.
+    /// (A division, not a product with the reciprocal: the field's numbers stay those it
+    /// always gave, which fits and placements downstream are sensitive to.)
+    #[inline(always)]
+    fn grid(&self, x: f32, a: usize) -> f32 {
+        ((x - self.origin[a]) / self.voxel).clamp(0.0, self.max[a])
+    }
+
+    /// The lower corner of the cell holding grid coordinate `g` (>= 0, so truncation is the
+    /// floor; it vectorises where `floor` is a library call on baseline x86-64).
+    #[inline(always)]
+    fn cell(&self, g: f32, a: usize) -> f32 {
+        ((g as i32) as f32).min(self.last_cell[a])
+    }
+
+    /// The index of a cell's lower corner.
+    #[inline(always)]
+    fn base(&self, c: [f32; 3]) -> usize {
+        c[0] as usize + self.nx * (c[1] as usize + self.ny * c[2] as usize)
+    }
+
+    /// The cell's eight values, x fastest: 000, 100, 010, 110, 001, 101, 011, 111.
+    #[inline(always)]
+    fn corners(&self, base: usize) -> [f32; 8] {
+        let [sx, sy, sz] = self.stride;
+        // one bounds check for the whole cell
+        let c = &self.values[base..=base + sx + sy + sz];
+        [c[0], c[sx], c[sy], c[sx + sy], c[sz], c[sx + sz], c[sy + sz], c[sx + sy + sz]]
+    }
+
+    /// The trilinear value at fractions `f` in a cell and its analytic gradient in metres.
+    #[inline(always)]
+    fn interpolate(&self, k: [f32; 8], f: [f32; 3]) -> (f32, [f32; 3]) {
+        let [c000, c100, c010, c110, c001, c101, c011, c111] = k;
+        let c00 = c000 + (c100 - c000) * f[0];
+        let c10 = c010 + (c110 - c010) * f[0];
+        let c01 = c001 + (c101 - c001) * f[0];
+        let c11 = c011 + (c111 - c011) * f[0];
+        let c0 = c00 + (c10 - c00) * f[1];
+        let c1 = c01 + (c11 - c01) * f[1];
+        let v = c0 + (c1 - c0) * f[2];
+        let a = (c100 - c000) + ((c110 - c010) - (c100 - c000)) * f[1];
+        let b = (c101 - c001) + ((c111 - c011) - (c101 - c001)) * f[1];
+        let dx = a + (b - a) * f[2];
+        let dy = (c10 - c00) + ((c11 - c01) - (c10 - c00)) * f[2];
+        let dz = c1 - c0;
+        let s = self.voxel;
+        (v, [dx / s, dy / s, dz / s])
+    }
+}
+
 fn part_labels(scene: &Scene, parts: &[u32]) -> Vec<u8> {
     let labels: Vec<u8> = scene.parts.iter().map(|p| p.label).collect();
     parts.par_iter().map(|&p| labels.get(p as usize).copied().unwrap_or(0)).collect()

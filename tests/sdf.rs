@@ -177,6 +177,48 @@ fn gradient_matches_finite_differences_and_borders_clamp() {
 }
 
 #[test]
+fn the_batched_query_equals_the_one_point_query_bit_for_bit() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = test_room(dir.path());
+    let bvh = TriangleBvh::build(&scene.vertices, &scene.triangles);
+    let sdf =
+        Sdf::build(&scene, &bvh, SdfSettings { voxel: 0.05, ..Default::default() }, &|_| true)
+            .unwrap();
+    // inside, on cell faces and grid points, on and beyond every border, and a count that is
+    // not a multiple of the batch width
+    let mut points: Vec<Vec3> = (0..1001)
+        .map(|i| {
+            let f = i as f32;
+            Vec3::new(
+                (f * 0.618_034) % 5.0 - 0.5,
+                (f * 0.414_213) % 3.6 - 0.5,
+                (f * 0.732_05) % 4.0 - 0.5,
+            )
+        })
+        .collect();
+    points.extend((0..40).map(|i| sdf.point(i % 7, i % 5, i % 3)));
+    points.extend([
+        Vec3::splat(1e6),
+        Vec3::splat(-1e6),
+        sdf.point(sdf.dims.x - 1, 0, sdf.dims.z - 1),
+    ]);
+    let batched = sdf.values_and_gradients(&points);
+    assert_eq!(batched.len(), points.len());
+    for (p, (v, g)) in points.iter().zip(&batched) {
+        let (v1, g1) = sdf.value_and_gradient(*p);
+        assert_eq!(
+            (v.to_bits(), g.to_array().map(f32::to_bits)),
+            (v1.to_bits(), g1.to_array().map(f32::to_bits)),
+            "at {p}"
+        );
+    }
+    // a buffer is reused: cleared, not appended to
+    let mut out = vec![(9.0, Vec3::ONE); 3];
+    sdf.values_and_gradients_into(&points[..5], &mut out);
+    assert_eq!(out, batched[..5]);
+}
+
+#[test]
 fn builds_can_be_cancelled_and_bad_settings_refused() {
     let dir = tempfile::tempdir().unwrap();
     let scene = test_room(dir.path());

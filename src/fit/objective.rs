@@ -400,7 +400,7 @@ impl Problem<'_> {
         // the scene
         let Some(sdf) = self.sdf else { return t };
         let level = &pts[KEYPOINTS..];
-        let field: Vec<(f32, Vec3)> = level.iter().map(|p| sdf.value_and_gradient(*p)).collect();
+        let field = sdf.values_and_gradients(level);
         if w.penetration > 0.0 {
             let sp = f64::from(w.penetration).sqrt();
             for (i, &(d, g)) in field.iter().enumerate() {

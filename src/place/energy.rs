@@ -314,7 +314,19 @@ impl<'a> Energy<'a> {
     /// gradient, and the weighted squared terms.
     #[inline]
     fn vertex_terms(&self, i: usize, p: Vec3, obstacles: &[&dyn Obstacle], t: &mut Terms) -> f32 {
-        let d = self.sdf.value(p);
+        self.vertex_terms_with(i, p, self.sdf.value(p), obstacles, t)
+    }
+
+    /// [`Energy::vertex_terms`] with the scene distance `d` at `p` already known.
+    #[inline]
+    fn vertex_terms_with(
+        &self,
+        i: usize,
+        p: Vec3,
+        d: f32,
+        obstacles: &[&dyn Obstacle],
+        t: &mut Terms,
+    ) -> f32 {
         if self.contact[i] {
             t.contact += self.weights.contact * d * d;
             if d < 0.0 {
@@ -357,8 +369,10 @@ impl<'a> Energy<'a> {
     pub fn smooth_terms(&self, rigid: &Rigid) -> Terms {
         let obstacles = self.near_obstacles(rigid);
         let mut t = Terms::default();
-        for (i, o) in self.offsets.iter().enumerate() {
-            self.vertex_terms(i, rigid.apply(*o, self.pivot), &obstacles, &mut t);
+        let vertices = self.vertices(rigid);
+        let field = self.sdf.values_and_gradients(&vertices);
+        for (i, (&p, &(d, _))) in vertices.iter().zip(&field).enumerate() {
+            self.vertex_terms_with(i, p, d, &obstacles, &mut t);
         }
         t
     }
@@ -415,8 +429,9 @@ impl<'a> Energy<'a> {
         let sp = self.weights.penetration.sqrt();
         let spc = self.weights.contact_penetration.sqrt();
         let sb = self.weights.bodies.sqrt();
-        for (i, &p) in vertices.iter().enumerate().take(self.offsets.len()) {
-            let (d, g) = self.sdf.value_and_gradient(p);
+        let vertices = &vertices[..vertices.len().min(self.offsets.len())];
+        let field = self.sdf.values_and_gradients(vertices);
+        for (i, (&p, &(d, g))) in vertices.iter().zip(&field).enumerate() {
             if self.contact[i] {
                 out.push((i, sc * d, sc * g));
                 if d < 0.0 && spc > 0.0 {
@@ -454,10 +469,10 @@ impl<'a> Energy<'a> {
         let sp = self.weights.penetration.sqrt();
         let sb = self.weights.bodies.sqrt();
         let spc = self.weights.contact_penetration.sqrt();
-        for (i, o) in self.offsets.iter().enumerate() {
-            let arm = rigid.rotation * *o;
-            let p = arm + self.pivot + rigid.translation;
-            let (d, g) = self.sdf.value_and_gradient(p);
+        let arms: Vec<Vec3> = self.offsets.iter().map(|o| rigid.rotation * *o).collect();
+        let points: Vec<Vec3> = arms.iter().map(|a| *a + self.pivot + rigid.translation).collect();
+        let field = self.sdf.values_and_gradients(&points);
+        for (i, ((&arm, &p), &(d, g))) in arms.iter().zip(&points).zip(&field).enumerate() {
             if self.contact[i] {
                 n.terms.contact += self.weights.contact * d * d;
                 add(sc * d, sc * g, arm, &mut n);
