@@ -284,14 +284,9 @@ impl App {
         let mut messages = VecDeque::new();
         let mut say =
             |text: String| messages.push_back(Message { text, error: true, at: Instant::now() });
-        let body = match DefaultBody::bundled() {
-            Ok(b) => Arc::new(b),
-            Err(e) => {
-                // nothing works without a body: say so and keep the window up with an empty one
-                say(format!("the bundled body did not load: {e}"));
-                Arc::new(DefaultBody::bundled().unwrap_or_else(|_| panic!("no body: {e}")))
-            }
-        };
+        // compiled into the binary and loaded by the tests, and `run` refuses to open the
+        // window without it, so this cannot fail in a binary that passed its tests
+        let body = Arc::new(DefaultBody::bundled().expect("the bundled body is part of the build"));
         let library = PoseLibrary::bundled().unwrap_or_else(|e| {
             say(e.to_string());
             PoseLibrary::default()

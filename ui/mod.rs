@@ -39,6 +39,9 @@ pub fn run(args: EditorArgs) -> anyhow::Result<()> {
         .ok_or_else(|| {
             anyhow::anyhow!("--size {}: expected WIDTHxHEIGHT, e.g. 1280x720", args.size)
         })?;
+    // everything in the editor needs the body: a broken build says so before a window opens
+    posa::body::DefaultBody::bundled()
+        .map_err(|e| anyhow::anyhow!("the bundled body did not load: {e}"))?;
     let options = eframe::NativeOptions {
         viewport: egui::ViewportBuilder::default()
             .with_inner_size([w, h])
