@@ -327,3 +327,24 @@ fn the_inference_decoder_samples_what_the_differentiable_decoder_does() {
     }
     eprintln!("largest differences: contact {:e}, log-probability {:e}", worst.0, worst.1);
 }
+
+/// The diversity figure of `posa eval-model`: copies of one map have none; maps that differ on
+/// some vertices say on how many.
+#[test]
+fn sample_diversity_is_zero_for_copies_and_counts_what_differs() {
+    use posa::model::eval::Diversity;
+    let truth = [1u8, 1, 0, 0];
+    let a = [0.9f32, 0.2, 0.1, 0.6];
+    let class_a = [5u8, 5, 0, 3];
+    let copies = Diversity::of(&[&a, &a, &a], &[&class_a, &class_a, &class_a], &truth);
+    assert_eq!(copies, Diversity::default());
+    // the second map turns vertex 1 on and gives vertex 0 another class
+    let b = [0.9f32, 0.8, 0.1, 0.6];
+    let class_b = [7u8, 5, 0, 3];
+    let d = Diversity::of(&[&a, &b], &[&class_a, &class_b], &truth);
+    assert_eq!(d.contact_disagreement, 0.25);
+    assert_eq!(d.class_disagreement, 0.5);
+    assert!((d.contact_std - 0.3 / 4.0).abs() < 1e-6, "{d:?}");
+    // one map has nothing to differ from
+    assert_eq!(Diversity::of(&[&a], &[&class_a], &truth), Diversity::default());
+}

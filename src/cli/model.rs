@@ -370,6 +370,15 @@ pub fn eval(args: &EvalArgs) -> anyhow::Result<()> {
             s.precision, s.recall, s.f1, s.semantic_accuracy
         );
     }
+    let d = report.diversity;
+    println!(
+        "diversity of the model's samples of one body: contact probability std {:.4}, \
+         vertices whose contact differs between samples {:.2}%, touching vertices whose class \
+         differs {:.2}%",
+        d.contact_std,
+        100.0 * d.contact_disagreement,
+        100.0 * d.class_disagreement
+    );
     if let Some(path) = &args.report {
         let json = serde_json::to_string_pretty(&report)?;
         posa::atomic::write_atomic(path, json.as_bytes())?;

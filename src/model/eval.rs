@@ -3,7 +3,9 @@
 //!
 //! Figures per vertex, pooled over all held-out examples: contact precision, recall and F1
 //! (contact where the probability is above one half), and semantic accuracy on the vertices
-//! that truly are in contact (predicted class equals the true class).
+//! that truly are in contact (predicted class equals the true class). And how much the sampled
+//! maps of one body differ ([`Diversity`]): a model whose KL term collapsed ignores its latent
+//! and gives the same map for every sample.
 
 use super::ModelError;
 use super::sample::PosaModel;
@@ -73,6 +75,53 @@ impl Counts {
     }
 }
 
+/// How much the sampled maps of one body differ, averaged over the held-out bodies (0 when
+/// fewer than two maps per body were sampled).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct Diversity {
+    /// Mean over vertices of the standard deviation of the contact probability across the
+    /// samples.
+    pub contact_std: f32,
+    /// Share of vertices whose thresholded contact (above one half) is not the same in every
+    /// sample.
+    pub contact_disagreement: f32,
+    /// Share of truly-in-contact vertices whose predicted class is not the same in every sample.
+    pub class_disagreement: f32,
+}
+
+impl Diversity {
+    /// The diversity of one body's sampled maps (`contact[s][i]`, `class[s][i]`) against its
+    /// true contacts.
+    pub fn of(contact: &[&[f32]], class: &[&[u8]], truth: &[u8]) -> Self {
+        let n = contact.len();
+        let v = truth.len();
+        if n < 2 || v == 0 {
+            return Self::default();
+        }
+        let (mut std, mut split, mut class_split, mut touching) = (0.0f64, 0usize, 0usize, 0usize);
+        for i in 0..v {
+            let mean = contact.iter().map(|c| f64::from(c[i])).sum::<f64>() / n as f64;
+            let var = contact.iter().map(|c| (f64::from(c[i]) - mean).powi(2)).sum::<f64>();
+            std += (var / n as f64).sqrt();
+            let on = contact.iter().filter(|c| c[i] > 0.5).count();
+            split += usize::from(on != 0 && on != n);
+            if truth[i] != 0 {
+                touching += 1;
+                class_split += usize::from(class.iter().any(|c| c[i] != class[0][i]));
+            }
+        }
+        Self {
+            contact_std: (std / v as f64) as f32,
+            contact_disagreement: split as f32 / v as f32,
+            class_disagreement: if touching == 0 {
+                0.0
+            } else {
+                class_split as f32 / touching as f32
+            },
+        }
+    }
+}
+
 /// The figures of a model and the two baselines on one held-out set.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct EvalReport {
@@ -82,6 +131,9 @@ pub struct EvalReport {
     pub samples_per_example: usize,
     /// The model's sampled maps.
     pub model: Scores,
+    /// How much the model's sampled maps of one body differ.
+    #[serde(default)]
+    pub diversity: Diversity,
     /// Per-vertex contact frequency over the training set (contact where above one half), and
     /// each vertex's most frequent contact class.
     pub prior: Scores,
@@ -159,7 +211,7 @@ pub fn evaluate(
         )));
     }
     let samples = samples.max(1);
-    let per_example: Vec<Result<Counts, ModelError>> = (0..held.len())
+    let per_example: Vec<Result<(Counts, Diversity), ModelError>> = (0..held.len())
         .into_par_iter()
         .map(|e| {
             let xyz: Vec<Vec3> = held.vertices[e * v * 3..(e + 1) * v * 3]
@@ -174,12 +226,19 @@ pub fn evaluate(
                 let pc: Vec<bool> = m.contact.iter().map(|p| *p > 0.5).collect();
                 counts.add(&pc, &m.class, truth_c, truth_s);
             }
-            Ok(counts)
+            let contact: Vec<&[f32]> = maps.iter().map(|m| m.contact.as_slice()).collect();
+            let class: Vec<&[u8]> = maps.iter().map(|m| m.class.as_slice()).collect();
+            Ok((counts, Diversity::of(&contact, &class, truth_c)))
         })
         .collect();
     let mut model_counts = Counts::default();
-    for c in per_example {
-        let c = c?;
+    let mut diversity = Diversity::default();
+    let examples = per_example.len().max(1) as f32;
+    for r in per_example {
+        let (c, d) = r?;
+        diversity.contact_std += d.contact_std / examples;
+        diversity.contact_disagreement += d.contact_disagreement / examples;
+        diversity.class_disagreement += d.class_disagreement / examples;
         model_counts.tp += c.tp;
         model_counts.fp += c.fp;
         model_counts.fn_ += c.fn_;
@@ -203,6 +262,7 @@ pub fn evaluate(
         examples: held.len(),
         samples_per_example: samples,
         model: model_counts.scores(),
+        diversity,
         prior: prior.scores(),
         nearest: nearest.scores(),
     })
