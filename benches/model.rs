@@ -52,6 +52,26 @@ fn model_benches(c: &mut Criterion) {
             })
         });
     }
+    // the reference's semantic filter through the shipped model: a scene that has the class
+    // the map touches (one map decoded) and one that has none (50 latents decoded)
+    {
+        use posa::body::{Body, DefaultBody};
+        let shipped = posa::model::PosaModel::bundled().expect("shipped model");
+        let body = DefaultBody::bundled().expect("bundled body");
+        let params = posa::pose::PoseLibrary::bundled()
+            .expect("poses")
+            .get("sit_upright")
+            .expect("a pose")
+            .to_params();
+        let posed = body.pose(&params).expect("posed");
+        g.throughput(Throughput::Elements(1));
+        for (name, present) in [("every class", true), ("no class", false)] {
+            let classes = vec![present; 42];
+            g.bench_function(format!("sample_in_scene 1 map, {name} in the scene"), |b| {
+                b.iter(|| shipped.sample_in_scene(&posed, &params, 1, 3, &classes).expect("maps"))
+            });
+        }
+    }
     // one training step at batch 64 on random data
     let n = 64;
     let verts: Vec<f32> =

@@ -31,6 +31,14 @@ fn every_part_labels_itself() {
     for class in ["floor", "wall", "bed", "sofa", "chair", "table", "stool", "cabinet", "cushion"] {
         assert!(scene.parts.iter().any(|p| CLASSES[p.label as usize] == class), "no {class}");
     }
+    // what the model's semantic filter checks maps against: the classes above and no other
+    let present = scene.classes_present();
+    assert_eq!(present.len(), CLASSES.len());
+    let named: Vec<&str> = (0..CLASSES.len()).filter(|&c| present[c]).map(|c| CLASSES[c]).collect();
+    for class in ["floor", "wall", "bed", "sofa", "chair", "table", "stool", "cabinet", "cushion"] {
+        assert!(named.contains(&class), "{class} missing from {named:?}");
+    }
+    assert!(!named.contains(&"toilet") && !named.contains(&"void"), "{named:?}");
     let (lo, hi) = scene.bounds();
     assert!((hi - lo - Vec3::new(6.0, 2.6, 4.5)).length() < 1e-4);
 }

@@ -348,3 +348,49 @@ fn sample_diversity_is_zero_for_copies_and_counts_what_differs() {
     // one map has nothing to differ from
     assert_eq!(Diversity::of(&[&a], &[&class_a], &truth), Diversity::default());
 }
+
+/// The reference's semantic filter, on a model whose maps differ with the latent (fresh
+/// weights): with every class present the maps are `sample`'s; a map whose main contact class
+/// the scene lacks is swapped for one whose class it has; with no class present nothing passes
+/// and `sample`'s maps come back.
+#[test]
+fn the_semantic_filter_swaps_maps_whose_class_the_scene_lacks() {
+    let h = Hierarchy::bundled().unwrap();
+    let config = small_config(&h);
+    let device = Device::flex();
+    device.seed(5);
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("m.bpk");
+    store::save(&config.init(&device), &header(&h, config.clone()), &path).unwrap();
+    let model = PosaModel::load(&path, h).unwrap();
+    let body = DefaultBody::bundled().unwrap();
+    let params = PoseLibrary::bundled().unwrap().get("sit_upright").unwrap().to_params();
+    let posed = body.pose(&params).unwrap();
+    let n = 8;
+    let plain = model.sample(&posed, &params, n, 7).unwrap();
+    let everything = vec![true; 42];
+    assert_eq!(model.sample_in_scene(&posed, &params, n, 7, &everything).unwrap(), plain);
+    let nothing = vec![false; 42];
+    let kept = model.sample_in_scene(&posed, &params, n, 7, &nothing).unwrap();
+    for (k, m) in kept.iter().enumerate() {
+        assert!(*m == plain[k] || m.dominant_contact_class() == 0, "map {k}");
+    }
+    // a scene without the classes that the plain maps touch most
+    let mut lacking = vec![true; 42];
+    for m in &plain {
+        lacking[m.dominant_contact_class() as usize] = false;
+    }
+    lacking[0] = true;
+    let filtered = model.sample_in_scene(&posed, &params, n, 7, &lacking).unwrap();
+    let mut swapped = 0;
+    for (k, (m, p)) in filtered.iter().zip(&plain).enumerate() {
+        let c = m.dominant_contact_class() as usize;
+        if p.dominant_contact_class() == 0 {
+            assert_eq!(m, p, "map {k} touches nothing and passes");
+        } else if m != p {
+            assert!(lacking[c], "map {k} swapped for one of class {c}, which the scene lacks");
+            swapped += 1;
+        }
+    }
+    assert!(swapped > 0, "fresh weights give other classes within 50 latents");
+}

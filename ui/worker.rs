@@ -504,14 +504,18 @@ impl State {
                 let posed =
                     self.body.pose(&params).map_err(|e| PlaceError::Input(e.to_string()))?;
                 let model = self.model()?;
+                // the maps placement will use: filtered by the open scene's classes
+                let present = self.loaded.as_ref().map(|l| l.scene.classes_present());
                 let mut maps = Vec::with_capacity(seeds.len());
                 for &seed in &seeds {
                     if !self.tickets.is_current(id ^ SAMPLE_SALT, ticket) {
                         return Err(PlaceError::Cancelled);
                     }
-                    let m = model
-                        .sample(&posed, &params, 1, seed)
-                        .map_err(|e| PlaceError::Input(e.to_string()))?;
+                    let m = match &present {
+                        Some(present) => model.sample_in_scene(&posed, &params, 1, seed, present),
+                        None => model.sample(&posed, &params, 1, seed),
+                    }
+                    .map_err(|e| PlaceError::Input(e.to_string()))?;
                     let (contact, class) = model.on_full_body(&m[0]);
                     let colors: Vec<[u8; 3]> =
                         contact.iter().map(|&p| contact_probability_color(p)).collect();
@@ -771,8 +775,9 @@ fn settle_height(
 ) -> Result<Request, PlaceError> {
     use posa::place::{Energy, EnergyWeights, Obstacle};
     let posed = body.pose(&request.params).map_err(|e| PlaceError::Input(e.to_string()))?;
+    // the map the refinement will use (the placement's semantic filter included)
     let maps = model
-        .sample(&posed, &request.params, 1, map_seed)
+        .sample_in_scene(&posed, &request.params, 1, map_seed, &world.scene.classes_present())
         .map_err(|e| PlaceError::Input(e.to_string()))?;
     let level: Vec<Vec3> =
         model.level_vertices().iter().map(|&i| posed.vertices[i as usize]).collect();

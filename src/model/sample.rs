@@ -24,6 +24,9 @@ use rand::SeedableRng;
 use std::path::Path;
 use std::sync::Arc;
 
+/// How many latents the reference's semantic filter tries for one map (REFERENCE.md §2).
+pub const FILTER_CANDIDATES: usize = 50;
+
 /// The level of the hierarchy the model runs on (~858 vertices on the default body).
 pub const MODEL_LEVEL: usize = 2;
 
@@ -58,6 +61,21 @@ impl SampledMap {
     /// The class where in contact, void (0) elsewhere: the reference's `x * x_semantics`.
     pub fn contact_class(&self) -> Vec<u8> {
         self.class.iter().zip(&self.contact).map(|(&c, &p)| if p > 0.5 { c } else { 0 }).collect()
+    }
+
+    /// The most frequent class among the vertices in contact (ties to the lower class), or
+    /// void (0) when no vertex is in contact: what the reference's semantic filter looks at.
+    pub fn dominant_contact_class(&self) -> u8 {
+        let mut counts = [0usize; 256];
+        for (&c, &p) in self.class.iter().zip(&self.contact) {
+            if p > 0.5 {
+                counts[c as usize] += 1;
+            }
+        }
+        (1..256)
+            .max_by_key(|&c| (counts[c], std::cmp::Reverse(c)))
+            .filter(|&c| counts[c] > 0)
+            .unwrap_or(0) as u8
     }
 
     /// The log-probability the map gives class `class` at vertex `i`.
@@ -184,6 +202,53 @@ impl PosaModel {
         self.sample_canonical(&input, n, seed)
     }
 
+    /// `n` feature maps for a posed body in a scene that has the classes `present` (indexed
+    /// by class id): the reference's semantic filter. Map `k` is [`PosaModel::sample`]'s map
+    /// `k` when its dominant contact class ([`SampledMap::dominant_contact_class`]) is in the
+    /// scene or it touches nothing; otherwise the first of up to [`FILTER_CANDIDATES`] - 1
+    /// further latents (seeded by `seed` and `k`) whose map passes, and the first map when
+    /// none does. The further latents are decoded a few at a time, stopping at the first that
+    /// passes, so that a scene that has what the body touches costs what `sample` costs.
+    pub fn sample_in_scene(
+        &self,
+        posed: &PosedBody,
+        params: &BodyParams,
+        n: usize,
+        seed: u64,
+        present: &[bool],
+    ) -> Result<Vec<SampledMap>, ModelError> {
+        let passes = |m: &SampledMap| {
+            let c = m.dominant_contact_class() as usize;
+            c == 0 || present.get(c).copied().unwrap_or(false)
+        };
+        let mut maps = self.sample(posed, params, n, seed)?;
+        let flat: Vec<f32> =
+            self.canonical_input(posed, params).iter().flat_map(|p| p.to_array()).collect();
+        for (k, map) in maps.iter_mut().enumerate() {
+            if passes(map) {
+                continue;
+            }
+            let reserve = FILTER_CANDIDATES - 1;
+            let mut rng = rand::rngs::StdRng::seed_from_u64(super::train::mix(seed, k as u64));
+            let z = normal(&mut rng, reserve, self.model.z_dim(), &self.device)
+                .into_data()
+                .try_into_vec::<f32>()
+                .map_err(|e| ModelError::Data(format!("{e:?}")))?;
+            // in growing chunks (1, 7, then the rest), each latent decoded once
+            let z_dim = self.model.z_dim();
+            let mut tried = 0;
+            for chunk in [1, 7, reserve - 8] {
+                let zs = &z[tried * z_dim..(tried + chunk) * z_dim];
+                if let Some(m) = self.decode_latents(&flat, zs, chunk)?.into_iter().find(passes) {
+                    *map = m;
+                    break;
+                }
+                tried += chunk;
+            }
+        }
+        Ok(maps)
+    }
+
     /// `n` feature maps for model-level vertices already in the canonical frame.
     pub fn sample_canonical(
         &self,
@@ -210,8 +275,20 @@ impl PosaModel {
             .into_data()
             .try_into_vec::<f32>()
             .map_err(|e| ModelError::Data(format!("{e:?}")))?;
+        self.decode_latents(&flat, &z, n)
+    }
+
+    /// The maps of `n` latents (`z`, `[n, z_dim]` flat) for one canonical body (`flat`,
+    /// `[vertices, 3]`).
+    fn decode_latents(
+        &self,
+        flat: &[f32],
+        z: &[f32],
+        n: usize,
+    ) -> Result<Vec<SampledMap>, ModelError> {
+        let v = self.full_indices.len();
         // the inference decoder: `Cvae::decode`'s computation with the weights pulled out once
-        let decoded = self.decoder.decode(&flat, &z).to_decoded(&self.device);
+        let decoded = self.decoder.decode(flat, z).to_decoded(&self.device);
         let contact = decoded.contact_probability().into_data();
         // the class of a contact: the most likely non-void class (void is what a vertex out of
         // contact has, so it would win wherever the seat could be a chair, a sofa or a stool)

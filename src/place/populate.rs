@@ -217,6 +217,7 @@ struct Prepared {
 }
 
 fn prepare(
+    world: &World,
     body: &dyn Body,
     model: &PosaModel,
     params: &BodyParams,
@@ -224,8 +225,10 @@ fn prepare(
     seed: u64,
 ) -> Result<Prepared, PlaceError> {
     let posed = body.pose(params).map_err(|e| PlaceError::Input(e.to_string()))?;
+    // the reference's semantic filter: a map whose main contact class the scene lacks is
+    // swapped for one that the scene can satisfy
     let maps = model
-        .sample(&posed, params, maps.max(1), seed)
+        .sample_in_scene(&posed, params, maps.max(1), seed, &world.scene.classes_present())
         .map_err(|e| PlaceError::Input(e.to_string()))?;
     let level: Vec<Vec3> =
         model.level_vertices().iter().map(|&i| posed.vertices[i as usize]).collect();
@@ -311,7 +314,7 @@ pub fn place_one(
     progress: &(dyn Fn(f32) -> bool + Sync),
 ) -> Result<Outcome, PlaceError> {
     let t0 = Instant::now();
-    let prep = prepare(body, model, &request.params, settings.maps, seed)?;
+    let prep = prepare(world, body, model, &request.params, settings.maps, seed)?;
     let sample_ms = t0.elapsed().as_secs_f64() * 1e3;
     let obstacles: Vec<&dyn Obstacle> =
         others.iter().map(|o| &o.obstacle as &dyn Obstacle).collect();
@@ -486,7 +489,7 @@ pub fn refine_one(
     on_step: &mut dyn FnMut(&Step) -> bool,
 ) -> Result<Placed, PlaceError> {
     let t0 = Instant::now();
-    let prep = prepare(body, model, &request.params, 1, settings.seed)?;
+    let prep = prepare(world, body, model, &request.params, 1, settings.seed)?;
     let sample_ms = t0.elapsed().as_secs_f64() * 1e3;
     let obstacles: Vec<&dyn Obstacle> =
         others.iter().map(|o| &o.obstacle as &dyn Obstacle).collect();

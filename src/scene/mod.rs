@@ -318,6 +318,20 @@ impl Scene {
         Ok(())
     }
 
+    /// Which classes some triangle of the scene has, indexed by class id (`CLASSES.len()`
+    /// entries): what the model's semantic filter checks a sampled map against.
+    pub fn classes_present(&self) -> Vec<bool> {
+        let mut present = vec![false; CLASSES.len()];
+        for (part, count) in self.parts.iter().zip(self.part_triangle_counts()) {
+            if count > 0
+                && let Some(p) = present.get_mut(part.label as usize)
+            {
+                *p = true;
+            }
+        }
+        present
+    }
+
     /// Triangle counts per part.
     pub fn part_triangle_counts(&self) -> Vec<usize> {
         let mut c = vec![0; self.parts.len()];
