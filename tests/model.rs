@@ -96,6 +96,7 @@ fn training_lowers_the_loss_and_resumes_from_its_checkpoint() {
             learning_rate: 3e-3,
             kl_weight: 0.1,
             seed: 7,
+            ..Default::default()
         },
         run: RunDir { dir: dir.path().to_path_buf() },
         resume,
@@ -247,7 +248,14 @@ fn a_loss_that_turns_nan_stops_training_and_keeps_the_last_good_checkpoint() {
         mesh: &mesh,
         train: Examples { vertices: &v, contact: &c, class: &s, vertex_count: vc },
         valid: Examples { vertices: &[], contact: &[], class: &[], vertex_count: vc },
-        settings: TrainSettings { epochs, batch_size: 4, learning_rate, kl_weight: 0.1, seed: 1 },
+        settings: TrainSettings {
+            epochs,
+            batch_size: 4,
+            learning_rate,
+            kl_weight: 0.1,
+            seed: 1,
+            ..Default::default()
+        },
         run: RunDir { dir: dir.path().to_path_buf() },
         resume: true,
     };
@@ -393,4 +401,39 @@ fn the_semantic_filter_swaps_maps_whose_class_the_scene_lacks() {
         }
     }
     assert!(swapped > 0, "fresh weights give other classes within 50 latents");
+}
+
+/// Free bits: a latent dimension's KL below the threshold costs the threshold (no gradient to
+/// the prior), above it costs itself; 0 is the plain loss.
+#[test]
+fn free_bits_charge_each_latent_dimension_at_least_the_threshold() {
+    use posa::model::cvae::loss;
+    let h = Hierarchy::bundled().unwrap();
+    let config = small_config(&h);
+    let device = Device::flex();
+    device.seed(2);
+    let model = config.init(&device);
+    let mesh = mesh_levels(&h, MODEL_LEVEL, &device);
+    let v = config.vertices[0];
+    let decoded = model.decode(
+        Tensor::<3>::zeros([2, v, 3], &device),
+        Tensor::<2>::zeros([2, 8], &device),
+        &mesh,
+    );
+    // dimension 0 far from the prior (KL 2 per example), the others on it (KL 0)
+    let mut mu = vec![0.0f32; 16];
+    mu[0] = 2.0;
+    mu[8] = 2.0;
+    let mu = Tensor::<2>::from_data(TensorData::new(mu, [2, 8]), &device);
+    let logvar = Tensor::<2>::zeros([2, 8], &device);
+    let contact = Tensor::<2>::zeros([2, v], &device);
+    let one_hot = Tensor::<3>::zeros([2, v, 42], &device);
+    let t = loss(&decoded, contact, one_hot, mu, logvar);
+    let value = |x: Tensor<1>| x.into_scalar::<f32>();
+    assert!((value(t.kl.clone()) - 2.0).abs() < 1e-6);
+    let plain = value(t.total(0.5));
+    assert_eq!(value(t.total_with_free_bits(0.5, 0.0)), plain);
+    // 0.25 free per dimension: dimension 0 costs its 2, the seven others 0.25 each
+    let free = value(t.total_with_free_bits(0.5, 0.25));
+    assert!((free - (plain + 0.5 * 7.0 * 0.25)).abs() < 1e-5, "{free} vs {plain}");
 }

@@ -31,6 +31,10 @@ pub struct TrainArgs {
     /// Weight of the KL term (0.1 with semantics, as the reference).
     #[arg(long, default_value_t = 0.1)]
     kl_weight: f32,
+    /// Free bits: nats per latent dimension that the KL term does not charge (0, the default,
+    /// is the reference's plain KL); a guard against the KL collapse.
+    #[arg(long, default_value_t = 0.0)]
+    kl_free_bits: f32,
     /// Seed of the weights, the batch order and the noise.
     #[arg(long, default_value_t = 0)]
     seed: u64,
@@ -169,6 +173,7 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
         batch_size: args.batch,
         learning_rate: args.lr,
         kl_weight: args.kl_weight,
+        kl_free_bits: args.kl_free_bits,
         seed: args.seed,
     };
     let job = Training {

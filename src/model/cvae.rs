@@ -226,12 +226,26 @@ pub struct LossTerms {
     pub ce: Tensor<1>,
     /// KL divergence to N(0, I), summed over the latent and averaged over the batch.
     pub kl: Tensor<1>,
+    /// The same per latent dimension, `[z_dim]` (averaged over the batch).
+    pub kl_per_dim: Tensor<1>,
 }
 
 impl LossTerms {
     /// The loss of REFERENCE.md §2: `bce + ce + kl_weight * kl`.
     pub fn total(&self, kl_weight: f32) -> Tensor<1> {
         self.bce.clone() + self.ce.clone() + self.kl.clone() * kl_weight
+    }
+
+    /// The loss with "free bits" (Kingma et al. 2016): each latent dimension's KL counts as at
+    /// least `free_bits` nats, so that below it nothing pulls the posterior to the prior and
+    /// the latent can carry what the maps need (a guard against the KL collapse). With
+    /// `free_bits` 0 this is [`LossTerms::total`].
+    pub fn total_with_free_bits(&self, kl_weight: f32, free_bits: f32) -> Tensor<1> {
+        if free_bits <= 0.0 {
+            return self.total(kl_weight);
+        }
+        let kl = self.kl_per_dim.clone().clamp_min(free_bits).sum().reshape([1]);
+        self.bce.clone() + self.ce.clone() + kl * kl_weight
     }
 }
 
@@ -255,7 +269,11 @@ pub fn loss(
         .reshape([1]);
     let log_p = log_softmax(decoded.class_logits.clone(), 2);
     let ce = (log_p * one_hot).sum_dim(2).mean().neg().reshape([1]);
-    let kl = ((logvar.clone() + 1.0 - mu.square() - logvar.exp()).sum() * (-0.5 / batch as f64))
-        .reshape([1]);
-    LossTerms { bce, ce, kl }
+    let [_, z_dim] = logvar.dims();
+    let terms = logvar.clone() + 1.0 - mu.square() - logvar.exp();
+    // the total as the reference sums it (one sum over everything), the per-dimension sums
+    // for free bits beside it
+    let kl = (terms.clone().sum() * (-0.5 / batch as f64)).reshape([1]);
+    let kl_per_dim = (terms.sum_dim(0) * (-0.5 / batch as f64)).reshape([z_dim]);
+    LossTerms { bce, ce, kl, kl_per_dim }
 }

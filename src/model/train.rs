@@ -131,13 +131,24 @@ pub struct TrainSettings {
     pub learning_rate: f64,
     /// Weight of the KL term.
     pub kl_weight: f32,
+    /// Free bits: nats per latent dimension below which the KL term costs nothing (0: the
+    /// reference's plain KL). See [`super::cvae::LossTerms::total_with_free_bits`].
+    #[serde(default)]
+    pub kl_free_bits: f32,
     /// Seed of the initial weights, the batch order and the noise.
     pub seed: u64,
 }
 
 impl Default for TrainSettings {
     fn default() -> Self {
-        Self { epochs: 15, batch_size: 64, learning_rate: 1e-3, kl_weight: 0.1, seed: 0 }
+        Self {
+            epochs: 15,
+            batch_size: 64,
+            learning_rate: 1e-3,
+            kl_weight: 0.1,
+            kl_free_bits: 0.0,
+            seed: 0,
+        }
     }
 }
 
@@ -269,6 +280,8 @@ impl Training<'_> {
             || s.learning_rate.is_nan()
             || s.learning_rate <= 0.0
             || !s.kl_weight.is_finite()
+            || !s.kl_free_bits.is_finite()
+            || s.kl_free_bits < 0.0
         {
             return Err(ModelError::Data(format!("unusable settings {s:?}")));
         }
@@ -300,7 +313,7 @@ impl Training<'_> {
                 let eps = normal(&mut rng, idx.len(), config.z_dim, &device);
                 let (decoded, mu, logvar) = model.forward(input, eps, self.mesh);
                 let terms = loss(&decoded, contact, one_hot, mu, logvar);
-                let total = terms.total(s.kl_weight);
+                let total = terms.total_with_free_bits(s.kl_weight, s.kl_free_bits);
                 let values =
                     [scalar(&total), scalar(&terms.bce), scalar(&terms.ce), scalar(&terms.kl)];
                 if values.iter().any(|v| !v.is_finite()) {
@@ -423,7 +436,7 @@ pub fn evaluate_loss(
         let t = loss(&decoded, contact, one_hot, mu, logvar);
         let w = chunk.len() as f64;
         for (acc, v) in sums.iter_mut().zip([
-            scalar(&t.total(s.kl_weight)),
+            scalar(&t.total_with_free_bits(s.kl_weight, s.kl_free_bits)),
             scalar(&t.bce),
             scalar(&t.ce),
             scalar(&t.kl),
