@@ -153,6 +153,24 @@ fn bad_scene_files_give_errors_naming_the_file() {
     );
     let e = Scene::import(&huge, &ImportOptions::default()).unwrap_err().to_string();
     assert!(e.contains("huge.ply") && e.contains("50000000 faces"), "{e}");
+    // found by the fuzzer: 1.66 G vertices with no properties take no bytes, so a parser made
+    // them from nothing until memory ran out; and counts the file is too short to hold
+    let bare = "ply\nformat binary_little_endian 1.0\nelement vertex 1659873024\nend_header\n";
+    let p = write(dir.path(), "bare.ply", bare);
+    let e = Scene::import(&p, &ImportOptions::default()).unwrap_err().to_string();
+    assert!(e.contains("bare.ply") && e.contains("no x, y, z"), "{e}");
+    let p = write(dir.path(), "nothing.ply", &bare.replace("vertex", "edge"));
+    let e = Scene::import(&p, &ImportOptions::default()).unwrap_err().to_string();
+    assert!(e.contains("nothing.ply") && e.contains("no properties"), "{e}");
+    let short = "ply\nformat ascii 1.0\nelement vertex 40000000\nproperty float x\n\
+                 property float y\nproperty float z\nend_header\n0 0 0\n";
+    let p = write(dir.path(), "short.ply", short);
+    let e = Scene::import(&p, &ImportOptions::default()).unwrap_err().to_string();
+    assert!(e.contains("short.ply") && e.contains("truncated"), "{e}");
+    let many = short.replace("40000000", "70000000");
+    let p = write(dir.path(), "many.ply", &many);
+    let e = Scene::import(&p, &ImportOptions::default()).unwrap_err().to_string();
+    assert!(e.contains("many.ply") && e.contains("70000000 vertices"), "{e}");
 }
 
 fn gltf_json(extensions_required: &str) -> String {

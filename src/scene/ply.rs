@@ -9,7 +9,9 @@
 use super::{ImportOptions, RawPart, SceneError};
 use glam::Vec3;
 use ply_rs_bw::parser::{Parser, Reader};
-use ply_rs_bw::ply::{Property, PropertyAccess, PropertyAccessResult};
+use ply_rs_bw::ply::{
+    ElementDef, Encoding, Property, PropertyAccess, PropertyAccessResult, PropertyType, ScalarType,
+};
 use std::collections::BTreeMap;
 use std::path::Path;
 
@@ -114,6 +116,7 @@ pub(crate) fn read(
             ),
         });
     }
+    check_payload_size(path, &header, options)?;
     let mut vertices = Vec::new();
     let mut faces = Vec::new();
     for element in header.elements.values() {
@@ -195,6 +198,74 @@ pub(crate) fn read(
         })
         .collect::<Vec<_>>();
     Ok((share_vertices(raw, positions), Vec::new()))
+}
+
+/// The fewest payload bytes one entry of `e` can take: in binary, the sizes of its scalars and
+/// of its lists' lengths (a list may be empty); in ascii, two characters per property (a digit
+/// and a separator).
+fn min_entry_bytes(e: &ElementDef, encoding: &Encoding) -> u64 {
+    let size = |t: &ScalarType| match t {
+        ScalarType::Char | ScalarType::UChar => 1,
+        ScalarType::Short | ScalarType::UShort => 2,
+        ScalarType::Int | ScalarType::UInt | ScalarType::Float => 4,
+        ScalarType::Double => 8,
+    };
+    e.properties
+        .values()
+        .map(|p| match (encoding, &p.data_type) {
+            (Encoding::Ascii, _) => 2,
+            (_, PropertyType::Scalar(t)) | (_, PropertyType::List(t, _)) => size(t),
+        })
+        .sum()
+}
+
+/// Refuses a header whose declared entries cannot be in the file, before anything is read or
+/// allocated for them: a vertex element without coordinates, an element without properties
+/// (its entries take no bytes, so a parser would make as many as the header says from
+/// nothing), more vertices than the triangle limit allows, or more payload than the file holds.
+fn check_payload_size(
+    path: &Path,
+    header: &ply_rs_bw::ply::Header,
+    options: &ImportOptions,
+) -> Result<(), SceneError> {
+    let content = |problem: String| SceneError::Content { path: path.into(), problem };
+    let mut need = 0u128;
+    for e in header.elements.values() {
+        if e.count == 0 {
+            continue;
+        }
+        if e.name == "vertex" && !["x", "y", "z"].iter().all(|k| e.properties.contains_key(*k)) {
+            return Err(content(format!(
+                "the vertex element ({} vertices) has no x, y, z coordinates",
+                e.count
+            )));
+        }
+        let min = min_entry_bytes(e, &header.encoding);
+        if min == 0 {
+            return Err(content(format!(
+                "the PLY element `{}` declares {} entries but no properties",
+                e.name, e.count
+            )));
+        }
+        need += e.count as u128 * u128::from(min);
+    }
+    let vertices = header.elements.get("vertex").map_or(0, |e| e.count);
+    let vertex_limit = options.max_triangles.saturating_mul(3);
+    if vertices > vertex_limit {
+        return Err(content(format!(
+            "the header declares {vertices} vertices, more than the limit of {vertex_limit} (three \
+             per triangle of the {}-triangle limit); refusing to load",
+            options.max_triangles
+        )));
+    }
+    let len = std::fs::metadata(path).map(|m| m.len()).unwrap_or(u64::MAX);
+    if need > u128::from(len) {
+        return Err(content(format!(
+            "the header declares entries that need at least {need} bytes, but the file has only \
+             {len}: truncated, or a wrong count in the header"
+        )));
+    }
+    Ok(())
 }
 
 /// Gives each part its own compact vertex list (the parts of a PLY share one); resets only the
