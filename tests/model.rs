@@ -16,6 +16,16 @@ fn small_config(h: &Hierarchy) -> CvaeConfig {
     CvaeConfig::new(counts).with_channels(16).with_hidden(32).with_z_dim(8)
 }
 
+/// The bundled hierarchy, a small config and fresh weights from `seed`.
+fn small_model(seed: u64) -> (Hierarchy, CvaeConfig, Device, posa::model::Cvae) {
+    let h = Hierarchy::bundled().unwrap();
+    let config = small_config(&h);
+    let device = Device::flex();
+    device.seed(seed);
+    let model = config.init(&device);
+    (h, config, device, model)
+}
+
 fn header(h: &Hierarchy, config: CvaeConfig) -> ModelHeader {
     ModelHeader {
         format: FORMAT.into(),
@@ -146,11 +156,7 @@ fn training_lowers_the_loss_and_resumes_from_its_checkpoint() {
 
 #[test]
 fn weights_files_round_trip_and_refuse_what_does_not_fit() {
-    let h = Hierarchy::bundled().unwrap();
-    let config = small_config(&h);
-    let device = Device::flex();
-    device.seed(3);
-    let model = config.init(&device);
+    let (h, config, device, model) = small_model(3);
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("m.bpk");
     store::save(&model, &header(&h, config.clone()), &path).unwrap();
@@ -363,13 +369,10 @@ fn sample_diversity_is_zero_for_copies_and_counts_what_differs() {
 /// and `sample`'s maps come back.
 #[test]
 fn the_semantic_filter_swaps_maps_whose_class_the_scene_lacks() {
-    let h = Hierarchy::bundled().unwrap();
-    let config = small_config(&h);
-    let device = Device::flex();
-    device.seed(5);
+    let (h, config, _, fresh) = small_model(5);
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("m.bpk");
-    store::save(&config.init(&device), &header(&h, config.clone()), &path).unwrap();
+    store::save(&fresh, &header(&h, config.clone()), &path).unwrap();
     let model = PosaModel::load(&path, h).unwrap();
     let body = DefaultBody::bundled().unwrap();
     let params = PoseLibrary::bundled().unwrap().get("sit_upright").unwrap().to_params();
@@ -408,11 +411,7 @@ fn the_semantic_filter_swaps_maps_whose_class_the_scene_lacks() {
 #[test]
 fn free_bits_charge_each_latent_dimension_at_least_the_threshold() {
     use posa::model::cvae::loss;
-    let h = Hierarchy::bundled().unwrap();
-    let config = small_config(&h);
-    let device = Device::flex();
-    device.seed(2);
-    let model = config.init(&device);
+    let (h, config, device, model) = small_model(2);
     let mesh = mesh_levels(&h, MODEL_LEVEL, &device);
     let v = config.vertices[0];
     let decoded = model.decode(

@@ -79,6 +79,16 @@ fn test_room(dir: &std::path::Path) -> Scene {
     Scene::import(&p, &ImportOptions::default()).unwrap()
 }
 
+/// The test room's field at a voxel size, with the folder that holds the room's files.
+fn room_field(voxel: f32) -> (tempfile::TempDir, Sdf) {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = test_room(dir.path());
+    let bvh = TriangleBvh::build(&scene.vertices, &scene.triangles);
+    let settings = SdfSettings { voxel, ..Default::default() };
+    let sdf = Sdf::build(&scene, &bvh, settings, &|_| true).unwrap();
+    (dir, sdf)
+}
+
 fn inside_box(p: Vec3, b: (Vec3, Vec3)) -> bool {
     p.cmpgt(b.0).all() && p.cmplt(b.1).all()
 }
@@ -134,12 +144,7 @@ fn signs_are_right_in_a_room() {
 
 #[test]
 fn nothing_passes_through_a_single_sheet_table_top() {
-    let dir = tempfile::tempdir().unwrap();
-    let scene = test_room(dir.path());
-    let bvh = TriangleBvh::build(&scene.vertices, &scene.triangles);
-    let sdf =
-        Sdf::build(&scene, &bvh, SdfSettings { voxel: 0.02, ..Default::default() }, &|_| true)
-            .unwrap();
+    let (_dir, sdf) = room_field(0.02);
     for (x, z) in [(2.5, 1.5), (2.1, 1.9), (2.9, 1.1)] {
         assert!(sdf.value(Vec3::new(x, TABLE_Y - 0.01, z)) < 0.0, "1 cm under the top at {x},{z}");
         assert!(sdf.value(Vec3::new(x, TABLE_Y + 0.01, z)) < 0.0, "1 cm over the top");
@@ -154,12 +159,7 @@ fn nothing_passes_through_a_single_sheet_table_top() {
 
 #[test]
 fn gradient_matches_finite_differences_and_borders_clamp() {
-    let dir = tempfile::tempdir().unwrap();
-    let scene = test_room(dir.path());
-    let bvh = TriangleBvh::build(&scene.vertices, &scene.triangles);
-    let sdf =
-        Sdf::build(&scene, &bvh, SdfSettings { voxel: 0.05, ..Default::default() }, &|_| true)
-            .unwrap();
+    let (_dir, sdf) = room_field(0.05);
     let e = 1e-3;
     for p in [Vec3::new(2.013, 1.27, 1.61), Vec3::new(0.71, 0.33, 2.07), Vec3::new(3.3, 1.9, 0.4)] {
         let (_, g) = sdf.value_and_gradient(p);
@@ -178,12 +178,7 @@ fn gradient_matches_finite_differences_and_borders_clamp() {
 
 #[test]
 fn the_batched_query_equals_the_one_point_query_bit_for_bit() {
-    let dir = tempfile::tempdir().unwrap();
-    let scene = test_room(dir.path());
-    let bvh = TriangleBvh::build(&scene.vertices, &scene.triangles);
-    let sdf =
-        Sdf::build(&scene, &bvh, SdfSettings { voxel: 0.05, ..Default::default() }, &|_| true)
-            .unwrap();
+    let (_dir, sdf) = room_field(0.05);
     // inside, on cell faces and grid points, on and beyond every border, and a count that is
     // not a multiple of the batch width
     let mut points: Vec<Vec3> = (0..1001)
