@@ -222,12 +222,15 @@ impl PosaModel {
             c == 0 || present.get(c).copied().unwrap_or(false)
         };
         let mut maps = self.sample(posed, params, n, seed)?;
-        let flat: Vec<f32> =
-            self.canonical_input(posed, params).iter().flat_map(|p| p.to_array()).collect();
+        // the body's input, made only when a map is swapped (the usual case needs none)
+        let mut input: Option<Vec<f32>> = None;
         for (k, map) in maps.iter_mut().enumerate() {
             if passes(map) {
                 continue;
             }
+            let flat = input.get_or_insert_with(|| {
+                self.canonical_input(posed, params).iter().flat_map(|p| p.to_array()).collect()
+            });
             let reserve = FILTER_CANDIDATES - 1;
             let mut rng = rand::rngs::StdRng::seed_from_u64(super::train::mix(seed, k as u64));
             let z = normal(&mut rng, reserve, self.model.z_dim(), &self.device)
@@ -239,7 +242,7 @@ impl PosaModel {
             let mut tried = 0;
             for chunk in [1, 7, reserve - 8] {
                 let zs = &z[tried * z_dim..(tried + chunk) * z_dim];
-                if let Some(m) = self.decode_latents(&flat, zs, chunk)?.into_iter().find(passes) {
+                if let Some(m) = self.decode_latents(flat, zs, chunk)?.into_iter().find(passes) {
                     *map = m;
                     break;
                 }
