@@ -573,16 +573,7 @@ impl App {
     }
 
     fn poll_scans(&mut self) {
-        let mut done = Vec::new();
-        self.scan_jobs.retain(|rx| match rx.try_recv() {
-            Ok(r) => {
-                done.push(r);
-                false
-            }
-            Err(std::sync::mpsc::TryRecvError::Empty) => true,
-            Err(_) => false,
-        });
-        for (path, r) in done {
+        for (path, r) in super::files::take_ready(&mut self.scan_jobs) {
             match r {
                 Ok(scan) => {
                     self.scans.insert(path.clone(), Arc::new(scan));

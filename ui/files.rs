@@ -83,17 +83,23 @@ impl FilePicker for NativePicker {
     }
 
     fn poll(&mut self) -> Vec<(Dialog, Option<PathBuf>)> {
-        let mut out = Vec::new();
-        self.pending.retain(|rx| match rx.try_recv() {
-            Ok(a) => {
-                out.push(a);
-                false
-            }
-            Err(std::sync::mpsc::TryRecvError::Empty) => true,
-            Err(_) => false,
-        });
-        out
+        take_ready(&mut self.pending)
     }
+}
+
+/// The answers of the background jobs in `jobs` that have finished; a job that finished or
+/// whose thread went away leaves the list, the others stay for a later frame.
+pub fn take_ready<T>(jobs: &mut Vec<Receiver<T>>) -> Vec<T> {
+    let mut out = Vec::new();
+    jobs.retain(|rx| match rx.try_recv() {
+        Ok(a) => {
+            out.push(a);
+            false
+        }
+        Err(std::sync::mpsc::TryRecvError::Empty) => true,
+        Err(_) => false,
+    });
+    out
 }
 
 /// A picker that answers from a queue of paths (the tests).
