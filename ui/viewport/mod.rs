@@ -1,8 +1,10 @@
 //! The 3D viewport: the frame's draw data (built from the app's state and the camera, plain
 //! data, no device objects), the device resources ([`resources`]) and the one bridge into
 //! egui: a paint callback whose `prepare` renders the frame offscreen (own colour and depth
-//! targets, REFERENCE.md §7), drawn by egui as an image. This works in egui_kittest's test
-//! renderer, whose pass has no depth attachment, and under Xvfb with Mesa's llvmpipe.
+//! targets, REFERENCE.md §7) and whose `paint` copies it into egui's pass, one texel per pixel
+//! (`shaders/blit.wgsl`; an egui image of it cost a software rasteriser 25 ms a frame). This
+//! works in egui_kittest's test renderer, whose pass has no depth attachment, and under Xvfb
+//! with Mesa's llvmpipe.
 
 pub mod mesh;
 pub mod resources;
@@ -71,9 +73,10 @@ impl ViewFrame {
     }
 }
 
-/// The paint callback: carries only the frame's data.
+/// The paint callback: carries only the frame's data and its size in pixels.
 struct ViewCallback {
     view: Arc<ViewFrame>,
+    size: [u32; 2],
 }
 
 impl egui_wgpu::CallbackTrait for ViewCallback {
@@ -86,7 +89,10 @@ impl egui_wgpu::CallbackTrait for ViewCallback {
         resources: &mut egui_wgpu::CallbackResources,
     ) -> Vec<wgpu::CommandBuffer> {
         match resources.get_mut::<Resources>() {
-            Some(r) => r.render(device, queue, encoder, &self.view),
+            Some(r) => {
+                r.ensure_target(device, self.size);
+                r.render(device, queue, encoder, &self.view);
+            }
             None => log_once("the viewport's resources are missing; nothing is drawn"),
         }
         Vec::new()
@@ -95,10 +101,13 @@ impl egui_wgpu::CallbackTrait for ViewCallback {
     fn paint(
         &self,
         _info: egui::PaintCallbackInfo,
-        _pass: &mut wgpu::RenderPass<'static>,
-        _resources: &egui_wgpu::CallbackResources,
+        pass: &mut wgpu::RenderPass<'static>,
+        resources: &egui_wgpu::CallbackResources,
     ) {
-        // the frame was rendered offscreen in `prepare`; egui draws it as an image
+        // the frame was rendered offscreen in `prepare`; copy it into egui's pass
+        if let Some(r) = resources.get::<Resources>() {
+            r.blit(pass);
+        }
     }
 }
 
@@ -109,20 +118,20 @@ fn log_once(message: &str) {
 
 /// Installs the viewport's device objects; call once when the app starts.
 pub fn install(render_state: &egui_wgpu::RenderState) {
-    let r = Resources::new(&render_state.device, &render_state.adapter);
+    let r = Resources::new(&render_state.device, &render_state.adapter, render_state.target_format);
     render_state.renderer.write().callback_resources.insert(r);
 }
 
-/// Draws `view` into `rect`: makes or resizes the offscreen target for the rect's pixel size,
-/// points an egui texture at it, adds the callback that renders it and the image that shows
-/// it. Without a wgpu render state (another renderer) it says so in the rect instead.
+/// Draws `view` into `rect`: adds the callback that renders it offscreen at the rect's pixel
+/// size (making or resizing the target) and copies it into egui's pass. Without a wgpu render
+/// state (another renderer) it says so in the rect instead.
 pub fn show(
     ui: &mut egui::Ui,
     render_state: Option<&egui_wgpu::RenderState>,
     rect: egui::Rect,
     view: ViewFrame,
 ) {
-    let Some(rs) = render_state else {
+    if render_state.is_none() {
         ui.painter().text(
             rect.center(),
             egui::Align2::CENTER_CENTER,
@@ -131,47 +140,11 @@ pub fn show(
             egui::Color32::LIGHT_RED,
         );
         return;
-    };
+    }
     let ppp = ui.ctx().pixels_per_point();
     let size = [(rect.width() * ppp).round() as u32, (rect.height() * ppp).round() as u32];
-    let texture_id = {
-        let mut renderer = rs.renderer.write();
-        let Some(res) = renderer.callback_resources.get_mut::<Resources>() else {
-            log_once("install() was not called");
-            return;
-        };
-        let changed = res.ensure_target(&rs.device, size);
-        let target = res.target.as_ref().expect("ensure_target made it");
-        let (view_tex, old_id) = (target.color.clone(), target.texture_id);
-        let id = match (changed, old_id) {
-            (false, Some(id)) => id,
-            (true, Some(id)) => {
-                renderer.update_egui_texture_from_wgpu_texture(
-                    &rs.device,
-                    &view_tex,
-                    wgpu::FilterMode::Linear,
-                    id,
-                );
-                id
-            }
-            (_, None) => {
-                renderer.register_native_texture(&rs.device, &view_tex, wgpu::FilterMode::Linear)
-            }
-        };
-        if let Some(t) =
-            renderer.callback_resources.get_mut::<Resources>().and_then(|r| r.target.as_mut())
-        {
-            t.texture_id = Some(id);
-        }
-        id
-    };
-    let painter = ui.painter_at(rect);
-    painter
-        .add(egui_wgpu::Callback::new_paint_callback(rect, ViewCallback { view: Arc::new(view) }));
-    painter.image(
-        texture_id,
+    ui.painter_at(rect).add(egui_wgpu::Callback::new_paint_callback(
         rect,
-        egui::Rect::from_min_max(egui::pos2(0.0, 0.0), egui::pos2(1.0, 1.0)),
-        egui::Color32::WHITE,
-    );
+        ViewCallback { view: Arc::new(view), size },
+    ));
 }

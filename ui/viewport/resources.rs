@@ -28,11 +28,71 @@ pub struct Target {
     pub size: [u32; 2],
     /// The multisampled colour attachment (when `samples > 1`).
     msaa: Option<wgpu::TextureView>,
-    /// The resolved colour texture egui draws.
+    /// The resolved colour texture the blit copies into egui's pass.
     pub color: wgpu::TextureView,
     depth: wgpu::TextureView,
-    /// The egui texture id of `color`.
-    pub texture_id: Option<eframe::egui::TextureId>,
+    /// `color` bound for the blit.
+    blit_group: wgpu::BindGroup,
+}
+
+/// Copies the offscreen target into egui's pass (`blit.wgsl`).
+struct Blit {
+    pipeline: wgpu::RenderPipeline,
+    layout: wgpu::BindGroupLayout,
+}
+
+impl Blit {
+    /// `format` is egui's framebuffer format: an sRGB one gets linear values.
+    fn new(device: &wgpu::Device, format: wgpu::TextureFormat) -> Self {
+        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("posa blit"),
+            entries: &[wgpu::BindGroupLayoutEntry {
+                binding: 0,
+                visibility: wgpu::ShaderStages::FRAGMENT,
+                ty: wgpu::BindingType::Texture {
+                    sample_type: wgpu::TextureSampleType::Float { filterable: false },
+                    view_dimension: wgpu::TextureViewDimension::D2,
+                    multisampled: false,
+                },
+                count: None,
+            }],
+        });
+        let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("posa blit"),
+            bind_group_layouts: &[Some(&layout)],
+            immediate_size: 0,
+        });
+        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("blit.wgsl"),
+            source: wgpu::ShaderSource::Wgsl(shaders::blit_source().into()),
+        });
+        let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("posa blit"),
+            layout: Some(&pipeline_layout),
+            vertex: wgpu::VertexState {
+                module: &module,
+                entry_point: Some("vs_main"),
+                compilation_options: Default::default(),
+                buffers: &[],
+            },
+            primitive: Default::default(),
+            depth_stencil: None,
+            multisample: Default::default(),
+            fragment: Some(wgpu::FragmentState {
+                module: &module,
+                entry_point: Some(if format.is_srgb() { "fs_linear" } else { "fs_gamma" }),
+                compilation_options: Default::default(),
+                targets: &[Some(wgpu::ColorTargetState {
+                    format,
+                    blend: None,
+                    write_mask: wgpu::ColorWrites::ALL,
+                })],
+            }),
+            multiview_mask: None,
+            cache: None,
+        });
+        Self { pipeline, layout }
+    }
 }
 
 /// Everything the viewport keeps on the device.
@@ -45,6 +105,7 @@ pub struct Resources {
     grid_buffer: wgpu::Buffer,
     grid_group: wgpu::BindGroup,
     samples: u32,
+    blit: Blit,
     /// The current offscreen target.
     pub target: Option<Target>,
     meshes: HashMap<u64, GpuMesh>,
@@ -90,8 +151,13 @@ fn bind(
 }
 
 impl Resources {
-    /// Makes the pipelines; `adapter` decides whether 4x multisampling is available.
-    pub fn new(device: &wgpu::Device, adapter: &wgpu::Adapter) -> Self {
+    /// Makes the pipelines; `adapter` decides whether 4x multisampling is available and
+    /// `target_format` is egui's framebuffer format (the blit draws into it).
+    pub fn new(
+        device: &wgpu::Device,
+        adapter: &wgpu::Adapter,
+        target_format: wgpu::TextureFormat,
+    ) -> Self {
         let supported = |f| adapter.get_texture_format_features(f).flags.sample_count_supported(4);
         // POSA_VIEW_SAMPLES=1|4 overrides the choice (measurements, a slow driver)
         let forced = std::env::var("POSA_VIEW_SAMPLES").ok().and_then(|s| s.parse::<u32>().ok());
@@ -187,18 +253,18 @@ impl Resources {
             grid_buffer,
             grid_group,
             samples,
+            blit: Blit::new(device, target_format),
             target: None,
             meshes: HashMap::new(),
             shown: Vec::new(),
         }
     }
 
-    /// Makes the targets for `size` unless they already have it; returns whether they changed
-    /// (the egui texture must then be pointed at the new colour view).
-    pub fn ensure_target(&mut self, device: &wgpu::Device, size: [u32; 2]) -> bool {
+    /// Makes the targets for `size` unless they already have it.
+    pub fn ensure_target(&mut self, device: &wgpu::Device, size: [u32; 2]) {
         let size = [size[0].clamp(1, 8192), size[1].clamp(1, 8192)];
         if self.target.as_ref().is_some_and(|t| t.size == size) {
-            return false;
+            return;
         }
         let extent = wgpu::Extent3d { width: size[0], height: size[1], depth_or_array_layers: 1 };
         let texture = |label, format, samples, usage| {
@@ -237,10 +303,16 @@ impl Resources {
             self.samples,
             wgpu::TextureUsages::RENDER_ATTACHMENT,
         );
-        let texture_id = self.target.as_ref().and_then(|t| t.texture_id);
-        self.target = Some(Target { size, msaa, color, depth, texture_id });
+        let blit_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("posa blit"),
+            layout: &self.blit.layout,
+            entries: &[wgpu::BindGroupEntry {
+                binding: 0,
+                resource: wgpu::BindingResource::TextureView(&color),
+            }],
+        });
+        self.target = Some(Target { size, msaa, color, depth, blit_group });
         self.shown.clear();
-        true
     }
 
     fn upload(&mut self, device: &wgpu::Device, queue: &wgpu::Queue, mesh: &MeshData) {
@@ -362,5 +434,13 @@ impl Resources {
             pass.set_bind_group(1, &self.grid_group, &[]);
             pass.draw(0..6, 0..1);
         }
+    }
+
+    /// Draws the target into egui's pass over the viewport egui set for the callback.
+    pub fn blit(&self, pass: &mut wgpu::RenderPass<'static>) {
+        let Some(target) = &self.target else { return };
+        pass.set_pipeline(&self.blit.pipeline);
+        pass.set_bind_group(0, &target.blit_group, &[]);
+        pass.draw(0..3, 0..1);
     }
 }

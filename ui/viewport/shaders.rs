@@ -10,6 +10,14 @@ const MESH: &str = include_str!("../../shaders/mesh.wgsl");
 /// The grid renderer's own code.
 const GRID: &str = include_str!("../../shaders/grid.wgsl");
 
+/// The blit into egui's pass (needs nothing shared).
+const BLIT: &str = include_str!("../../shaders/blit.wgsl");
+
+/// The blit's complete source.
+pub fn blit_source() -> String {
+    BLIT.to_string()
+}
+
 /// The mesh renderer's complete source.
 pub fn mesh_source() -> String {
     format!("{COMMON}\n{MESH}")
@@ -97,6 +105,7 @@ mod tests {
     fn every_shader_validates_with_naga() {
         validate("mesh.wgsl", &mesh_source());
         validate("grid.wgsl", &grid_source());
+        validate("blit.wgsl", &blit_source());
     }
 
     #[test]
