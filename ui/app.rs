@@ -6,6 +6,7 @@
 use super::camera::OrbitCamera;
 use super::files::{Dialog, ExportBody, FilePicker, NativePicker, export_in_background};
 use super::viewport::mesh::{SceneColors, colored_mesh, scene_mesh};
+use super::viewport::lod::{self, BodyLod, Detail};
 use super::viewport::{self, MeshData};
 use super::worker::{
     Command, Event, MapSample, Other, POPULATE_SLOT, SAMPLE_SALT, SCENE_SLOT, Worker,
@@ -109,7 +110,7 @@ pub struct BodyView {
     pub state: BodyState,
     /// The ticket of its running refinement.
     pub ticket: u64,
-    mesh: Option<(ColorMode, Arc<MeshData>)>,
+    mesh: Option<(ColorMode, Detail, Arc<MeshData>)>,
 }
 
 /// A drag in the viewport.
@@ -196,6 +197,8 @@ pub struct App {
     pub field: FieldState,
     /// The body model.
     pub body: Arc<DefaultBody>,
+    /// The body's coarse mesh for far bodies (none if the hierarchy asset did not load).
+    body_lod: Option<BodyLod>,
     /// The pose library.
     pub library: PoseLibrary,
     /// Views per body id.
@@ -265,6 +268,8 @@ pub struct App {
 }
 
 const BODY_MESH_BASE: u64 = 1 << 32;
+/// A body's extent for its level of detail (metres): about its height standing.
+const BODY_EXTENT_M: f32 = 1.75;
 
 /// A body under the cursor: its id and the distance along the ray.
 type BodyHit = (u64, f32);
@@ -291,6 +296,15 @@ impl App {
             say(e.to_string());
             PoseLibrary::default()
         });
+        // without it every body is drawn whole: slower on a software rasteriser, nothing else
+        let body_lod = match posa::mesh::Hierarchy::bundled() {
+            Ok(h) if h.matches(body.vertex_count(), body.faces()) => Some(BodyLod::new(&h)),
+            Ok(_) => None,
+            Err(e) => {
+                say(format!("far bodies are drawn whole: {e}"));
+                None
+            }
+        };
         let ctx = cc.egui_ctx.clone();
         let worker = Worker::spawn(body.clone(), Arc::new(move || ctx.request_repaint()));
         let scene_path = options.scene.clone().unwrap_or_else(super::demo_room_path);
@@ -331,6 +345,7 @@ impl App {
             applied_labels: HashMap::new(),
             field: FieldState::None,
             body,
+            body_lod,
             library,
             views: HashMap::new(),
             selected: None,
@@ -1310,11 +1325,11 @@ impl App {
         }
     }
 
-    fn body_mesh(&mut self, id: u64) -> Option<Arc<MeshData>> {
+    fn body_mesh(&mut self, id: u64, detail: Detail) -> Option<Arc<MeshData>> {
         let mode = self.color_mode;
         let v = self.views.get(&id)?;
-        if let Some((m, mesh)) = &v.mesh
-            && *m == mode
+        if let Some((m, d, mesh)) = &v.mesh
+            && (*m, *d) == (mode, detail)
         {
             return Some(mesh.clone());
         }
@@ -1324,22 +1339,23 @@ impl App {
             self.next_mesh_id
         });
         self.scene_generation += 1;
-        let mesh = Arc::new(colored_mesh(
-            &v.vertices,
-            self.body.faces(),
-            &colors,
-            mesh_id,
-            self.scene_generation,
-        ));
+        let generation = self.scene_generation;
+        let coarse = match (detail, &self.body_lod) {
+            (Detail::Coarse, Some(lod)) => lod.mesh(&v.vertices, &colors, mesh_id, generation),
+            _ => None,
+        };
+        let mesh = Arc::new(coarse.unwrap_or_else(|| {
+            colored_mesh(&v.vertices, self.body.faces(), &colors, mesh_id, generation)
+        }));
         if let Some(v) = self.views.get_mut(&id) {
-            v.mesh = Some((mode, mesh.clone()));
+            v.mesh = Some((mode, detail, mesh.clone()));
         }
         Some(mesh)
     }
 
     fn scan_mesh(&mut self, id: u64, scan: &Scan) -> Option<Arc<MeshData>> {
         let v = self.views.get(&id)?;
-        if let Some((ColorMode::Plain, mesh)) = &v.mesh
+        if let Some((ColorMode::Plain, Detail::Full, mesh)) = &v.mesh
             && mesh.vertices.len() == scan.vertices.len()
         {
             return Some(mesh.clone());
@@ -1359,9 +1375,19 @@ impl App {
             self.scene_generation,
         ));
         if let Some(v) = self.views.get_mut(&id) {
-            v.mesh = Some((ColorMode::Plain, mesh.clone()));
+            v.mesh = Some((ColorMode::Plain, Detail::Full, mesh.clone()));
         }
         Some(mesh)
+    }
+
+    /// How body `id` is drawn in a view `view_px` pixels high: coarse when far from the camera.
+    fn detail_of(&self, id: u64, view_px: f32) -> Detail {
+        let Some(v) = self.views.get(&id) else { return Detail::Full };
+        let at = Self::body_transform(v).transform_point3(v.pivot);
+        let distance = at.distance(self.camera.eye());
+        // a body's extent: its height standing, its length lying
+        let height = lod::on_screen_height(BODY_EXTENT_M, distance, self.camera.fov_y, view_px);
+        Detail::for_height(height)
     }
 
     /// The world transform of a body's mesh (its live motion about its pivot).
@@ -1411,10 +1437,11 @@ impl App {
     }
 
     /// The frame's draw data.
-    fn view_frame(&mut self, rect: egui::Rect) -> viewport::ViewFrame {
+    fn view_frame(&mut self, rect: egui::Rect, pixels_per_point: f32) -> viewport::ViewFrame {
         use viewport::shaders::{FrameUniform, GridUniform, ObjectUniform};
         let aspect = rect.width() / rect.height().max(1.0);
         let eye = self.camera.eye();
+        let view_px = rect.height() * pixels_per_point;
         let mut draws = Vec::new();
         if let Some(m) = &self.scene_mesh {
             draws.push(viewport::Draw {
@@ -1431,7 +1458,10 @@ impl App {
             let scan = self.scan_transform(id);
             let mesh = match &scan {
                 Some((s, _)) => self.scan_mesh(id, s),
-                None => self.body_mesh(id),
+                None => {
+                    let detail = self.detail_of(id, view_px);
+                    self.body_mesh(id, detail)
+                }
             };
             let Some(mesh) = mesh else { continue };
             let v = &self.views[&id];
@@ -1783,7 +1813,7 @@ impl App {
             let yaw = self.camera.yaw;
             self.add_body(self.pose, at, yaw);
         }
-        let view = self.view_frame(rect);
+        let view = self.view_frame(rect, ui.ctx().pixels_per_point());
         viewport::show(ui, frame.wgpu_render_state(), rect, view);
         // overlays: the ring, the drop preview, messages
         let painter = ui.painter_at(rect);

@@ -6,6 +6,8 @@
 //! works in egui_kittest's test renderer, whose pass has no depth attachment, and under Xvfb
 //! with Mesa's llvmpipe.
 
+pub mod layer;
+pub mod lod;
 pub mod mesh;
 pub mod resources;
 pub mod shaders;
@@ -57,6 +59,15 @@ pub struct ViewFrame {
 impl ViewFrame {
     /// The bytes that decide what the frame looks like: equal signatures, equal pictures.
     pub fn signature(&self) -> Vec<u8> {
+        let mut s = self.globals_signature();
+        for i in 0..self.draws.len() {
+            s.extend_from_slice(&self.draw_signature(i));
+        }
+        s
+    }
+
+    /// The part of the signature shared by all draws: camera, light, grid, background.
+    pub fn globals_signature(&self) -> Vec<u8> {
         let mut s = Vec::with_capacity(160 + self.draws.len() * 112);
         s.extend_from_slice(bytemuck::bytes_of(&self.frame));
         s.extend_from_slice(bytemuck::bytes_of(&self.grid));
@@ -64,11 +75,16 @@ impl ViewFrame {
         for c in self.background {
             s.extend_from_slice(&c.to_le_bytes());
         }
-        for d in &self.draws {
-            s.extend_from_slice(&d.mesh.id.to_le_bytes());
-            s.extend_from_slice(&d.mesh.generation.to_le_bytes());
-            s.extend_from_slice(bytemuck::bytes_of(&d.object));
-        }
+        s
+    }
+
+    /// The part of the signature that is draw `i`'s: its mesh and its uniform block.
+    pub fn draw_signature(&self, i: usize) -> Vec<u8> {
+        let d = &self.draws[i];
+        let mut s = Vec::with_capacity(112);
+        s.extend_from_slice(&d.mesh.id.to_le_bytes());
+        s.extend_from_slice(&d.mesh.generation.to_le_bytes());
+        s.extend_from_slice(bytemuck::bytes_of(&d.object));
         s
     }
 }

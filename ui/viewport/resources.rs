@@ -2,6 +2,7 @@
 //! two pipelines, the frame's uniform buffer, the offscreen colour and depth targets, and the
 //! meshes uploaded so far (keyed by mesh id, replaced when their generation changes).
 
+use super::layer::{Motion, Plan};
 use super::shaders::{self, FrameUniform, GridUniform, ObjectUniform, Vertex};
 use super::{Draw, MeshData, ViewFrame};
 use eframe::wgpu;
@@ -33,6 +34,39 @@ pub struct Target {
     depth: wgpu::TextureView,
     /// `color` bound for the blit.
     blit_group: wgpu::BindGroup,
+    /// The still draws' picture (single-sampled targets only, where copies are allowed).
+    layer: Option<Layer>,
+}
+
+/// What [`Resources::render`] did.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Rendered {
+    /// Nothing: the target already shows the frame (or there is no target yet).
+    Skipped,
+    /// Every draw.
+    Whole,
+    /// The moving draws (indices into the frame's) over the static layer, which was redrawn
+    /// first if `layer_redrawn`.
+    OverLayer {
+        /// The draws drawn over the layer.
+        moving: Vec<usize>,
+        /// Whether the layer itself was drawn this time.
+        layer_redrawn: bool,
+    },
+}
+
+/// Where a pass draws.
+struct Attachments<'a> {
+    color: &'a wgpu::TextureView,
+    resolve: Option<&'a wgpu::TextureView>,
+    depth: &'a wgpu::TextureView,
+}
+
+/// The static layer (`layer.rs`): colour and depth of the still draws, and what they show.
+struct Layer {
+    color: wgpu::TextureView,
+    depth: wgpu::TextureView,
+    key: Vec<u8>,
 }
 
 /// Copies the offscreen target into egui's pass (`blit.wgsl`).
@@ -111,6 +145,8 @@ pub struct Resources {
     meshes: HashMap<u64, GpuMesh>,
     /// What the target shows now: a frame with the same signature is not drawn again.
     shown: Vec<u8>,
+    /// Which draws move, for the static layer.
+    motion: Motion,
 }
 
 fn uniform_layout(device: &wgpu::Device, label: &str) -> wgpu::BindGroupLayout {
@@ -169,6 +205,15 @@ impl Resources {
             _ if supported(COLOR_FORMAT) && supported(DEPTH_FORMAT) => 4,
             _ => 1,
         };
+        Self::with_samples(device, target_format, samples)
+    }
+
+    /// Makes the pipelines for `samples` per pixel (1 or a count the adapter supports).
+    pub fn with_samples(
+        device: &wgpu::Device,
+        target_format: wgpu::TextureFormat,
+        samples: u32,
+    ) -> Self {
         let frame_layout = uniform_layout(device, "posa frame");
         let object_layout = uniform_layout(device, "posa object");
         let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
@@ -257,6 +302,7 @@ impl Resources {
             target: None,
             meshes: HashMap::new(),
             shown: Vec::new(),
+            motion: Motion::default(),
         }
     }
 
@@ -281,13 +327,12 @@ impl Resources {
                 })
                 .create_view(&Default::default())
         };
+        let copies = wgpu::TextureUsages::COPY_SRC | wgpu::TextureUsages::COPY_DST;
         let color = texture(
             "posa view colour",
             COLOR_FORMAT,
             1,
-            wgpu::TextureUsages::RENDER_ATTACHMENT
-                | wgpu::TextureUsages::TEXTURE_BINDING
-                | wgpu::TextureUsages::COPY_SRC,
+            wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING | copies,
         );
         let msaa = (self.samples > 1).then(|| {
             texture(
@@ -301,8 +346,24 @@ impl Resources {
             "posa view depth",
             DEPTH_FORMAT,
             self.samples,
-            wgpu::TextureUsages::RENDER_ATTACHMENT,
+            wgpu::TextureUsages::RENDER_ATTACHMENT | copies,
         );
+        // multisampled textures cannot be copied; a GPU draws the whole frame fast anyway
+        let layer = (self.samples == 1).then(|| Layer {
+            color: texture(
+                "posa layer colour",
+                COLOR_FORMAT,
+                1,
+                wgpu::TextureUsages::RENDER_ATTACHMENT | copies,
+            ),
+            depth: texture(
+                "posa layer depth",
+                DEPTH_FORMAT,
+                1,
+                wgpu::TextureUsages::RENDER_ATTACHMENT | copies,
+            ),
+            key: Vec::new(),
+        });
         let blit_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("posa blit"),
             layout: &self.blit.layout,
@@ -311,7 +372,7 @@ impl Resources {
                 resource: wgpu::BindingResource::TextureView(&color),
             }],
         });
-        self.target = Some(Target { size, msaa, color, depth, blit_group });
+        self.target = Some(Target { size, msaa, color, depth, blit_group, layer });
         self.shown.clear();
     }
 
@@ -357,19 +418,19 @@ impl Resources {
         );
     }
 
-    /// Uploads what changed and records the frame into the offscreen target.
+    /// Uploads what changed and records the frame into the offscreen target; says what it drew.
     pub fn render(
         &mut self,
         device: &wgpu::Device,
         queue: &wgpu::Queue,
         encoder: &mut wgpu::CommandEncoder,
         view: &ViewFrame,
-    ) {
+    ) -> Rendered {
         // egui repaints for many reasons (a tooltip, the status bar); the 3D view only when
         // what it shows changed, which on a software rasteriser is most of the frame's cost
         let signature = view.signature();
         if signature == self.shown && self.target.is_some() {
-            return;
+            return Rendered::Skipped;
         }
         self.shown = signature;
         for d in &view.draws {
@@ -383,28 +444,88 @@ impl Resources {
             let m = &self.meshes[&d.mesh.id];
             queue.write_buffer(&m.object, 0, bytemuck::bytes_of(&d.object));
         }
-        let Some(target) = &self.target else { return };
-        let (view_tex, resolve) = match &target.msaa {
-            Some(msaa) => (msaa, Some(&target.color)),
-            None => (&target.color, None),
+        let plan = self.motion.plan(view);
+        let Some(mut target) = self.target.take() else { return Rendered::Skipped };
+        let rendered = match (plan, target.layer.as_mut()) {
+            (Plan::Layered { still, moving, key }, Some(layer)) => {
+                let layer_redrawn = layer.key != key;
+                if layer_redrawn {
+                    let into =
+                        Attachments { color: &layer.color, resolve: None, depth: &layer.depth };
+                    self.record(encoder, into, Some(view.background), true, view, &still, true);
+                    layer.key = key;
+                }
+                let extent = wgpu::Extent3d {
+                    width: target.size[0],
+                    height: target.size[1],
+                    depth_or_array_layers: 1,
+                };
+                for (from, to) in [(&layer.color, &target.color), (&layer.depth, &target.depth)] {
+                    encoder.copy_texture_to_texture(
+                        from.texture().as_image_copy(),
+                        to.texture().as_image_copy(),
+                        extent,
+                    );
+                }
+                let into =
+                    Attachments { color: &target.color, resolve: None, depth: &target.depth };
+                self.record(encoder, into, None, false, view, &moving, false);
+                Rendered::OverLayer { moving, layer_redrawn }
+            }
+            _ => {
+                let into = match &target.msaa {
+                    Some(msaa) => Attachments {
+                        color: msaa,
+                        resolve: Some(&target.color),
+                        depth: &target.depth,
+                    },
+                    None => {
+                        Attachments { color: &target.color, resolve: None, depth: &target.depth }
+                    }
+                };
+                let all: Vec<usize> = (0..view.draws.len()).collect();
+                self.record(encoder, into, Some(view.background), false, view, &all, true);
+                Rendered::Whole
+            }
         };
-        let [r, g, b] = view.background;
+        self.target = Some(target);
+        rendered
+    }
+
+    /// Records one pass into `into` of the draws `which` (opaque first, then the see-through
+    /// ones, a body being dragged), then the grid if `grid` and the view shows it. `clear`
+    /// clears to that background (else the pass loads what is there); `keep_depth` stores the
+    /// depth for a later pass.
+    #[allow(clippy::too_many_arguments)]
+    fn record(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        into: Attachments<'_>,
+        clear: Option<[f64; 3]>,
+        keep_depth: bool,
+        view: &ViewFrame,
+        which: &[usize],
+        grid: bool,
+    ) {
+        let (color_load, depth_load) = match clear {
+            Some([r, g, b]) => {
+                (wgpu::LoadOp::Clear(wgpu::Color { r, g, b, a: 1.0 }), wgpu::LoadOp::Clear(1.0))
+            }
+            None => (wgpu::LoadOp::Load, wgpu::LoadOp::Load),
+        };
         let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
             label: Some("posa viewport"),
             color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                view: view_tex,
+                view: into.color,
                 depth_slice: None,
-                resolve_target: resolve,
-                ops: wgpu::Operations {
-                    load: wgpu::LoadOp::Clear(wgpu::Color { r, g, b, a: 1.0 }),
-                    store: wgpu::StoreOp::Store,
-                },
+                resolve_target: into.resolve,
+                ops: wgpu::Operations { load: color_load, store: wgpu::StoreOp::Store },
             })],
             depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
-                view: &target.depth,
+                view: into.depth,
                 depth_ops: Some(wgpu::Operations {
-                    load: wgpu::LoadOp::Clear(1.0),
-                    store: wgpu::StoreOp::Discard,
+                    load: depth_load,
+                    store: if keep_depth { wgpu::StoreOp::Store } else { wgpu::StoreOp::Discard },
                 }),
                 stencil_ops: None,
             }),
@@ -422,14 +543,14 @@ impl Resources {
             pass.set_index_buffer(m.indices.slice(..), wgpu::IndexFormat::Uint32);
             pass.draw_indexed(0..m.index_count, 0, 0..1);
         };
-        // opaque first, then the see-through ones (a body being dragged), then the grid
-        for d in view.draws.iter().filter(|d| d.object.flags[1] >= 1.0) {
+        let draws = || which.iter().map(|&i| &view.draws[i]);
+        for d in draws().filter(|d| d.object.flags[1] >= 1.0) {
             draw(&mut pass, d);
         }
-        for d in view.draws.iter().filter(|d| d.object.flags[1] < 1.0) {
+        for d in draws().filter(|d| d.object.flags[1] < 1.0) {
             draw(&mut pass, d);
         }
-        if view.show_grid {
+        if grid && view.show_grid {
             pass.set_pipeline(&self.grid_pipeline);
             pass.set_bind_group(1, &self.grid_group, &[]);
             pass.draw(0..6, 0..1);
@@ -442,5 +563,146 @@ impl Resources {
         pass.set_pipeline(&self.blit.pipeline);
         pass.set_bind_group(0, &target.blit_group, &[]);
         pass.draw(0..3, 0..1);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ui::viewport::layer::MOVING_RENDERS;
+    use crate::ui::viewport::mesh::colored_mesh;
+    use crate::ui::viewport::shaders::{FrameUniform, GridUniform};
+    use bytemuck::Zeroable;
+    use glam::{Mat4, Vec3};
+    use std::sync::Arc;
+
+    fn cuboid(id: u64, lo: Vec3, hi: Vec3, color: [u8; 3]) -> Arc<MeshData> {
+        let p: Vec<Vec3> = (0..8)
+            .map(|i| {
+                Vec3::new(
+                    if i & 1 == 0 { lo.x } else { hi.x },
+                    if i & 2 == 0 { lo.y } else { hi.y },
+                    if i & 4 == 0 { lo.z } else { hi.z },
+                )
+            })
+            .collect();
+        let quads =
+            [[0, 2, 3, 1], [4, 5, 7, 6], [0, 1, 5, 4], [2, 6, 7, 3], [0, 4, 6, 2], [1, 3, 7, 5]];
+        let faces: Vec<[u32; 3]> =
+            quads.iter().flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]]).collect();
+        Arc::new(colored_mesh(&p, &faces, &[color; 8], id, 1))
+    }
+
+    fn draw(mesh: &Arc<MeshData>, at: Vec3, opacity: f32) -> Draw {
+        Draw {
+            mesh: mesh.clone(),
+            object: ObjectUniform {
+                world_from_local: Mat4::from_translation(at).to_cols_array_2d(),
+                rim: [0.0; 4],
+                flags: [0.0, opacity, 0.0, 0.0],
+            },
+        }
+    }
+
+    fn read(r: &Resources, device: &wgpu::Device, queue: &wgpu::Queue) -> Vec<u8> {
+        let t = r.target.as_ref().expect("a target");
+        let [w, h] = t.size;
+        let row = (w * 4).next_multiple_of(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT);
+        let buffer = device.create_buffer(&wgpu::BufferDescriptor {
+            label: None,
+            size: (row * h) as u64,
+            usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+            mapped_at_creation: false,
+        });
+        let mut encoder = device.create_command_encoder(&Default::default());
+        encoder.copy_texture_to_buffer(
+            t.color.texture().as_image_copy(),
+            wgpu::TexelCopyBufferInfo {
+                buffer: &buffer,
+                layout: wgpu::TexelCopyBufferLayout {
+                    offset: 0,
+                    bytes_per_row: Some(row),
+                    rows_per_image: None,
+                },
+            },
+            wgpu::Extent3d { width: w, height: h, depth_or_array_layers: 1 },
+        );
+        queue.submit([encoder.finish()]);
+        buffer.slice(..).map_async(wgpu::MapMode::Read, |r| r.expect("mapped"));
+        device.poll(wgpu::PollType::Wait { submission_index: None, timeout: None }).unwrap();
+        let data = buffer.slice(..).get_mapped_range().expect("mapped");
+        (0..h as usize)
+            .flat_map(|y| data[y * row as usize..y * row as usize + w as usize * 4].to_vec())
+            .collect()
+    }
+
+    /// One render of `view` (after `before`, each rendered in turn) into a fresh target.
+    fn picture(
+        rs: &eframe::egui_wgpu::RenderState,
+        before: &[ViewFrame],
+        view: &ViewFrame,
+    ) -> (Vec<u8>, Rendered) {
+        let mut r = Resources::with_samples(&rs.device, rs.target_format, 1);
+        r.ensure_target(&rs.device, [160, 120]);
+        let mut last = Rendered::Skipped;
+        for v in before.iter().chain([view]) {
+            let mut encoder = rs.device.create_command_encoder(&Default::default());
+            last = r.render(&rs.device, &rs.queue, &mut encoder, v);
+            rs.queue.submit([encoder.finish()]);
+        }
+        (read(&r, &rs.device, &rs.queue), last)
+    }
+
+    #[test]
+    fn drawing_over_the_static_layer_gives_the_picture_of_a_whole_render() {
+        let rs = egui_kittest::wgpu::create_render_state(
+            egui_kittest::wgpu::default_wgpu_setup(),
+            eframe::egui_wgpu::RendererOptions::PREDICTABLE,
+        );
+        let room =
+            cuboid(1, Vec3::new(-2.0, -0.1, -2.0), Vec3::new(2.0, 0.0, 2.0), [200, 180, 150]);
+        let still = cuboid(2, Vec3::splat(-0.3), Vec3::splat(0.3), [90, 120, 200]);
+        let mover = cuboid(3, Vec3::splat(-0.25), Vec3::splat(0.25), [220, 90, 90]);
+        let eye = Vec3::new(0.0, 2.0, 4.0);
+        let mut frame = FrameUniform::zeroed();
+        frame.clip_from_world =
+            (glam::camera::rh::proj::directx::perspective(0.8, 4.0 / 3.0, 0.05, 50.0)
+                * glam::camera::rh::view::look_at_mat4(eye, Vec3::ZERO, Vec3::Y))
+            .to_cols_array_2d();
+        frame.eye = eye.extend(1.0).to_array();
+        frame.light = Vec3::new(0.4, 1.0, 0.3).normalize().extend(0.0).to_array();
+        frame.highlight = [u32::MAX; 4];
+        let view = |x: f32, opacity: f32| ViewFrame {
+            frame,
+            // the mover passes behind and through the still box: depth from the layer matters
+            draws: vec![
+                draw(&room, Vec3::ZERO, 1.0),
+                draw(&still, Vec3::new(0.0, 0.3, 0.0), 1.0),
+                draw(&mover, Vec3::new(x, 0.25, -0.2), opacity),
+            ],
+            grid: GridUniform { center: [0.0, 0.002, 0.0, 3.0] },
+            show_grid: true,
+            background: [0.17, 0.18, 0.2],
+        };
+        for opacity in [1.0, 0.75] {
+            let steps: Vec<ViewFrame> = (0..=MOVING_RENDERS as usize + 3)
+                .map(|i| view(-1.0 + 0.02 * i as f32, opacity))
+                .collect();
+            let (last, before) = steps.split_last().unwrap();
+            let (layered, plan) = picture(&rs, before, last);
+            assert_eq!(plan, Rendered::OverLayer { moving: vec![2], layer_redrawn: false });
+            let (whole, plan) = picture(&rs, &[], last);
+            assert_eq!(plan, Rendered::Whole);
+            let differ = layered
+                .chunks(4)
+                .zip(whole.chunks(4))
+                .filter(|(a, b)| a.iter().zip(b.iter()).any(|(x, y)| x.abs_diff(*y) > 1));
+            let n = differ.count();
+            // the mover is see-through at 0.75: the grid lines under it show through it over
+            // the layer (the whole render draws the grid last, where depth hides it)
+            let allowed = if opacity < 1.0 { 150 } else { 0 };
+            assert!(n <= allowed, "opacity {opacity}: {n} of {} pixels differ", whole.len() / 4);
+            assert!(whole.chunks(4).any(|p| p[0] > 180 && p[1] < 120), "the mover is in view");
+        }
     }
 }
