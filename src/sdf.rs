@@ -317,6 +317,7 @@ impl Sdf {
                 }
             })
             .collect();
+        let values = on_huge_pages(values);
         let parts: Vec<u32> =
             nearest_tri.par_iter().map(|&t| scene.triangle_part[t as usize]).collect();
         let labels = part_labels(scene, &parts);
@@ -353,58 +354,22 @@ impl Sdf {
     /// at a time, faster.
     #[inline]
     pub fn value_and_gradient(&self, p: Vec3) -> (f32, Vec3) {
-        let q = Query::new(self);
-        let g = [q.grid(p.x, 0), q.grid(p.y, 1), q.grid(p.z, 2)];
-        let c = [q.cell(g[0], 0), q.cell(g[1], 1), q.cell(g[2], 2)];
-        let k = q.corners(q.base(c));
-        let (v, d) = q.interpolate(k, [g[0] - c[0], g[1] - c[1], g[2] - c[2]]);
-        (v, Vec3::from(d))
+        Query::new(self).one(p)
     }
 
     /// [`Sdf::value_and_gradient`] at every point of `points`, in order, into `out` (cleared
     /// first, so that a caller can keep one buffer).
     pub fn values_and_gradients_into(&self, points: &[Vec3], out: &mut Vec<(f32, Vec3)>) {
-        // Sixteen points at a time, each step over all lanes in plain arrays: the compiler
-        // vectorises the arithmetic, and the lanes' cell loads are independent, so their cache
-        // misses overlap. 16 lanes measured faster than 8 and 32 (BENCHMARKS.md).
-        const L: usize = 16;
         out.clear();
         out.resize(points.len(), (0.0, Vec3::ZERO));
         let q = Query::new(self);
-        let mut chunks = points.chunks_exact(L);
-        for (chunk, o) in (&mut chunks).zip(out.chunks_exact_mut(L)) {
-            let mut g = [[0.0f32; L]; 3];
-            let mut c = [[0.0f32; L]; 3];
-            let mut x = [[0.0f32; L]; 3];
-            for a in 0..3 {
-                for l in 0..L {
-                    x[a][l] = chunk[l][a];
-                }
-            }
-            for a in 0..3 {
-                for l in 0..L {
-                    g[a][l] = q.grid(x[a][l], a);
-                }
-            }
-            for a in 0..3 {
-                for l in 0..L {
-                    c[a][l] = q.cell(g[a][l], a);
-                }
-            }
-            let mut k = [[0.0f32; 8]; L];
-            for l in 0..L {
-                k[l] = q.corners(q.base([c[0][l], c[1][l], c[2][l]]));
-            }
-            for l in 0..L {
-                let f = [g[0][l] - c[0][l], g[1][l] - c[1][l], g[2][l] - c[2][l]];
-                let (v, d) = q.interpolate(k[l], f);
-                o[l] = (v, Vec3::from(d));
-            }
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2 (checked just above)
+            unsafe { batch_avx2(&q, points, out) };
+            return;
         }
-        let done = points.len() - chunks.remainder().len();
-        for (p, o) in chunks.remainder().iter().zip(&mut out[done..]) {
-            *o = self.value_and_gradient(*p);
-        }
+        batch(&q, points, out);
     }
 
     /// [`Sdf::value_and_gradient`] at every point of `points`, in order.
@@ -456,7 +421,118 @@ impl Sdf {
     }
 }
 
-/// The label grid of a part grid.
+/// The batched query of [`Sdf::values_and_gradients_into`] compiled for AVX2: the same
+/// operations in the same order (no fused multiply-adds: Rust does not contract), so the same
+/// numbers, with 8-wide arithmetic where the baseline build has 4-wide.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn batch_avx2(q: &Query<'_>, points: &[Vec3], out: &mut [(f32, Vec3)]) {
+    batch(q, points, out)
+}
+
+/// Sixteen points at a time ([`LANES`]), each step over all lanes in plain arrays: the
+/// compiler vectorises the arithmetic, and the lanes' cell loads are independent, so their
+/// cache misses overlap.
+#[inline(always)]
+fn batch(q: &Query<'_>, points: &[Vec3], out: &mut [(f32, Vec3)]) {
+    // Pipelined by one chunk: the next chunk's cells are located and their cache lines
+    // prefetched before this chunk's corners are loaded, so that far-apart points (a field
+    // much larger than the cache) wait for memory once per two chunks, not once per point.
+    let mut chunks = points.chunks_exact(LANES).zip(out.chunks_exact_mut(LANES));
+    if let Some((first, mut pending_out)) = chunks.next() {
+        let mut pending = Lanes::locate(q, first);
+        pending.prefetch(q);
+        for (chunk, o) in chunks {
+            let next = Lanes::locate(q, chunk);
+            next.prefetch(q);
+            pending.finish(q, pending_out);
+            pending = next;
+            pending_out = o;
+        }
+        pending.finish(q, pending_out);
+    }
+    let done = points.len() - points.len() % LANES;
+    for (p, o) in points[done..].iter().zip(&mut out[done..]) {
+        *o = q.one(*p);
+    }
+}
+
+/// Points per step of the batched query: 16 measured faster than 8 and 32 (BENCHMARKS.md).
+const LANES: usize = 16;
+
+/// A chunk of points located in the grid: grid coordinates, cells, and cells' first values.
+struct Lanes {
+    g: [[f32; LANES]; 3],
+    c: [[u32; LANES]; 3],
+    base: [usize; LANES],
+}
+
+impl Lanes {
+    #[inline(always)]
+    fn locate(q: &Query<'_>, chunk: &[Vec3]) -> Self {
+        let mut x = [[0.0f32; LANES]; 3];
+        let mut g = [[0.0f32; LANES]; 3];
+        let mut c = [[0u32; LANES]; 3];
+        for a in 0..3 {
+            for l in 0..LANES {
+                x[a][l] = chunk[l][a];
+            }
+        }
+        for a in 0..3 {
+            for l in 0..LANES {
+                g[a][l] = q.grid(x[a][l], a);
+            }
+        }
+        for a in 0..3 {
+            for l in 0..LANES {
+                c[a][l] = q.cell(g[a][l], a);
+            }
+        }
+        let mut base = [0usize; LANES];
+        for l in 0..LANES {
+            base[l] = q.base([c[0][l], c[1][l], c[2][l]]);
+        }
+        Self { g, c, base }
+    }
+
+    /// Asks for the cache lines of every lane's cell (the x neighbours share a line but at a
+    /// line's end, so four lines per cell).
+    #[inline(always)]
+    fn prefetch(&self, q: &Query<'_>) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+            let [_, sy, sz] = q.stride;
+            let p = q.values.as_ptr();
+            for &b in &self.base {
+                for o in [0, sy, sz, sy + sz] {
+                    // SAFETY: a prefetch never faults and reads nothing into the program;
+                    // the address is computed without dereferencing (wrapping_add)
+                    unsafe { _mm_prefetch::<_MM_HINT_T0>(p.wrapping_add(b + o).cast()) };
+                }
+            }
+        }
+    }
+
+    /// Loads the corners and writes each lane's value and gradient.
+    #[inline(always)]
+    fn finish(&self, q: &Query<'_>, out: &mut [(f32, Vec3)]) {
+        let mut k = [[0.0f32; 8]; LANES];
+        for (k, &base) in k.iter_mut().zip(&self.base) {
+            *k = q.corners(base);
+        }
+        for l in 0..LANES {
+            let f = [
+                self.g[0][l] - self.c[0][l] as f32,
+                self.g[1][l] - self.c[1][l] as f32,
+                self.g[2][l] - self.c[2][l] as f32,
+            ];
+            let (v, d) = q.interpolate(k[l], f);
+            out[l] = (v, Vec3::from(d));
+        }
+    }
+}
+
 /// What a trilinear query needs from a field, computed once per call (or per batch). The
 /// one-point and the batched query share these steps, so that they agree bit for bit.
 struct Query<'a> {
@@ -467,7 +543,7 @@ struct Query<'a> {
     max: [f32; 3],
     /// The largest cell's lower corner along each axis (one below the last point, so that the
     /// cell is inside; 0 along an axis with a single point).
-    last_cell: [f32; 3],
+    last_cell: [u32; 3],
     /// Points along x and y.
     nx: usize,
     ny: usize,
@@ -485,7 +561,7 @@ impl<'a> Query<'a> {
             origin: sdf.origin.to_array(),
             voxel: sdf.voxel,
             max: (d.max(UVec3::ONE) - UVec3::ONE).as_vec3().to_array(),
-            last_cell: (d.max(UVec3::splat(2)) - UVec3::splat(2)).as_vec3().to_array(),
+            last_cell: (d.max(UVec3::splat(2)) - UVec3::splat(2)).to_array(),
             nx,
             ny,
             stride: [
@@ -494,6 +570,17 @@ impl<'a> Query<'a> {
                 if nz > 1 { nx * ny } else { 0 },
             ],
         }
+    }
+
+    /// The value and gradient at one point.
+    #[inline(always)]
+    fn one(&self, p: Vec3) -> (f32, Vec3) {
+        let g = [self.grid(p.x, 0), self.grid(p.y, 1), self.grid(p.z, 2)];
+        let c = [self.cell(g[0], 0), self.cell(g[1], 1), self.cell(g[2], 2)];
+        let k = self.corners(self.base(c));
+        let f = [g[0] - c[0] as f32, g[1] - c[1] as f32, g[2] - c[2] as f32];
+        let (v, d) = self.interpolate(k, f);
+        (v, Vec3::from(d))
     }
 
     /// The grid coordinate of world coordinate `x` along axis `a`, clamped to the grid.
@@ -507,13 +594,13 @@ impl<'a> Query<'a> {
     /// The lower corner of the cell holding grid coordinate `g` (>= 0, so truncation is the
     /// floor; it vectorises where `floor` is a library call on baseline x86-64).
     #[inline(always)]
-    fn cell(&self, g: f32, a: usize) -> f32 {
-        ((g as i32) as f32).min(self.last_cell[a])
+    fn cell(&self, g: f32, a: usize) -> u32 {
+        ((g as i32) as u32).min(self.last_cell[a])
     }
 
     /// The index of a cell's lower corner.
     #[inline(always)]
-    fn base(&self, c: [f32; 3]) -> usize {
+    fn base(&self, c: [u32; 3]) -> usize {
         c[0] as usize + self.nx * (c[1] as usize + self.ny * c[2] as usize)
     }
 
@@ -521,9 +608,15 @@ impl<'a> Query<'a> {
     #[inline(always)]
     fn corners(&self, base: usize) -> [f32; 8] {
         let [sx, sy, sz] = self.stride;
-        // one bounds check for the whole cell
-        let c = &self.values[base..=base + sx + sy + sz];
-        [c[0], c[sx], c[sy], c[sx + sy], c[sz], c[sx + sz], c[sy + sz], c[sx + sy + sz]]
+        let far = base + sx + sy + sz;
+        // `cell` clamps every coordinate to the last cell, so the far corner is in the grid;
+        // the check stays (one compare per cell) and the eight loads need none
+        assert!(far < self.values.len(), "a cell outside the grid");
+        // SAFETY: every offset below is at most `far`, checked just above
+        unsafe {
+            let at = |o: usize| *self.values.get_unchecked(base + o);
+            [at(0), at(sx), at(sy), at(sx + sy), at(sz), at(sx + sz), at(sy + sz), at(far - base)]
+        }
     }
 
     /// The trilinear value at fractions `f` in a cell and its analytic gradient in metres.
@@ -547,6 +640,38 @@ impl<'a> Query<'a> {
     }
 }
 
+/// `values` moved into memory that the kernel is asked to back with 2 MB pages (Linux's
+/// transparent huge pages in `madvise` mode). Far-apart queries then miss the TLB once per
+/// 2 MB, not once per 4 kB: scattered queries over the demo room's 41 MB grid ran 1.2-1.3x
+/// faster (BENCHMARKS.md). Elsewhere, or if the kernel says no, the values are returned as
+/// they are.
+pub(crate) fn on_huge_pages(values: Vec<f32>) -> Vec<f32> {
+    #[cfg(target_os = "linux")]
+    {
+        const HUGE: usize = 2 << 20;
+        let bytes = values.len() * std::mem::size_of::<f32>();
+        if bytes < 2 * HUGE {
+            return values;
+        }
+        let mut moved: Vec<f32> = Vec::with_capacity(values.len());
+        // the 2 MB-aligned interior of the fresh, untouched allocation
+        let start = moved.as_mut_ptr() as usize;
+        let first = start.next_multiple_of(HUGE);
+        let end = (start + bytes) / HUGE * HUGE;
+        if end > first {
+            // SAFETY: the range lies inside `moved`'s allocation; advice changes no contents
+            unsafe {
+                libc::madvise(first as *mut libc::c_void, end - first, libc::MADV_HUGEPAGE);
+            }
+        }
+        moved.extend_from_slice(&values);
+        moved
+    }
+    #[cfg(not(target_os = "linux"))]
+    values
+}
+
+/// The label grid of a part grid.
 fn part_labels(scene: &Scene, parts: &[u32]) -> Vec<u8> {
     let labels: Vec<u8> = scene.parts.iter().map(|p| p.label).collect();
     parts.par_iter().map(|&p| labels.get(p as usize).copied().unwrap_or(0)).collect()
@@ -556,4 +681,19 @@ fn part_labels(scene: &Scene, parts: &[u32]) -> Vec<u8> {
 pub(crate) fn ground_parts(scene: &Scene) -> Vec<u32> {
     let floor = crate::scene::labels::class_id("floor").expect("a class");
     (0..scene.parts.len() as u32).filter(|&p| scene.parts[p as usize].label == floor).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::on_huge_pages;
+
+    #[test]
+    fn values_moved_onto_huge_pages_are_the_same_values() {
+        for n in [0, 5, 3 << 20] {
+            let v: Vec<f32> = (0..n).map(|i| (i as f32).sin()).collect();
+            let moved = on_huge_pages(v.clone());
+            assert_eq!(moved.len(), v.len());
+            assert!(moved.iter().zip(&v).all(|(a, b)| a.to_bits() == b.to_bits()));
+        }
+    }
 }

@@ -88,7 +88,8 @@ pub fn load(path: &Path, key: u64, scene: &Scene) -> Option<Sdf> {
     }
     let dims = UVec3::new(meta[[4]] as u32, meta[[5]] as u32, meta[[6]] as u32);
     let shape = [Some(dims.z as usize), Some(dims.y as usize), Some(dims.x as usize)];
-    let values = npz.f32("values", &shape).ok()?.into_raw_vec_and_offset().0;
+    let values =
+        crate::sdf::on_huge_pages(npz.f32("values", &shape).ok()?.into_raw_vec_and_offset().0);
     let parts: Vec<u32> = npz
         .i64("parts", &shape)
         .ok()?

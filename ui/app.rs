@@ -5,8 +5,8 @@
 
 use super::camera::OrbitCamera;
 use super::files::{Dialog, ExportBody, FilePicker, NativePicker, export_in_background};
-use super::viewport::mesh::{SceneColors, colored_mesh, scene_mesh};
 use super::viewport::lod::{self, BodyLod, Detail};
+use super::viewport::mesh::{SceneColors, colored_mesh, scene_mesh};
 use super::viewport::{self, MeshData};
 use super::worker::{
     Command, Event, MapSample, Other, POPULATE_SLOT, SAMPLE_SALT, SCENE_SLOT, Worker,
