@@ -551,10 +551,16 @@ impl App {
         Some(id)
     }
 
-    /// The top centre of a scene part's box (where a body dropped "on" it lands), by name.
+    /// The top centre of a scene part's box (where a body dropped "on" it lands): the part
+    /// with that name, or else the first part of the class with that name (`bed`, `sofa`).
     pub fn part_top(&self, name: &str) -> Option<Vec3> {
         let scene = self.scene.as_ref()?;
-        let part = scene.parts.iter().position(|p| p.name == name)?;
+        let class = class_id(name);
+        let part = scene
+            .parts
+            .iter()
+            .position(|p| p.name == name)
+            .or_else(|| scene.parts.iter().position(|p| Some(p.label) == class))?;
         let (mut lo, mut hi) = (Vec3::MAX, Vec3::MIN);
         for (t, tri) in scene.triangles.iter().enumerate() {
             if scene.triangle_part[t] as usize == part {

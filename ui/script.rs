@@ -137,7 +137,9 @@ impl eframe::App for Scripted {
                             self.fail(&format!("--place {spec}: no pose `{pose}` in the library"));
                         };
                         let Some(at) = self.app.part_top(part) else {
-                            self.fail(&format!("--place {spec}: the scene has no part `{part}`"));
+                            self.fail(&format!(
+                                "--place {spec}: the scene has no part or class `{part}`"
+                            ));
                         };
                         let yaw = self.app.camera.yaw;
                         self.app.add_body(i, at, yaw);
@@ -148,8 +150,9 @@ impl eframe::App for Scripted {
                         if let Some(part) = part {
                             match self.app.part_top(part) {
                                 Some(t) => self.app.camera.target = t,
-                                None => self
-                                    .fail(&format!("--camera {c}: the scene has no part `{part}`")),
+                                None => self.fail(&format!(
+                                    "--camera {c}: the scene has no part or class `{part}`"
+                                )),
                             }
                         }
                         let v: Vec<f32> =

@@ -62,6 +62,17 @@ fn place_a_body_let_it_settle_undo_redo_export_and_snapshot() {
         a.field == FieldState::Ready && a.scene.is_some()
     });
 
+    // a part is found by its name, or by its class (the first part of it)
+    let bed_part = {
+        let scene = h.state().scene.clone().unwrap();
+        let bed = posa::scene::labels::class_id("bed").unwrap();
+        scene.parts.iter().find(|p| p.label == bed).map(|p| p.name.clone()).unwrap()
+    };
+    assert_ne!(bed_part, "bed");
+    assert_eq!(h.state().part_top("bed"), h.state().part_top(&bed_part));
+    assert!(h.state().part_top("bed").is_some());
+    assert_eq!(h.state().part_top("no_such_part"), None);
+
     // a sitter dropped roughly onto the sofa settles onto it
     let seat = sofa_seat(h.state());
     let pose = h.state().library.poses().iter().position(|p| p.name == "sit_upright").unwrap();

@@ -177,11 +177,12 @@ pub struct EditorArgs {
     #[arg(long)]
     pub poses: Option<String>,
     /// Scripted run: drop a pose on a scene part, as a drag from the library would
-    /// (POSE@PART, e.g. sit_upright@sofa_seat_1; repeatable), before --populate.
+    /// (POSE@PART, e.g. sit_upright@sofa_seat_1, or POSE@CLASS for the first part of a class,
+    /// e.g. lie_back@bed; repeatable), before --populate.
     #[arg(long)]
     pub place: Vec<String>,
     /// Scripted run: camera yaw, pitch (degrees) and distance (metres) for the screenshot,
-    /// optionally aimed at a scene part: YAW,PITCH,DISTANCE[@PART].
+    /// optionally aimed at a scene part or class: YAW,PITCH,DISTANCE[@PART].
     #[arg(long)]
     pub camera: Option<String>,
     /// Scripted run: when the worker has settled, save a screenshot of the window (PNG,
