@@ -60,6 +60,10 @@ struct Attachments<'a> {
     color: &'a wgpu::TextureView,
     resolve: Option<&'a wgpu::TextureView>,
     depth: &'a wgpu::TextureView,
+    /// Clear to this background first (else load what is there).
+    clear: Option<[f64; 3]>,
+    /// Store the depth for a later pass.
+    keep_depth: bool,
 }
 
 /// The static layer (`layer.rs`): colour and depth of the still draws, and what they show.
@@ -450,9 +454,14 @@ impl Resources {
             (Plan::Layered { still, moving, key }, Some(layer)) => {
                 let layer_redrawn = layer.key != key;
                 if layer_redrawn {
-                    let into =
-                        Attachments { color: &layer.color, resolve: None, depth: &layer.depth };
-                    self.record(encoder, into, Some(view.background), true, view, &still, true);
+                    let into = Attachments {
+                        color: &layer.color,
+                        resolve: None,
+                        depth: &layer.depth,
+                        clear: Some(view.background),
+                        keep_depth: true,
+                    };
+                    self.record(encoder, into, view, &still, true);
                     layer.key = key;
                 }
                 let extent = wgpu::Extent3d {
@@ -467,24 +476,30 @@ impl Resources {
                         extent,
                     );
                 }
-                let into =
-                    Attachments { color: &target.color, resolve: None, depth: &target.depth };
-                self.record(encoder, into, None, false, view, &moving, false);
+                let into = Attachments {
+                    color: &target.color,
+                    resolve: None,
+                    depth: &target.depth,
+                    clear: None,
+                    keep_depth: false,
+                };
+                self.record(encoder, into, view, &moving, false);
                 Rendered::OverLayer { moving, layer_redrawn }
             }
             _ => {
-                let into = match &target.msaa {
-                    Some(msaa) => Attachments {
-                        color: msaa,
-                        resolve: Some(&target.color),
-                        depth: &target.depth,
-                    },
-                    None => {
-                        Attachments { color: &target.color, resolve: None, depth: &target.depth }
-                    }
+                let (color, resolve) = match &target.msaa {
+                    Some(msaa) => (msaa, Some(&target.color)),
+                    None => (&target.color, None),
+                };
+                let into = Attachments {
+                    color,
+                    resolve,
+                    depth: &target.depth,
+                    clear: Some(view.background),
+                    keep_depth: false,
                 };
                 let all: Vec<usize> = (0..view.draws.len()).collect();
-                self.record(encoder, into, Some(view.background), false, view, &all, true);
+                self.record(encoder, into, view, &all, true);
                 Rendered::Whole
             }
         };
@@ -493,21 +508,16 @@ impl Resources {
     }
 
     /// Records one pass into `into` of the draws `which` (opaque first, then the see-through
-    /// ones, a body being dragged), then the grid if `grid` and the view shows it. `clear`
-    /// clears to that background (else the pass loads what is there); `keep_depth` stores the
-    /// depth for a later pass.
-    #[allow(clippy::too_many_arguments)]
+    /// ones, a body being dragged), then the grid if `grid` and the view shows it.
     fn record(
         &self,
         encoder: &mut wgpu::CommandEncoder,
         into: Attachments<'_>,
-        clear: Option<[f64; 3]>,
-        keep_depth: bool,
         view: &ViewFrame,
         which: &[usize],
         grid: bool,
     ) {
-        let (color_load, depth_load) = match clear {
+        let (color_load, depth_load) = match into.clear {
             Some([r, g, b]) => {
                 (wgpu::LoadOp::Clear(wgpu::Color { r, g, b, a: 1.0 }), wgpu::LoadOp::Clear(1.0))
             }
@@ -525,7 +535,11 @@ impl Resources {
                 view: into.depth,
                 depth_ops: Some(wgpu::Operations {
                     load: depth_load,
-                    store: if keep_depth { wgpu::StoreOp::Store } else { wgpu::StoreOp::Discard },
+                    store: if into.keep_depth {
+                        wgpu::StoreOp::Store
+                    } else {
+                        wgpu::StoreOp::Discard
+                    },
                 }),
                 stencil_ops: None,
             }),
