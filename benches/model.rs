@@ -6,7 +6,7 @@ use burn::prelude::*;
 use burn::tensor::Distribution;
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use posa::mesh::Hierarchy;
-use posa::model::infer::Decoder;
+use posa::model::infer::{Decoder, Precision};
 use posa::model::train::{Examples, normal};
 use posa::model::{CvaeConfig, MeshLevels, cvae::loss};
 use rand::SeedableRng;
@@ -27,16 +27,22 @@ fn model_benches(c: &mut Criterion) {
     let mut rng = rand::rngs::StdRng::seed_from_u64(1);
     let mut g = c.benchmark_group("model");
     g.sample_size(20);
-    // the path `PosaModel::sample` takes: the inference decoder, parameters pulled out once
+    // the path `PosaModel::sample` takes: the inference decoder, parameters pulled out once,
+    // at the precision this machine runs fastest (bf16 on AMX tiles where the CPU has them),
+    // and the same decoder with burn's f32 matmuls beside it
     let decoder = Decoder::new(&model, &mesh);
+    let mut exact = decoder.clone();
+    exact.set_precision(Precision::Exact);
+    // one body's vertices, as `PosaModel::sample` decodes n latents of one body
+    let xyz: Vec<f32> = Tensor::<3>::random([1, v, 3], Distribution::Default, &device)
+        .into_data()
+        .try_into_vec()
+        .expect("f32");
     for batch in [1usize, 50] {
-        let xyz: Vec<f32> = Tensor::<3>::random([batch, v, 3], Distribution::Default, &device)
-            .into_data()
-            .try_into_vec()
-            .expect("f32");
         g.throughput(Throughput::Elements(batch as u64));
         // the differentiable decoder on the same inputs, the reference (and the path before)
-        let xyz_t = Tensor::<3>::from_data(TensorData::new(xyz.clone(), [batch, v, 3]), &device);
+        let xyz_t = Tensor::<3>::from_data(TensorData::new(xyz.clone(), [1, v, 3]), &device)
+            .repeat_dim(0, batch);
         g.bench_function(format!("Cvae::decode {batch} feature map(s), {v} vertices"), |b| {
             b.iter(|| {
                 let z = normal(&mut rng, batch, config.z_dim, &device);
@@ -44,13 +50,19 @@ fn model_benches(c: &mut Criterion) {
                 d.contact_probability().into_data()
             })
         });
-        g.bench_function(format!("sample {batch} feature map(s), {v} vertices"), |b| {
-            b.iter(|| {
-                let z = normal(&mut rng, batch, config.z_dim, &device);
-                let z: Vec<f32> = z.into_data().try_into_vec().expect("f32");
-                decoder.decode(&xyz, &z).contact_probability()
-            })
-        });
+        for (name, d) in [("exact", &exact), ("fastest", &decoder)] {
+            let p = d.precision();
+            g.bench_function(
+                format!("sample {batch} feature map(s), {v} vertices, {name} ({p:?})"),
+                |b| {
+                    b.iter(|| {
+                        let z = normal(&mut rng, batch, config.z_dim, &device);
+                        let z: Vec<f32> = z.into_data().try_into_vec().expect("f32");
+                        d.decode(&xyz, &z).contact_probability()
+                    })
+                },
+            );
+        }
     }
     // the reference's semantic filter through the shipped model: a scene that has the class
     // the map touches (one map decoded) and one that has none (50 latents decoded)
@@ -64,6 +76,13 @@ fn model_benches(c: &mut Criterion) {
             .expect("a pose")
             .to_params();
         let posed = body.pose(&params).expect("posed");
+        // the public call end to end (canonical frame, latents, decode, sigmoid, log-softmax)
+        for n in [1usize, 50] {
+            g.throughput(Throughput::Elements(n as u64));
+            g.bench_function(format!("PosaModel::sample {n} map(s), shipped model"), |b| {
+                b.iter(|| shipped.sample(&posed, &params, n, 7).expect("maps"))
+            });
+        }
         g.throughput(Throughput::Elements(1));
         for (name, present) in [("every class", true), ("no class", false)] {
             let classes = vec![present; 42];

@@ -298,7 +298,8 @@ fn the_inference_decoder_samples_what_the_differentiable_decoder_does() {
     // reference: same maps for the same seed, within 1e-5 (they are bitwise equal: the same
     // float operations in the same order), on the shipped weights
     use burn::tensor::activation::log_softmax;
-    let model = PosaModel::bundled().unwrap();
+    let mut model = PosaModel::bundled().unwrap();
+    model.set_precision(posa::model::infer::Precision::Exact);
     let device = Device::flex();
     let body = DefaultBody::bundled().unwrap();
     let library = PoseLibrary::bundled().unwrap();
@@ -435,4 +436,58 @@ fn free_bits_charge_each_latent_dimension_at_least_the_threshold() {
     // 0.25 free per dimension: dimension 0 costs its 2, the seven others 0.25 each
     let free = value(t.total_with_free_bits(0.5, 0.25));
     assert!((free - (plain + 0.5 * 7.0 * 0.25)).abs() < 1e-5, "{free} vs {plain}");
+}
+
+#[test]
+fn the_bf16_decoder_samples_what_the_exact_one_does_within_its_rounding() {
+    // the AMX path rounds both factors of every product to bf16; its maps must stay those of
+    // the exact path up to that rounding: probabilities within a few hundredths, contact and
+    // class decisions nearly all the same
+    use posa::model::infer::Precision;
+    let mut model = PosaModel::bundled().unwrap();
+    if model.set_precision(Precision::Bf16) != Precision::Bf16 {
+        eprintln!("no AMX on this machine: the bf16 decoder is not exercised");
+        return;
+    }
+    let mut exact = model.clone();
+    assert_eq!(exact.set_precision(Precision::Exact), Precision::Exact);
+    let body = DefaultBody::bundled().unwrap();
+    let library = PoseLibrary::bundled().unwrap();
+    let (mut worst, mut sum, mut count, mut flips, mut touching, mut class_flips) =
+        (0.0f32, 0.0f64, 0usize, 0usize, 0usize, 0usize);
+    for pose in ["stand_arms_down", "sit_upright", "lie_back", "sit_forward"] {
+        let Some(p) = library.get(pose) else { continue };
+        let params = p.to_params();
+        let posed = body.pose(&params).unwrap();
+        for seed in [0u64, 5, 99] {
+            let fast = model.sample(&posed, &params, 8, seed).unwrap();
+            let slow = exact.sample(&posed, &params, 8, seed).unwrap();
+            for (f, s) in fast.iter().zip(&slow) {
+                for i in 0..f.contact.len() {
+                    let d = (f.contact[i] - s.contact[i]).abs();
+                    worst = worst.max(d);
+                    sum += f64::from(d);
+                    count += 1;
+                    flips += usize::from(f.in_contact(i) != s.in_contact(i));
+                    if s.in_contact(i) {
+                        touching += 1;
+                        class_flips += usize::from(f.class[i] != s.class[i]);
+                    }
+                }
+            }
+        }
+    }
+    let mean = sum / count as f64;
+    let flip_share = flips as f64 / count as f64;
+    let class_share = class_flips as f64 / touching.max(1) as f64;
+    eprintln!(
+        "bf16 vs exact: contact probability max diff {worst:.4}, mean {mean:.5}; contact \
+         decisions differ on {:.3}% of vertices, classes on {:.3}% of touching vertices",
+        100.0 * flip_share,
+        100.0 * class_share
+    );
+    assert!(touching > 1000, "the maps touch something: {touching}");
+    assert!(worst < 0.1 && mean < 0.005, "max {worst}, mean {mean}");
+    assert!(flip_share < 0.005, "{flip_share}");
+    assert!(class_share < 0.01, "{class_share}");
 }

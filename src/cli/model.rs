@@ -71,6 +71,34 @@ pub struct SampleArgs {
     /// Also write a picture of the maps.
     #[arg(long)]
     preview: Option<PathBuf>,
+    /// The decoder's products: `fastest` (bf16 on AMX tiles where the CPU has them), `exact`
+    /// (f32, bitwise the training path) or `bf16`.
+    #[arg(long, value_enum, default_value_t = PrecisionArg::Fastest)]
+    precision: PrecisionArg,
+}
+
+/// `--precision` of `sample` and `eval-model`.
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+pub enum PrecisionArg {
+    /// bf16 on AMX tiles where the CPU has them, else f32.
+    Fastest,
+    /// f32 products, bitwise the maps of the training path.
+    Exact,
+    /// bf16 products on AMX tiles (an error without them).
+    Bf16,
+}
+
+/// Sets the model's decoder precision, failing where bf16 is asked for and not available.
+fn set_precision(model: &mut PosaModel, p: PrecisionArg) -> anyhow::Result<()> {
+    use posa::model::infer::Precision;
+    let want = match p {
+        PrecisionArg::Fastest => Precision::fastest(),
+        PrecisionArg::Exact => Precision::Exact,
+        PrecisionArg::Bf16 => Precision::Bf16,
+    };
+    let got = model.set_precision(want);
+    anyhow::ensure!(got == want, "--precision bf16 needs a CPU with AMX-BF16 (this one has none)");
+    Ok(())
 }
 
 /// `posa eval-model`.
@@ -92,6 +120,9 @@ pub struct EvalArgs {
     /// Also write the figures as JSON.
     #[arg(long)]
     report: Option<PathBuf>,
+    /// The decoder's products (see `posa sample --help`).
+    #[arg(long, value_enum, default_value_t = PrecisionArg::Fastest)]
+    precision: PrecisionArg,
 }
 
 /// A dataset split into its training and held-out examples.
@@ -260,7 +291,8 @@ fn load_model(path: Option<&Path>) -> anyhow::Result<PosaModel> {
 /// Samples feature maps for a pose and writes them side by side.
 pub fn sample(args: &SampleArgs) -> anyhow::Result<()> {
     let body = DefaultBody::bundled().context("loading the default body")?;
-    let model = load_model(args.model.as_deref())?;
+    let mut model = load_model(args.model.as_deref())?;
+    set_precision(&mut model, args.precision)?;
     let pose = PoseLibrary::bundled()?.resolve(&args.pose)?;
     let (params, posed) =
         posa::body::place_on_ground(&body, &pose.to_params(), glam::Vec3::ZERO, 0.0)?;
@@ -347,7 +379,8 @@ pub fn sample(args: &SampleArgs) -> anyhow::Result<()> {
 
 /// Scores a model and the baselines on a dataset's held-out split.
 pub fn eval(args: &EvalArgs) -> anyhow::Result<()> {
-    let model = load_model(args.model.as_deref())?;
+    let mut model = load_model(args.model.as_deref())?;
+    set_precision(&mut model, args.precision)?;
     let split = Split::open(&args.data, None)?;
     let start = std::time::Instant::now();
     let report = posa::model::eval::evaluate(
@@ -358,9 +391,11 @@ pub fn eval(args: &EvalArgs) -> anyhow::Result<()> {
         args.seed,
     )?;
     println!(
-        "{} held-out examples, {} samples each, against {} training examples ({:.0} s)",
+        "{} held-out examples, {} samples each ({:?} decoder), against {} training examples \
+         ({:.0} s)",
         report.examples,
         report.samples_per_example,
+        model.precision(),
         split.train().len(),
         start.elapsed().as_secs_f32()
     );

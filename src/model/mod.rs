@@ -5,10 +5,12 @@
 //! - [`train`]: the training loop (seeded, checkpointed, resumable).
 //! - [`store`]: weights files with a header that names the topology they fit.
 //! - [`plot`]: the loss plot.
-//! - [`infer`]: the decoder for inference (plain passes around burn's matmuls).
+//! - [`infer`]: the decoder for inference (plain passes around burn's matmuls or AMX tiles).
+//! - [`amx`]: matrix products on Intel AMX tiles (bf16 factors, f32 sums).
 //! - [`sample`]: [`PosaModel`], sampling feature maps for a posed body.
 //! - [`eval`]: held-out scores against two baselines.
 
+pub mod amx;
 pub mod cvae;
 pub mod eval;
 pub mod infer;

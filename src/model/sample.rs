@@ -12,15 +12,15 @@
 
 use super::ModelError;
 use super::cvae::{Cvae, MeshLevels};
-use super::infer::Decoder;
+use super::infer::{Decoder, Precision};
 use super::store::{self, ModelHeader};
 use super::train::normal;
 use crate::body::{BodyParams, PosedBody, canonical_frame};
 use crate::mesh::Hierarchy;
 use burn::prelude::*;
-use burn::tensor::activation::log_softmax;
 use glam::Vec3;
 use rand::SeedableRng;
+use rayon::prelude::*;
 use std::path::Path;
 use std::sync::Arc;
 
@@ -157,6 +157,18 @@ impl PosaModel {
         &self.model
     }
 
+    /// The precision the sampling decoder runs at ([`Precision::fastest`] unless set).
+    pub fn precision(&self) -> Precision {
+        self.decoder.precision()
+    }
+
+    /// Chooses the sampling decoder's precision: `Exact` gives bitwise the maps of
+    /// [`Cvae::decode`]; `Bf16` falls back to `Exact` without AMX (the returned value says which
+    /// runs).
+    pub fn set_precision(&mut self, precision: Precision) -> Precision {
+        self.decoder.set_precision(precision)
+    }
+
     /// The mesh tensors the model runs on.
     pub fn mesh(&self) -> &MeshLevels {
         &self.mesh
@@ -291,29 +303,42 @@ impl PosaModel {
     ) -> Result<Vec<SampledMap>, ModelError> {
         let v = self.full_indices.len();
         // the inference decoder: `Cvae::decode`'s computation with the weights pulled out once
-        let decoded = self.decoder.decode(flat, z).to_decoded(&self.device);
-        let contact = decoded.contact_probability().into_data();
-        // the class of a contact: the most likely non-void class (void is what a vertex out of
-        // contact has, so it would win wherever the seat could be a chair, a sofa or a stool)
-        let classes = decoded.class_logits.dims()[2];
-        let class = (decoded.class_logits.clone().slice([0..n, 0..v, 1..classes]).argmax(2) + 1)
-            .into_data();
-        let log_prob = log_softmax(decoded.class_logits, 2)
-            .into_data()
-            .try_to_vec::<f32>()
-            .map_err(|e| ModelError::Data(format!("{e:?}")))?;
-        let contact =
-            contact.try_to_vec::<f32>().map_err(|e| ModelError::Data(format!("{e:?}")))?;
-        let class = class
-            .convert::<i64>()
-            .try_to_vec::<i64>()
-            .map_err(|e| ModelError::Data(format!("{e:?}")))?;
-        Ok((0..n)
-            .map(|k| SampledMap {
-                contact: contact[k * v..(k + 1) * v].to_vec(),
-                class: class[k * v..(k + 1) * v].iter().map(|&c| c as u8).collect(),
-                class_log_prob: log_prob[k * v * classes..(k + 1) * v * classes].to_vec(),
-                classes,
+        let decoded = self.decoder.decode(flat, z);
+        if decoded.vertices != v || decoded.batch != n {
+            return Err(ModelError::Data(format!(
+                "the decoder gave {} maps of {} vertices, not {n} of {v}",
+                decoded.batch, decoded.vertices
+            )));
+        }
+        let channels = decoded.channels;
+        let classes = channels - 1;
+        // per map, in parallel: the sigmoid of the contact logit, the log-softmax of the class
+        // logits (max-shifted) and the best non-void class (the first of equal logits)
+        Ok(decoded
+            .logits
+            .par_chunks(v * channels)
+            .map(|logits| {
+                let mut map = SampledMap {
+                    contact: Vec::with_capacity(v),
+                    class: Vec::with_capacity(v),
+                    class_log_prob: Vec::with_capacity(v * classes),
+                    classes,
+                };
+                for row in logits.chunks_exact(channels) {
+                    map.contact.push(1.0 / (1.0 + (-row[0]).exp()));
+                    let cl = &row[1..];
+                    let max = cl.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+                    let lse = max + cl.iter().map(|&x| (x - max).exp()).sum::<f32>().ln();
+                    map.class_log_prob.extend(cl.iter().map(|&x| x - lse));
+                    let mut best = 1;
+                    for (c, &x) in cl.iter().enumerate().skip(2) {
+                        if x > cl[best] {
+                            best = c;
+                        }
+                    }
+                    map.class.push(best as u8);
+                }
+                map
             })
             .collect())
     }
