@@ -35,8 +35,22 @@ fn vs_main(v: VertexIn) -> VertexOut {
     out.clip = frame.clip_from_world * world;
     out.world = world.xyz;
     out.normal = (object.world_from_local * vec4<f32>(v.normal, 0.0)).xyz;
-    out.color = v.color;
+    // decoded here, once a vertex, not once a fragment (and interpolated in linear space)
+    out.color = vec4<f32>(srgb_to_linear(v.color.rgb), v.color.a);
     out.part = v.part;
+    // the cutaway: a wall surface with the camera on one side and the room's centre on the
+    // other would hide the room, so it is not drawn. Decided per vertex, which is per face on
+    // a planar part: its vertices all go beyond the far plane and the triangle is clipped.
+    // (A `discard` in the fragment shader would cost every fragment its early depth test.)
+    if object.flags.x > 0.5 && frame.cutaway.w > 0.5 && (v.part & WALL_BIT) != 0u {
+        var n = out.normal;
+        if dot(n, frame.eye.xyz - world.xyz) < 0.0 {
+            n = -n;
+        }
+        if dot(n, frame.cutaway.xyz - world.xyz) < 0.0 {
+            out.clip = vec4<f32>(0.0, 0.0, 2.0, 1.0);
+        }
+    }
     return out;
 }
 
@@ -53,14 +67,7 @@ fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> @location(0) ve
     if dot(n, v) < 0.0 {
         n = -n;
     }
-    // the cutaway: a wall surface with the camera on one side and the room's centre on the
-    // other (n faces the camera here) would hide the room, so it is not drawn
-    if object.flags.x > 0.5 && frame.cutaway.w > 0.5 && (in.part & WALL_BIT) != 0u {
-        if dot(n, frame.cutaway.xyz - in.world) < 0.0 {
-            discard;
-        }
-    }
-    let base = srgb_to_linear(in.color.rgb);
+    let base = in.color.rgb;
     let l = normalize(frame.light.xyz);
     let key = max(dot(n, l), 0.0);
     let sky = mix(0.28, 0.5, 0.5 + 0.5 * n.y);

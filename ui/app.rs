@@ -222,6 +222,9 @@ pub struct App {
     pub cutaway: bool,
     /// Show timings in the status bar and inspector (tests turn them off for snapshots).
     pub show_timings: bool,
+    /// Paint the panels' background: for hosts that do not clear the frame with
+    /// `App::clear_color` (egui_kittest clears to transparent); eframe does, so it is off.
+    pub paint_background: bool,
     /// Refine poses too (slower).
     pub optimise_pose: bool,
     /// The pose selected in the library.
@@ -359,6 +362,7 @@ impl App {
             show_grid: true,
             cutaway: true,
             show_timings: true,
+            paint_background: false,
             optimise_pose: false,
             pose,
             betas: vec![0.0; 10],
@@ -1346,10 +1350,10 @@ impl App {
         });
         self.scene_generation += 1;
         let generation = self.scene_generation;
-        let coarse = match (detail, &self.body_lod) {
-            (Detail::Coarse, Some(lod)) => lod.mesh(&v.vertices, &colors, mesh_id, generation),
-            _ => None,
-        };
+        let coarse = self
+            .body_lod
+            .as_ref()
+            .and_then(|lod| lod.mesh(detail, &v.vertices, &colors, mesh_id, generation));
         let mesh = Arc::new(coarse.unwrap_or_else(|| {
             colored_mesh(&v.vertices, self.body.faces(), &colors, mesh_id, generation)
         }));
@@ -2018,6 +2022,11 @@ impl App {
 }
 
 impl eframe::App for App {
+    /// The panels' colour: they draw no fill of their own (see `panels::all_ui`).
+    fn clear_color(&self, visuals: &egui::Visuals) -> [f32; 4] {
+        visuals.panel_fill.to_normalized_gamma_f32()
+    }
+
     fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
         let t0 = Instant::now();
         let ctx = ui.ctx().clone();

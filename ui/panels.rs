@@ -41,20 +41,32 @@ pub const SHORTCUTS: [(&str, &str); 25] = [
 
 /// Lays out the whole window.
 pub fn all_ui(app: &mut App, ui: &mut egui::Ui, frame: &eframe::Frame) {
-    egui::Panel::top("menu").show(ui, |ui| menu_ui(ui, app));
-    egui::Panel::bottom("status").show(ui, |ui| status_ui(ui, app));
-    egui::Panel::left("library").resizable(true).default_size(230.0).show(ui, |ui| {
+    // the panels' background is the frame's clear colour (`App::clear_color`), not a filled
+    // rectangle: under a software rasteriser every egui pixel is a filtered texture fetch and
+    // a blend, and the four panels' fills were about a third of an idle frame
+    let bare = egui::Frame::side_top_panel(ui.style()).fill(egui::Color32::TRANSPARENT);
+    if app.paint_background {
+        let fill = ui.style().visuals.panel_fill;
+        let ctx = ui.ctx().clone();
+        ctx.layer_painter(egui::LayerId::background()).rect_filled(ctx.content_rect(), 0.0, fill);
+    }
+    egui::Panel::top("menu").frame(bare).show(ui, |ui| menu_ui(ui, app));
+    egui::Panel::bottom("status").frame(bare).show(ui, |ui| status_ui(ui, app));
+    egui::Panel::left("library").frame(bare).resizable(true).default_size(230.0).show(ui, |ui| {
         egui::ScrollArea::vertical().id_salt("library-scroll").show(ui, |ui| library_ui(ui, app));
     });
-    egui::Panel::right("inspector").resizable(true).default_size(300.0).show(ui, |ui| {
-        egui::ScrollArea::vertical().id_salt("inspector-scroll").show(ui, |ui| {
-            inspector_ui(ui, app);
-            ui.separator();
-            populate_ui(ui, app);
-            ui.separator();
-            scene_ui(ui, app);
-        });
-    });
+    egui::Panel::right("inspector").frame(bare).resizable(true).default_size(300.0).show(
+        ui,
+        |ui| {
+            egui::ScrollArea::vertical().id_salt("inspector-scroll").show(ui, |ui| {
+                inspector_ui(ui, app);
+                ui.separator();
+                populate_ui(ui, app);
+                ui.separator();
+                scene_ui(ui, app);
+            });
+        },
+    );
     egui::CentralPanel::no_frame().show(ui, |ui| {
         app.viewport_ui(ui, frame);
         messages_ui(ui, app);

@@ -28,6 +28,7 @@ fn harness(picker: ScriptedPicker, scene: Option<PathBuf>) -> Harness<'static, A
             Options { scene, project: None, picker: Box::new(picker), offer_recovery: false },
         );
         app.show_timings = false;
+        app.paint_background = true;
         app
     })
 }

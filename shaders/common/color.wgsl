@@ -8,10 +8,15 @@ fn srgb_to_linear(c: vec3<f32>) -> vec3<f32> {
     return select(hi, lo, c <= vec3<f32>(0.04045));
 }
 
+// Three square roots instead of a pow (chilliant.com's fit of the sRGB curve): within 0.4 of
+// an 8-bit step everywhere, and a fragment's pow is ~20% of the mesh shader under llvmpipe.
 fn linear_to_srgb(c: vec3<f32>) -> vec3<f32> {
     let x = clamp(c, vec3<f32>(0.0), vec3<f32>(1.0));
     let lo = x * 12.92;
-    let hi = 1.055 * pow(x, vec3<f32>(1.0 / 2.4)) - vec3<f32>(0.055);
+    let s1 = sqrt(x);
+    let s2 = sqrt(s1);
+    let s3 = sqrt(s2);
+    let hi = max(0.585122381 * s1 + 0.783140355 * s2 - 0.368262736 * s3, vec3<f32>(0.0));
     return select(hi, lo, x <= vec3<f32>(0.0031308));
 }
 

@@ -15,19 +15,30 @@ use posa::mesh::Hierarchy;
 /// A body at least this tall on screen (pixels) is drawn with every triangle.
 pub const FULL_DETAIL_PX: f32 = 360.0;
 
+/// A body shorter than this on screen (pixels) is drawn with level 2 of the hierarchy.
+pub const FAR_DETAIL_PX: f32 = 200.0;
+
 /// How a body is drawn.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Detail {
     /// Every vertex and triangle of the body.
     Full,
-    /// Level 1 of the hierarchy.
+    /// Level 1 of the hierarchy (a quarter of the vertices).
     Coarse,
+    /// Level 2 of the hierarchy (a sixteenth: the model's own level).
+    Far,
 }
 
 impl Detail {
     /// The detail for a body `height_px` tall on screen.
     pub fn for_height(height_px: f32) -> Self {
-        if height_px >= FULL_DETAIL_PX { Detail::Full } else { Detail::Coarse }
+        if height_px >= FULL_DETAIL_PX {
+            Detail::Full
+        } else if height_px >= FAR_DETAIL_PX {
+            Detail::Coarse
+        } else {
+            Detail::Far
+        }
     }
 }
 
@@ -38,28 +49,27 @@ pub fn on_screen_height(size: f32, distance: f32, fov_y: f32, view_px: f32) -> f
     size / visible * view_px
 }
 
-/// The coarse mesh of one body topology: which vertices it keeps and its triangles.
+/// The coarser meshes of one body topology: for levels 1 and 2 of the hierarchy, which of the
+/// body's vertices each keeps and its triangles.
 #[derive(Debug, Clone)]
 pub struct BodyLod {
     vertex_count: usize,
-    kept: Vec<u32>,
-    faces: Vec<[u32; 3]>,
+    levels: [(Vec<u32>, Vec<[u32; 3]>); 2],
 }
 
 impl BodyLod {
-    /// Level 1 of `hierarchy`, for bodies of its level 0.
+    /// Levels 1 and 2 of `hierarchy`, for bodies of its level 0.
     pub fn new(hierarchy: &Hierarchy) -> Self {
-        Self {
-            vertex_count: hierarchy.vertex_count(0),
-            kept: hierarchy.kept(0).to_vec(),
-            faces: hierarchy.faces(1).to_vec(),
-        }
+        let level = |l: usize| (hierarchy.full_indices(l), hierarchy.faces(l).to_vec());
+        Self { vertex_count: hierarchy.vertex_count(0), levels: [level(1), level(2)] }
     }
 
-    /// The coarse mesh of a body with these `positions` and per-vertex `colors`; `None` when
-    /// the body has another vertex count than the hierarchy's.
+    /// The mesh at `detail` of a body with these `positions` and per-vertex `colors`; `None`
+    /// for [`Detail::Full`] (the body's own mesh) and when the body has another vertex count
+    /// than the hierarchy's.
     pub fn mesh(
         &self,
+        detail: Detail,
         positions: &[Vec3],
         colors: &[[u8; 3]],
         id: u64,
@@ -68,9 +78,14 @@ impl BodyLod {
         if positions.len() != self.vertex_count || colors.len() != self.vertex_count {
             return None;
         }
-        let p: Vec<Vec3> = self.kept.iter().map(|&k| positions[k as usize]).collect();
-        let c: Vec<[u8; 3]> = self.kept.iter().map(|&k| colors[k as usize]).collect();
-        Some(colored_mesh(&p, &self.faces, &c, id, generation))
+        let (kept, faces) = match detail {
+            Detail::Full => return None,
+            Detail::Coarse => &self.levels[0],
+            Detail::Far => &self.levels[1],
+        };
+        let p: Vec<Vec3> = kept.iter().map(|&k| positions[k as usize]).collect();
+        let c: Vec<[u8; 3]> = kept.iter().map(|&k| colors[k as usize]).collect();
+        Some(colored_mesh(&p, faces, &c, id, generation))
     }
 }
 
@@ -80,35 +95,41 @@ mod tests {
     use posa::body::{Body, DefaultBody};
 
     #[test]
-    fn the_coarse_body_keeps_a_quarter_of_the_vertices_where_they_were() {
+    fn the_coarser_bodies_keep_a_quarter_and_a_sixteenth_of_the_vertices_where_they_were() {
         let h = Hierarchy::bundled().unwrap();
         let lod = BodyLod::new(&h);
         let body = DefaultBody::bundled().unwrap();
         let posed = body.pose(&Default::default()).unwrap();
         let positions = posed.vertices.clone();
         let colors: Vec<[u8; 3]> = (0..positions.len()).map(|i| [(i % 251) as u8, 0, 0]).collect();
-        let mesh = lod.mesh(&positions, &colors, 7, 3).unwrap();
-        assert_eq!(mesh.vertices.len(), h.vertex_count(1));
-        assert!(mesh.vertices.len() * 4 <= positions.len() + 4);
-        assert_eq!(mesh.indices.len(), h.faces(1).len() * 3);
-        assert!(mesh.indices.iter().all(|&i| (i as usize) < mesh.vertices.len()));
-        for (v, &k) in mesh.vertices.iter().zip(h.kept(0)) {
-            assert_eq!(v.position, positions[k as usize].to_array());
-            assert_eq!(v.color[0], (k % 251) as u8);
+        for (detail, level) in [(Detail::Coarse, 1), (Detail::Far, 2)] {
+            let mesh = lod.mesh(detail, &positions, &colors, 7, 3).unwrap();
+            assert_eq!(mesh.vertices.len(), h.vertex_count(level));
+            assert!(mesh.vertices.len() * 4usize.pow(level as u32) <= positions.len() + 64);
+            assert_eq!(mesh.indices.len(), h.faces(level).len() * 3);
+            assert!(mesh.indices.iter().all(|&i| (i as usize) < mesh.vertices.len()));
+            for (v, &k) in mesh.vertices.iter().zip(&h.full_indices(level)) {
+                assert_eq!(v.position, positions[k as usize].to_array());
+                assert_eq!(v.color[0], (k % 251) as u8);
+            }
+            // another topology gets no coarse mesh
+            assert!(lod.mesh(detail, &positions[1..], &colors[1..], 7, 3).is_none());
         }
-        // another topology gets no coarse mesh
-        assert!(lod.mesh(&positions[1..], &colors[1..], 7, 3).is_none());
+        assert!(lod.mesh(Detail::Full, &positions, &colors, 7, 3).is_none());
     }
 
     #[test]
     fn near_bodies_are_drawn_whole_and_far_ones_coarse() {
         let fov = 45f32.to_radians();
-        // a person across a room (5 m) in a 670-pixel view, and one framed close up (1.5 m)
-        let far = on_screen_height(1.75, 5.0, fov, 670.0);
+        // a person across a room (8 m) in a 670-pixel view, one at 5 m, one framed close up
+        let far = on_screen_height(1.75, 8.0, fov, 670.0);
+        let mid = on_screen_height(1.75, 5.0, fov, 670.0);
         let near = on_screen_height(1.75, 1.5, fov, 670.0);
-        assert!((100.0..300.0).contains(&far), "{far}");
+        assert!((100.0..200.0).contains(&far), "{far}");
+        assert!((200.0..360.0).contains(&mid), "{mid}");
         assert!(near > 500.0, "{near}");
-        assert_eq!(Detail::for_height(far), Detail::Coarse);
+        assert_eq!(Detail::for_height(far), Detail::Far);
+        assert_eq!(Detail::for_height(mid), Detail::Coarse);
         assert_eq!(Detail::for_height(near), Detail::Full);
     }
 }

@@ -74,6 +74,14 @@ struct Layer {
 }
 
 /// Copies the offscreen target into egui's pass (`blit.wgsl`).
+/// The mesh pipelines: the scene's, opaque bodies', see-through bodies'.
+#[derive(Debug)]
+struct MeshPipelines {
+    scene: wgpu::RenderPipeline,
+    body: wgpu::RenderPipeline,
+    see_through: wgpu::RenderPipeline,
+}
+
 struct Blit {
     pipeline: wgpu::RenderPipeline,
     layout: wgpu::BindGroupLayout,
@@ -135,7 +143,7 @@ impl Blit {
 
 /// Everything the viewport keeps on the device.
 pub struct Resources {
-    mesh_pipeline: wgpu::RenderPipeline,
+    mesh_pipelines: MeshPipelines,
     grid_pipeline: wgpu::RenderPipeline,
     object_layout: wgpu::BindGroupLayout,
     frame_buffer: wgpu::Buffer,
@@ -234,12 +242,13 @@ impl Resources {
             label: Some("grid.wgsl"),
             source: wgpu::ShaderSource::Wgsl(shaders::grid_source().into()),
         });
-        let blend = Some(wgpu::BlendState::ALPHA_BLENDING);
         let pipeline = |label: &str,
                         module: &wgpu::ShaderModule,
                         buffers: &[Option<wgpu::VertexBufferLayout<'_>>],
                         depth_write: bool,
-                        depth_compare: wgpu::CompareFunction| {
+                        depth_compare: wgpu::CompareFunction,
+                        cull_mode: Option<wgpu::Face>,
+                        blend: Option<wgpu::BlendState>| {
             device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
                 label: Some(label),
                 layout: Some(&layout),
@@ -249,7 +258,7 @@ impl Resources {
                     compilation_options: Default::default(),
                     buffers,
                 },
-                primitive: wgpu::PrimitiveState { cull_mode: None, ..Default::default() },
+                primitive: wgpu::PrimitiveState { cull_mode, ..Default::default() },
                 depth_stencil: Some(wgpu::DepthStencilState {
                     format: DEPTH_FORMAT,
                     depth_write_enabled: Some(depth_write),
@@ -272,29 +281,57 @@ impl Resources {
                 cache: None,
             })
         };
-        let mesh_pipeline = pipeline(
-            "posa mesh",
-            &mesh_module,
-            &[Some(wgpu::VertexBufferLayout {
-                array_stride: std::mem::size_of::<Vertex>() as u64,
-                step_mode: wgpu::VertexStepMode::Vertex,
-                attributes: &wgpu::vertex_attr_array![
-                    0 => Float32x3, 1 => Float32x3, 2 => Unorm8x4, 3 => Uint32
-                ],
-            })],
-            true,
-            wgpu::CompareFunction::Less,
-        );
+        let vertex_layout = [Some(wgpu::VertexBufferLayout {
+            array_stride: std::mem::size_of::<Vertex>() as u64,
+            step_mode: wgpu::VertexStepMode::Vertex,
+            attributes: &wgpu::vertex_attr_array![
+                0 => Float32x3, 1 => Float32x3, 2 => Unorm8x4, 3 => Uint32
+            ],
+        })];
+        let less = wgpu::CompareFunction::Less;
+        let alpha = Some(wgpu::BlendState::ALPHA_BLENDING);
+        // Three mesh pipelines, because under a software rasteriser a blend reads every pixel
+        // back and a culled triangle is cheaper than a drawn one (bodies cost ~40% less culled):
+        // the scene two-sided (real rooms come with flipped normals) and opaque; bodies, closed
+        // and outward-facing, culled at the back, opaque or see-through (while dragged).
+        let mesh_pipelines = MeshPipelines {
+            scene: pipeline("posa scene", &mesh_module, &vertex_layout, true, less, None, None),
+            body: pipeline(
+                "posa body",
+                &mesh_module,
+                &vertex_layout,
+                true,
+                less,
+                Some(wgpu::Face::Back),
+                None,
+            ),
+            see_through: pipeline(
+                "posa see-through body",
+                &mesh_module,
+                &vertex_layout,
+                true,
+                less,
+                Some(wgpu::Face::Back),
+                alpha,
+            ),
+        };
         // the grid draws over what is there (alpha) and writes no depth
-        let grid_pipeline =
-            pipeline("posa grid", &grid_module, &[], false, wgpu::CompareFunction::LessEqual);
+        let grid_pipeline = pipeline(
+            "posa grid",
+            &grid_module,
+            &[],
+            false,
+            wgpu::CompareFunction::LessEqual,
+            None,
+            alpha,
+        );
         let frame_buffer =
             uniform_buffer(device, "posa frame", std::mem::size_of::<FrameUniform>());
         let frame_group = bind(device, &frame_layout, &frame_buffer);
         let grid_buffer = uniform_buffer(device, "posa grid", std::mem::size_of::<GridUniform>());
         let grid_group = bind(device, &object_layout, &grid_buffer);
         Self {
-            mesh_pipeline,
+            mesh_pipelines,
             grid_pipeline,
             object_layout,
             frame_buffer,
@@ -545,7 +582,6 @@ impl Resources {
             }),
             ..Default::default()
         });
-        pass.set_pipeline(&self.mesh_pipeline);
         pass.set_bind_group(0, &self.frame_group, &[]);
         let draw = |pass: &mut wgpu::RenderPass<'_>, d: &Draw| {
             let m = &self.meshes[&d.mesh.id];
@@ -558,11 +594,25 @@ impl Resources {
             pass.draw_indexed(0..m.index_count, 0, 0..1);
         };
         let draws = || which.iter().map(|&i| &view.draws[i]);
-        for d in draws().filter(|d| d.object.flags[1] >= 1.0) {
-            draw(&mut pass, d);
-        }
-        for d in draws().filter(|d| d.object.flags[1] < 1.0) {
-            draw(&mut pass, d);
+        let scene = |d: &&Draw| d.object.flags[0] > 0.5;
+        let opaque = |d: &&Draw| d.object.flags[1] >= 1.0;
+        // opaque first, the see-through ones last (the scene is always opaque)
+        let groups: [(&wgpu::RenderPipeline, Vec<&Draw>); 3] = [
+            (&self.mesh_pipelines.scene, draws().filter(scene).collect()),
+            (&self.mesh_pipelines.body, draws().filter(|d| !scene(d) && opaque(d)).collect()),
+            (
+                &self.mesh_pipelines.see_through,
+                draws().filter(|d| !scene(d) && !opaque(d)).collect(),
+            ),
+        ];
+        for (pipeline, group) in groups {
+            if group.is_empty() {
+                continue;
+            }
+            pass.set_pipeline(pipeline);
+            for d in group {
+                draw(&mut pass, d);
+            }
         }
         if grid && view.show_grid {
             pass.set_pipeline(&self.grid_pipeline);
@@ -717,6 +767,192 @@ mod tests {
             let allowed = if opacity < 1.0 { 150 } else { 0 };
             assert!(n <= allowed, "opacity {opacity}: {n} of {} pixels differ", whole.len() / 4);
             assert!(whole.chunks(4).any(|p| p[0] > 180 && p[1] < 120), "the mover is in view");
+        }
+    }
+}
+
+/// A measurement harness, not a test (it asserts nothing about time): what one render of the
+/// demo room and of bodies at each level of detail costs on this machine's adapter. Run by
+/// hand: `cargo test --release --bin posa render_costs -- --ignored --nocapture`.
+#[cfg(test)]
+mod timing {
+    use super::*;
+    use crate::ui::viewport::mesh::{SceneColors, colored_mesh, scene_mesh};
+    use crate::ui::viewport::shaders::{FrameUniform, GridUniform};
+    use bytemuck::Zeroable;
+    use glam::{Mat4, Vec3};
+    use posa::body::Body;
+    use std::sync::Arc;
+
+    #[test]
+    #[ignore = "a measurement, run by hand"]
+    fn render_costs() {
+        let rs = egui_kittest::wgpu::create_render_state(
+            egui_kittest::wgpu::default_wgpu_setup(),
+            eframe::egui_wgpu::RendererOptions::default(),
+        );
+        let scene = posa::scene::Scene::import(
+            std::path::Path::new("assets/scenes/demo_room.glb"),
+            &Default::default(),
+        )
+        .unwrap();
+        let room = Arc::new(scene_mesh(&scene, 1, 1, SceneColors::Materials));
+        let body = posa::body::DefaultBody::bundled().unwrap();
+        let params =
+            posa::pose::PoseLibrary::bundled().unwrap().get("stand_arms_down").unwrap().to_params();
+        let posed = body.pose(&params).unwrap();
+        let full = Arc::new(colored_mesh(
+            &posed.vertices,
+            body.faces(),
+            &vec![[200, 150, 150]; posed.vertices.len()],
+            2,
+            1,
+        ));
+        let h = posa::mesh::Hierarchy::bundled().unwrap();
+        let lod = crate::ui::viewport::lod::BodyLod::new(&h);
+        let coarse = Arc::new(
+            lod.mesh(
+                crate::ui::viewport::lod::Detail::Coarse,
+                &posed.vertices,
+                &vec![[200, 150, 150]; posed.vertices.len()],
+                3,
+                1,
+            )
+            .unwrap(),
+        );
+        let far = Arc::new(
+            lod.mesh(
+                crate::ui::viewport::lod::Detail::Far,
+                &posed.vertices,
+                &vec![[200, 150, 150]; posed.vertices.len()],
+                4,
+                1,
+            )
+            .unwrap(),
+        );
+        let eye = Vec3::new(4.0, 4.0, 4.0);
+        let mut frame = FrameUniform::zeroed();
+        frame.clip_from_world =
+            (glam::camera::rh::proj::directx::perspective(0.8, 750.0 / 670.0, 0.05, 50.0)
+                * glam::camera::rh::view::look_at_mat4(eye, Vec3::ZERO, Vec3::Y))
+            .to_cols_array_2d();
+        frame.eye = eye.extend(1.0).to_array();
+        frame.light = Vec3::new(0.4, 1.0, 0.3).normalize().extend(0.0).to_array();
+        frame.highlight = [u32::MAX; 4];
+        let d = |m: &Arc<MeshData>, x: f32| Draw {
+            mesh: m.clone(),
+            object: ObjectUniform {
+                world_from_local: Mat4::from_translation(Vec3::new(x, 0.0, 0.0)).to_cols_array_2d(),
+                rim: [0.0; 4],
+                flags: [if m.id == 1 { 1.0 } else { 0.0 }, 1.0, 0.0, 0.0],
+            },
+        };
+        let cases: Vec<(&str, Vec<Draw>)> = vec![
+            ("empty", vec![]),
+            ("10 coarse", (0..10).map(|i| d(&coarse, i as f32 * 0.1)).collect()),
+            ("10 full", (0..10).map(|i| d(&full, i as f32 * 0.1)).collect()),
+            ("room", vec![d(&room, 0.0)]),
+            ("1 full body", vec![d(&full, 0.0)]),
+            ("1 coarse body", vec![d(&coarse, 0.0)]),
+            (
+                "room + 10 coarse",
+                std::iter::once(d(&room, 0.0))
+                    .chain((0..10).map(|i| d(&coarse, i as f32 * 0.1)))
+                    .collect(),
+            ),
+            ("10 far", (0..10).map(|i| d(&far, i as f32 * 0.1)).collect()),
+            (
+                "room + 10 far",
+                std::iter::once(d(&room, 0.0))
+                    .chain((0..10).map(|i| d(&far, i as f32 * 0.1)))
+                    .collect(),
+            ),
+        ];
+        {
+            // the layered path: the room still, 10 far bodies moving over it
+            let mut r = Resources::with_samples(&rs.device, rs.target_format, 1);
+            r.ensure_target(&rs.device, [750, 670]);
+            let bodies: Vec<Arc<MeshData>> = (0..10)
+                .map(|i| {
+                    Arc::new(
+                        lod.mesh(
+                            crate::ui::viewport::lod::Detail::Far,
+                            &posed.vertices,
+                            &vec![[200, 150, 150]; posed.vertices.len()],
+                            100 + i,
+                            1,
+                        )
+                        .unwrap(),
+                    )
+                })
+                .collect();
+            let mut times = vec![];
+            for k in 0..40 {
+                let draws: Vec<Draw> = std::iter::once(d(&room, 0.0))
+                    .chain(
+                        bodies
+                            .iter()
+                            .enumerate()
+                            .map(|(i, b)| d(b, i as f32 * 0.1 + k as f32 * 1e-3)),
+                    )
+                    .collect();
+                let v = ViewFrame {
+                    frame,
+                    draws,
+                    grid: GridUniform { center: [0.0, 0.002, 0.0, 3.0] },
+                    show_grid: true,
+                    background: [0.1; 3],
+                };
+                let t = std::time::Instant::now();
+                let mut encoder = rs.device.create_command_encoder(&Default::default());
+                let got = r.render(&rs.device, &rs.queue, &mut encoder, &v);
+                rs.queue.submit([encoder.finish()]);
+                rs.device
+                    .poll(wgpu::PollType::Wait { submission_index: None, timeout: None })
+                    .unwrap();
+                if k > 5 {
+                    times.push(t.elapsed().as_secs_f64() * 1e3);
+                }
+                if k == 39 {
+                    eprintln!("{got:?}");
+                }
+            }
+            times.sort_by(f64::total_cmp);
+            eprintln!(
+                "layered 10 far over the room: min {:.1} ms, median {:.1} ms",
+                times[0],
+                times[times.len() / 2]
+            );
+        }
+        for (name, draws) in cases {
+            let mut r = Resources::with_samples(&rs.device, rs.target_format, 1);
+            r.ensure_target(&rs.device, [750, 670]);
+            let mut times = vec![];
+            for k in 0..12 {
+                let mut f = frame;
+                f.eye[3] = 1.0 + k as f32 * 1e-3; // a new signature each render
+                let v = ViewFrame {
+                    frame: f,
+                    draws: draws
+                        .iter()
+                        .map(|x| Draw { mesh: x.mesh.clone(), object: x.object })
+                        .collect(),
+                    grid: GridUniform { center: [0.0, 0.002, 0.0, 3.0] },
+                    show_grid: true,
+                    background: [0.1; 3],
+                };
+                let t = std::time::Instant::now();
+                let mut encoder = rs.device.create_command_encoder(&Default::default());
+                r.motion = Default::default();
+                r.render(&rs.device, &rs.queue, &mut encoder, &v);
+                rs.queue.submit([encoder.finish()]);
+                rs.device
+                    .poll(wgpu::PollType::Wait { submission_index: None, timeout: None })
+                    .unwrap();
+                times.push(t.elapsed().as_secs_f64() * 1e3);
+            }
+            times.sort_by(f64::total_cmp);
+            eprintln!("{name}: min {:.1} ms, median {:.1} ms", times[0], times[6]);
         }
     }
 }
