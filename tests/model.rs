@@ -491,3 +491,24 @@ fn the_bf16_decoder_samples_what_the_exact_one_does_within_its_rounding() {
     assert!(flip_share < 0.005, "{flip_share}");
     assert!(class_share < 0.01, "{class_share}");
 }
+
+#[test]
+fn the_kl_weight_ramps_up_over_the_annealing_epochs_and_then_holds() {
+    let constant = TrainSettings { kl_weight: 0.1, ..Default::default() };
+    assert_eq!(constant.kl_weight_at(0.0), 0.1);
+    assert_eq!(constant.kl_weight_at(3.7), 0.1);
+    let ramp = TrainSettings { kl_weight: 0.1, kl_anneal_epochs: 2.0, ..Default::default() };
+    assert_eq!(ramp.kl_weight_at(0.0), 0.0);
+    assert!((ramp.kl_weight_at(0.5) - 0.025).abs() < 1e-7);
+    assert!((ramp.kl_weight_at(1.0) - 0.05).abs() < 1e-7);
+    assert_eq!(ramp.kl_weight_at(2.0), 0.1);
+    assert_eq!(ramp.kl_weight_at(9.0), 0.1);
+    let w: Vec<f32> = (0..=20).map(|i| ramp.kl_weight_at(f64::from(i) * 0.1)).collect();
+    assert!(w.windows(2).all(|p| p[0] <= p[1]), "{w:?}");
+    // a settings file written before the schedule existed reads as no ramp
+    let old: TrainSettings = serde_json::from_str(
+        r#"{"epochs":4,"batch_size":16,"learning_rate":0.001,"kl_weight":0.1,"seed":0}"#,
+    )
+    .unwrap();
+    assert_eq!(old.kl_anneal_epochs, 0.0);
+}

@@ -35,6 +35,10 @@ pub struct TrainArgs {
     /// is the reference's plain KL); a guard against the KL collapse.
     #[arg(long, default_value_t = 0.0)]
     kl_free_bits: f32,
+    /// Epochs over which the KL weight ramps up from 0 (0, the default, keeps it constant as
+    /// the reference does); another guard against the KL collapse.
+    #[arg(long, default_value_t = 0.0)]
+    kl_anneal_epochs: f32,
     /// Seed of the weights, the batch order and the noise.
     #[arg(long, default_value_t = 0)]
     seed: u64,
@@ -205,6 +209,7 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
         learning_rate: args.lr,
         kl_weight: args.kl_weight,
         kl_free_bits: args.kl_free_bits,
+        kl_anneal_epochs: args.kl_anneal_epochs,
         seed: args.seed,
     };
     let job = Training {

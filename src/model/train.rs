@@ -135,6 +135,10 @@ pub struct TrainSettings {
     /// reference's plain KL). See [`super::cvae::LossTerms::total_with_free_bits`].
     #[serde(default)]
     pub kl_free_bits: f32,
+    /// Epochs over which the KL weight ramps up linearly from 0 to `kl_weight` (0: no ramp,
+    /// the reference's constant weight). See [`TrainSettings::kl_weight_at`].
+    #[serde(default)]
+    pub kl_anneal_epochs: f32,
     /// Seed of the initial weights, the batch order and the noise.
     pub seed: u64,
 }
@@ -147,8 +151,24 @@ impl Default for TrainSettings {
             learning_rate: 1e-3,
             kl_weight: 0.1,
             kl_free_bits: 0.0,
+            kl_anneal_epochs: 0.0,
             seed: 0,
         }
+    }
+}
+
+impl TrainSettings {
+    /// The KL weight after `progress` epochs of training (fractional: batch `b` of `n` in
+    /// epoch `e`, from 1, is `e - 1 + b / n`): `kl_weight` scaled by `progress /
+    /// kl_anneal_epochs` up to 1, so the decoder learns to use the latent before the KL term
+    /// pulls the posterior onto the prior (the annealing of Bowman et al. 2016). Held-out
+    /// losses are always reported at the full weight, so epochs compare.
+    pub fn kl_weight_at(&self, progress: f64) -> f32 {
+        if self.kl_anneal_epochs <= 0.0 {
+            return self.kl_weight;
+        }
+        let ramp = (progress / f64::from(self.kl_anneal_epochs)).clamp(0.0, 1.0);
+        (f64::from(self.kl_weight) * ramp) as f32
     }
 }
 
@@ -282,6 +302,8 @@ impl Training<'_> {
             || !s.kl_weight.is_finite()
             || !s.kl_free_bits.is_finite()
             || s.kl_free_bits < 0.0
+            || !s.kl_anneal_epochs.is_finite()
+            || s.kl_anneal_epochs < 0.0
         {
             return Err(ModelError::Data(format!("unusable settings {s:?}")));
         }
@@ -313,7 +335,8 @@ impl Training<'_> {
                 let eps = normal(&mut rng, idx.len(), config.z_dim, &device);
                 let (decoded, mu, logvar) = model.forward(input, eps, self.mesh);
                 let terms = loss(&decoded, contact, one_hot, mu, logvar);
-                let total = terms.total_with_free_bits(s.kl_weight, s.kl_free_bits);
+                let progress = (epoch - 1) as f64 + b as f64 / batches as f64;
+                let total = terms.total_with_free_bits(s.kl_weight_at(progress), s.kl_free_bits);
                 let values =
                     [scalar(&total), scalar(&terms.bce), scalar(&terms.ce), scalar(&terms.kl)];
                 if values.iter().any(|v| !v.is_finite()) {
