@@ -777,12 +777,33 @@ mod tests {
 #[cfg(test)]
 mod timing {
     use super::*;
+    use crate::ui::viewport::lod::{BodyLod, Detail};
     use crate::ui::viewport::mesh::{SceneColors, colored_mesh, scene_mesh};
     use crate::ui::viewport::shaders::{FrameUniform, GridUniform};
     use bytemuck::Zeroable;
     use glam::{Mat4, Vec3};
     use posa::body::Body;
     use std::sync::Arc;
+
+    /// Renders `views` in turn into one target; the times (ms) of those after the first
+    /// `warm`, sorted, each waited for on the device.
+    fn times(rs: &eframe::egui_wgpu::RenderState, views: &[ViewFrame], warm: usize) -> Vec<f64> {
+        let mut r = Resources::with_samples(&rs.device, rs.target_format, 1);
+        r.ensure_target(&rs.device, [750, 670]);
+        let mut out = Vec::new();
+        for (k, v) in views.iter().enumerate() {
+            let t = std::time::Instant::now();
+            let mut encoder = rs.device.create_command_encoder(&Default::default());
+            r.render(&rs.device, &rs.queue, &mut encoder, v);
+            rs.queue.submit([encoder.finish()]);
+            rs.device.poll(wgpu::PollType::Wait { submission_index: None, timeout: None }).unwrap();
+            if k >= warm {
+                out.push(t.elapsed().as_secs_f64() * 1e3);
+            }
+        }
+        out.sort_by(f64::total_cmp);
+        out
+    }
 
     #[test]
     #[ignore = "a measurement, run by hand"]
@@ -791,45 +812,27 @@ mod timing {
             egui_kittest::wgpu::default_wgpu_setup(),
             eframe::egui_wgpu::RendererOptions::default(),
         );
-        let scene = posa::scene::Scene::import(
-            std::path::Path::new("assets/scenes/demo_room.glb"),
-            &Default::default(),
-        )
-        .unwrap();
+        let path = std::path::Path::new("assets/scenes/demo_room.glb");
+        let scene = posa::scene::Scene::import(path, &Default::default()).unwrap();
         let room = Arc::new(scene_mesh(&scene, 1, 1, SceneColors::Materials));
         let body = posa::body::DefaultBody::bundled().unwrap();
-        let params =
-            posa::pose::PoseLibrary::bundled().unwrap().get("stand_arms_down").unwrap().to_params();
-        let posed = body.pose(&params).unwrap();
-        let full = Arc::new(colored_mesh(
-            &posed.vertices,
-            body.faces(),
-            &vec![[200, 150, 150]; posed.vertices.len()],
-            2,
-            1,
-        ));
-        let h = posa::mesh::Hierarchy::bundled().unwrap();
-        let lod = crate::ui::viewport::lod::BodyLod::new(&h);
-        let coarse = Arc::new(
-            lod.mesh(
-                crate::ui::viewport::lod::Detail::Coarse,
-                &posed.vertices,
-                &vec![[200, 150, 150]; posed.vertices.len()],
-                3,
-                1,
-            )
-            .unwrap(),
-        );
-        let far = Arc::new(
-            lod.mesh(
-                crate::ui::viewport::lod::Detail::Far,
-                &posed.vertices,
-                &vec![[200, 150, 150]; posed.vertices.len()],
-                4,
-                1,
-            )
-            .unwrap(),
-        );
+        let library = posa::pose::PoseLibrary::bundled().unwrap();
+        let posed = body.pose(&library.get("stand_arms_down").unwrap().to_params()).unwrap();
+        let colors = vec![[200, 150, 150]; posed.vertices.len()];
+        let lod = BodyLod::new(&posa::mesh::Hierarchy::bundled().unwrap());
+        // one mesh per body (own id): bodies share no object uniform
+        let bodies = |detail: Detail, first_id: u64| -> Vec<Arc<MeshData>> {
+            (0..10)
+                .map(|i| {
+                    let id = first_id + i;
+                    Arc::new(lod.mesh(detail, &posed.vertices, &colors, id, 1).unwrap_or_else(
+                        || colored_mesh(&posed.vertices, body.faces(), &colors, id, 1),
+                    ))
+                })
+                .collect()
+        };
+        let (full, coarse, far) =
+            (bodies(Detail::Full, 100), bodies(Detail::Coarse, 200), bodies(Detail::Far, 300));
         let eye = Vec3::new(4.0, 4.0, 4.0);
         let mut frame = FrameUniform::zeroed();
         frame.clip_from_world =
@@ -839,7 +842,7 @@ mod timing {
         frame.eye = eye.extend(1.0).to_array();
         frame.light = Vec3::new(0.4, 1.0, 0.3).normalize().extend(0.0).to_array();
         frame.highlight = [u32::MAX; 4];
-        let d = |m: &Arc<MeshData>, x: f32| Draw {
+        let draw = |m: &Arc<MeshData>, x: f32| Draw {
             mesh: m.clone(),
             object: ObjectUniform {
                 world_from_local: Mat4::from_translation(Vec3::new(x, 0.0, 0.0)).to_cols_array_2d(),
@@ -847,112 +850,47 @@ mod timing {
                 flags: [if m.id == 1 { 1.0 } else { 0.0 }, 1.0, 0.0, 0.0],
             },
         };
-        let cases: Vec<(&str, Vec<Draw>)> = vec![
-            ("empty", vec![]),
-            ("10 coarse", (0..10).map(|i| d(&coarse, i as f32 * 0.1)).collect()),
-            ("10 full", (0..10).map(|i| d(&full, i as f32 * 0.1)).collect()),
-            ("room", vec![d(&room, 0.0)]),
-            ("1 full body", vec![d(&full, 0.0)]),
-            ("1 coarse body", vec![d(&coarse, 0.0)]),
-            (
-                "room + 10 coarse",
-                std::iter::once(d(&room, 0.0))
-                    .chain((0..10).map(|i| d(&coarse, i as f32 * 0.1)))
-                    .collect(),
-            ),
-            ("10 far", (0..10).map(|i| d(&far, i as f32 * 0.1)).collect()),
-            (
-                "room + 10 far",
-                std::iter::once(d(&room, 0.0))
-                    .chain((0..10).map(|i| d(&far, i as f32 * 0.1)))
-                    .collect(),
-            ),
+        // `with_room`, then the first `n` of `meshes`, moved by `shift` (a new picture)
+        let view = |with_room: bool, meshes: &[Arc<MeshData>], n: usize, shift: f32| ViewFrame {
+            frame,
+            draws: with_room
+                .then(|| draw(&room, 0.0))
+                .into_iter()
+                .chain(
+                    meshes.iter().take(n).enumerate().map(|(i, m)| draw(m, 0.1 * i as f32 + shift)),
+                )
+                .collect(),
+            grid: GridUniform { center: [0.0, 0.002, 0.0, 3.0] },
+            show_grid: true,
+            background: [0.1; 3],
+        };
+        let cases: [(&str, bool, &[Arc<MeshData>], usize); 9] = [
+            ("clear + grid only", false, &far, 0),
+            ("the room", true, &far, 0),
+            ("1 body, full", false, &full, 1),
+            ("10 bodies, full", false, &full, 10),
+            ("10 bodies, level 1", false, &coarse, 10),
+            ("10 bodies, level 2", false, &far, 10),
+            ("the room + 10 bodies at level 1", true, &coarse, 10),
+            ("the room + 10 bodies at level 2", true, &far, 10),
+            ("10 level-2 bodies moving over the room's static layer", true, &far, 10),
         ];
-        {
-            // the layered path: the room still, 10 far bodies moving over it
-            let mut r = Resources::with_samples(&rs.device, rs.target_format, 1);
-            r.ensure_target(&rs.device, [750, 670]);
-            let bodies: Vec<Arc<MeshData>> = (0..10)
-                .map(|i| {
-                    Arc::new(
-                        lod.mesh(
-                            crate::ui::viewport::lod::Detail::Far,
-                            &posed.vertices,
-                            &vec![[200, 150, 150]; posed.vertices.len()],
-                            100 + i,
-                            1,
-                        )
-                        .unwrap(),
-                    )
+        for (i, (name, with_room, meshes, n)) in cases.into_iter().enumerate() {
+            let layered = i == cases.len() - 1;
+            // whole renders: the camera moves a little each time; the layered case keeps it
+            // still and moves the bodies, past the first renders that build the layer
+            let views: Vec<ViewFrame> = (0..40)
+                .map(|k| {
+                    let mut v =
+                        view(with_room, meshes, n, if layered { 1e-3 * k as f32 } else { 0.0 });
+                    if !layered {
+                        v.frame.eye[3] = 1.0 + 1e-3 * k as f32;
+                    }
+                    v
                 })
                 .collect();
-            let mut times = vec![];
-            for k in 0..40 {
-                let draws: Vec<Draw> = std::iter::once(d(&room, 0.0))
-                    .chain(
-                        bodies
-                            .iter()
-                            .enumerate()
-                            .map(|(i, b)| d(b, i as f32 * 0.1 + k as f32 * 1e-3)),
-                    )
-                    .collect();
-                let v = ViewFrame {
-                    frame,
-                    draws,
-                    grid: GridUniform { center: [0.0, 0.002, 0.0, 3.0] },
-                    show_grid: true,
-                    background: [0.1; 3],
-                };
-                let t = std::time::Instant::now();
-                let mut encoder = rs.device.create_command_encoder(&Default::default());
-                let got = r.render(&rs.device, &rs.queue, &mut encoder, &v);
-                rs.queue.submit([encoder.finish()]);
-                rs.device
-                    .poll(wgpu::PollType::Wait { submission_index: None, timeout: None })
-                    .unwrap();
-                if k > 5 {
-                    times.push(t.elapsed().as_secs_f64() * 1e3);
-                }
-                if k == 39 {
-                    eprintln!("{got:?}");
-                }
-            }
-            times.sort_by(f64::total_cmp);
-            eprintln!(
-                "layered 10 far over the room: min {:.1} ms, median {:.1} ms",
-                times[0],
-                times[times.len() / 2]
-            );
-        }
-        for (name, draws) in cases {
-            let mut r = Resources::with_samples(&rs.device, rs.target_format, 1);
-            r.ensure_target(&rs.device, [750, 670]);
-            let mut times = vec![];
-            for k in 0..12 {
-                let mut f = frame;
-                f.eye[3] = 1.0 + k as f32 * 1e-3; // a new signature each render
-                let v = ViewFrame {
-                    frame: f,
-                    draws: draws
-                        .iter()
-                        .map(|x| Draw { mesh: x.mesh.clone(), object: x.object })
-                        .collect(),
-                    grid: GridUniform { center: [0.0, 0.002, 0.0, 3.0] },
-                    show_grid: true,
-                    background: [0.1; 3],
-                };
-                let t = std::time::Instant::now();
-                let mut encoder = rs.device.create_command_encoder(&Default::default());
-                r.motion = Default::default();
-                r.render(&rs.device, &rs.queue, &mut encoder, &v);
-                rs.queue.submit([encoder.finish()]);
-                rs.device
-                    .poll(wgpu::PollType::Wait { submission_index: None, timeout: None })
-                    .unwrap();
-                times.push(t.elapsed().as_secs_f64() * 1e3);
-            }
-            times.sort_by(f64::total_cmp);
-            eprintln!("{name}: min {:.1} ms, median {:.1} ms", times[0], times[6]);
+            let t = times(&rs, &views, 8);
+            eprintln!("{name}: min {:.1} ms, median {:.1} ms", t[0], t[t.len() / 2]);
         }
     }
 }
