@@ -1,6 +1,8 @@
 //! The cVAE through its public interface: shapes, a loss that falls when trained, checkpoints
 //! that resume, weights files that round-trip and refuse the wrong topology, bad data refused.
 
+mod common;
+
 use burn::prelude::*;
 use posa::body::{Body, DefaultBody};
 use posa::mesh::Hierarchy;
@@ -511,4 +513,74 @@ fn the_kl_weight_ramps_up_over_the_annealing_epochs_and_then_holds() {
     )
     .unwrap();
     assert_eq!(old.kl_anneal_epochs, 0.0);
+}
+
+#[test]
+fn a_topology_of_smplx_size_builds_trains_and_samples() {
+    // SMPL-X (10475 vertices) is licensed and not here; a closed mesh of about its size
+    // (an icosphere of 10242 vertices) goes through the same path a user's SMPL-X body would:
+    // the hierarchy, a model on its level 2, training, the weights file, loading, sampling
+    let (sphere, faces) = common::icosphere(5);
+    assert_eq!(sphere.len(), 10242);
+    let h = Hierarchy::build(&sphere, &faces, posa::mesh::DEFAULT_LEVELS).unwrap();
+    let counts: Vec<usize> = (0..h.levels()).map(|l| h.vertex_count(l)).collect();
+    assert_eq!(counts.len(), 5);
+    assert!((600..700).contains(&counts[MODEL_LEVEL]), "{counts:?} (SMPL-X's level 2: 655)");
+    let config = small_config(&h);
+    let device = Device::flex();
+    let mesh = mesh_levels(&h, MODEL_LEVEL, &device.clone().autodiff());
+    let idx = h.full_indices(MODEL_LEVEL);
+    // a body-sized ball at heights that vary; what is within 5 cm of its bottom touches floor
+    let ball = |e: usize| -> Vec<glam::Vec3> {
+        idx.iter().map(|&i| sphere[i as usize] * 0.3 + glam::Vec3::Y * (0.01 * e as f32)).collect()
+    };
+    let data = |n: usize, offset: usize| {
+        let (mut v, mut c, mut s) = (Vec::new(), Vec::new(), Vec::new());
+        for e in 0..n {
+            let pts = ball(e + offset);
+            let low = pts.iter().map(|p| p.y).fold(f32::MAX, f32::min);
+            for p in &pts {
+                v.extend(p.to_array());
+                let touch = p.y < low + 0.05;
+                c.push(touch as u8);
+                s.push(if touch { 2 } else { 0 });
+            }
+        }
+        (v, c, s)
+    };
+    let ((v, c, s), (hv, hc, hs)) = (data(32, 0), data(8, 40));
+    let vc = config.vertices[0];
+    let dir = tempfile::tempdir().unwrap();
+    let run = RunDir { dir: dir.path().to_path_buf() };
+    let losses = Training {
+        header: header(&h, config.clone()),
+        mesh: &mesh,
+        train: Examples { vertices: &v, contact: &c, class: &s, vertex_count: vc },
+        valid: Examples { vertices: &hv, contact: &hc, class: &hs, vertex_count: vc },
+        settings: TrainSettings {
+            epochs: 6,
+            batch_size: 8,
+            learning_rate: 3e-3,
+            seed: 2,
+            ..Default::default()
+        },
+        run: run.clone(),
+        resume: false,
+    }
+    .run(&device, &mut |_| true)
+    .unwrap();
+    assert!(losses[5].train[1] < losses[0].train[1], "contact BCE falls: {losses:?}");
+    // the weights load for this topology only, and sample maps on its level 2
+    let model = PosaModel::load(&run.weights(), h.clone()).unwrap();
+    let bundled = Hierarchy::bundled().unwrap();
+    assert!(PosaModel::load(&run.weights(), bundled).is_err(), "another topology is refused");
+    let maps = model.sample_canonical(&ball(3), 2, 5).unwrap();
+    assert_eq!(maps.len(), 2);
+    assert_eq!(maps[0].contact.len(), vc);
+    let pts = ball(3);
+    let low = pts.iter().map(|p| p.y).fold(f32::MAX, f32::min);
+    let bottom: Vec<usize> = (0..vc).filter(|&i| pts[i].y < low + 0.02).collect();
+    let top: Vec<usize> = (0..vc).filter(|&i| pts[i].y > low + 0.4).collect();
+    let mean = |ix: &[usize]| ix.iter().map(|&i| maps[0].contact[i]).sum::<f32>() / ix.len() as f32;
+    assert!(mean(&bottom) > mean(&top), "bottom {} top {}", mean(&bottom), mean(&top));
 }

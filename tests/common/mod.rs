@@ -3,8 +3,10 @@
 
 pub mod room;
 
+use glam::Vec3;
 use ndarray::{Array1, Array2, Array3};
 use ndarray_npy::NpzWriter;
+use std::collections::BTreeMap;
 use std::path::Path;
 
 /// SMPL-X's kinematic tree (55 joints), parents; the root's is stored as u32::MAX like the real
@@ -122,4 +124,68 @@ pub fn chain_joints() -> Vec<[f32; 3]> {
         j[i] = [p[0] + 0.01 * (i % 3) as f32, p[1] + 0.05, p[2] + 0.002 * i as f32];
     }
     j
+}
+
+/// A subdivided icosahedron on the unit sphere: 10 * 4^k + 2 vertices.
+pub fn icosphere(subdivisions: usize) -> (Vec<Vec3>, Vec<[u32; 3]>) {
+    let t = (1.0 + 5f32.sqrt()) / 2.0;
+    let mut v: Vec<Vec3> = [
+        [-1.0, t, 0.0],
+        [1.0, t, 0.0],
+        [-1.0, -t, 0.0],
+        [1.0, -t, 0.0],
+        [0.0, -1.0, t],
+        [0.0, 1.0, t],
+        [0.0, -1.0, -t],
+        [0.0, 1.0, -t],
+        [t, 0.0, -1.0],
+        [t, 0.0, 1.0],
+        [-t, 0.0, -1.0],
+        [-t, 0.0, 1.0],
+    ]
+    .iter()
+    .map(|p| Vec3::from_array(*p).normalize())
+    .collect();
+    let mut f: Vec<[u32; 3]> = vec![
+        [0, 11, 5],
+        [0, 5, 1],
+        [0, 1, 7],
+        [0, 7, 10],
+        [0, 10, 11],
+        [1, 5, 9],
+        [5, 11, 4],
+        [11, 10, 2],
+        [10, 7, 6],
+        [7, 1, 8],
+        [3, 9, 4],
+        [3, 4, 2],
+        [3, 2, 6],
+        [3, 6, 8],
+        [3, 8, 9],
+        [4, 9, 5],
+        [2, 4, 11],
+        [6, 2, 10],
+        [8, 6, 7],
+        [9, 8, 1],
+    ];
+    for _ in 0..subdivisions {
+        let mut mid: BTreeMap<(u32, u32), u32> = BTreeMap::new();
+        let mut next = Vec::with_capacity(f.len() * 4);
+        for tri in &f {
+            let mut m = [0u32; 3];
+            for k in 0..3 {
+                let (a, b) = (tri[k], tri[(k + 1) % 3]);
+                m[k] = *mid.entry((a.min(b), a.max(b))).or_insert_with(|| {
+                    v.push(((v[a as usize] + v[b as usize]) * 0.5).normalize());
+                    v.len() as u32 - 1
+                });
+            }
+            next.push([tri[0], m[0], m[2]]);
+            next.push([tri[1], m[1], m[0]]);
+            next.push([tri[2], m[2], m[1]]);
+            next.push([m[0], m[1], m[2]]);
+        }
+        f = next;
+    }
+    (v, f)
 }
