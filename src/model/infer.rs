@@ -37,7 +37,7 @@ struct Dense {
 pub enum Precision {
     /// burn's f32 matmuls: the maps are bitwise those of [`Cvae::decode`].
     Exact,
-    /// AMX tiles: both factors rounded to bf16, sums in f32 (about 10x faster at batch 50;
+    /// AMX tiles: both factors rounded to bf16, sums in f32 (about 7x faster at batch 50;
     /// the maps differ from `Exact` by the rounding, see BENCHMARKS.md). Only where
     /// [`amx::available`].
     Bf16,
