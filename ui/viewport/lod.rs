@@ -4,8 +4,9 @@
 //! one per pixel, and on a software rasteriser their setup is most of a frame with ten bodies.
 //! Below [`FULL_DETAIL_PX`] of height on screen a body is drawn with level 1 of the model's
 //! mesh hierarchy (`posa::mesh::Hierarchy`: a subset of the body's vertices, a quarter of
-//! them, with its own triangles), which looks the same at that size (BENCHMARKS.md, "level of
-//! detail"). Colours and positions are the body's own at the kept vertices.
+//! them, with its own triangles), and below [`FAR_DETAIL_PX`] with level 2 (a sixteenth, the
+//! model's own level), which look the same at those sizes (BENCHMARKS.md, "far bodies coarse"
+//! and "a level-2 body"). Colours and positions are the body's own at the kept vertices.
 
 use super::MeshData;
 use super::mesh::colored_mesh;
