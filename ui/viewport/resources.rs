@@ -630,13 +630,26 @@ impl Resources {
     }
 }
 
+/// The frame globals of a camera at `eye` looking at the origin (tests and the harness).
+#[cfg(test)]
+fn looking_at(eye: glam::Vec3, aspect: f32) -> shaders::FrameUniform {
+    use bytemuck::Zeroable;
+    let mut frame = shaders::FrameUniform::zeroed();
+    frame.clip_from_world = (glam::camera::rh::proj::directx::perspective(0.8, aspect, 0.05, 50.0)
+        * glam::camera::rh::view::look_at_mat4(eye, glam::Vec3::ZERO, glam::Vec3::Y))
+    .to_cols_array_2d();
+    frame.eye = eye.extend(1.0).to_array();
+    frame.light = glam::Vec3::new(0.4, 1.0, 0.3).normalize().extend(0.0).to_array();
+    frame.highlight = [u32::MAX; 4];
+    frame
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::ui::viewport::layer::MOVING_RENDERS;
     use crate::ui::viewport::mesh::colored_mesh;
-    use crate::ui::viewport::shaders::{FrameUniform, GridUniform};
-    use bytemuck::Zeroable;
+    use crate::ui::viewport::shaders::GridUniform;
     use glam::{Mat4, Vec3};
     use std::sync::Arc;
 
@@ -727,15 +740,7 @@ mod tests {
             cuboid(1, Vec3::new(-2.0, -0.1, -2.0), Vec3::new(2.0, 0.0, 2.0), [200, 180, 150]);
         let still = cuboid(2, Vec3::splat(-0.3), Vec3::splat(0.3), [90, 120, 200]);
         let mover = cuboid(3, Vec3::splat(-0.25), Vec3::splat(0.25), [220, 90, 90]);
-        let eye = Vec3::new(0.0, 2.0, 4.0);
-        let mut frame = FrameUniform::zeroed();
-        frame.clip_from_world =
-            (glam::camera::rh::proj::directx::perspective(0.8, 4.0 / 3.0, 0.05, 50.0)
-                * glam::camera::rh::view::look_at_mat4(eye, Vec3::ZERO, Vec3::Y))
-            .to_cols_array_2d();
-        frame.eye = eye.extend(1.0).to_array();
-        frame.light = Vec3::new(0.4, 1.0, 0.3).normalize().extend(0.0).to_array();
-        frame.highlight = [u32::MAX; 4];
+        let frame = looking_at(Vec3::new(0.0, 2.0, 4.0), 4.0 / 3.0);
         let view = |x: f32, opacity: f32| ViewFrame {
             frame,
             // the mover passes behind and through the still box: depth from the layer matters
@@ -779,8 +784,7 @@ mod timing {
     use super::*;
     use crate::ui::viewport::lod::{BodyLod, Detail};
     use crate::ui::viewport::mesh::{SceneColors, colored_mesh, scene_mesh};
-    use crate::ui::viewport::shaders::{FrameUniform, GridUniform};
-    use bytemuck::Zeroable;
+    use crate::ui::viewport::shaders::GridUniform;
     use glam::{Mat4, Vec3};
     use posa::body::Body;
     use std::sync::Arc;
@@ -833,15 +837,7 @@ mod timing {
         };
         let (full, coarse, far) =
             (bodies(Detail::Full, 100), bodies(Detail::Coarse, 200), bodies(Detail::Far, 300));
-        let eye = Vec3::new(4.0, 4.0, 4.0);
-        let mut frame = FrameUniform::zeroed();
-        frame.clip_from_world =
-            (glam::camera::rh::proj::directx::perspective(0.8, 750.0 / 670.0, 0.05, 50.0)
-                * glam::camera::rh::view::look_at_mat4(eye, Vec3::ZERO, Vec3::Y))
-            .to_cols_array_2d();
-        frame.eye = eye.extend(1.0).to_array();
-        frame.light = Vec3::new(0.4, 1.0, 0.3).normalize().extend(0.0).to_array();
-        frame.highlight = [u32::MAX; 4];
+        let frame = super::looking_at(Vec3::new(4.0, 4.0, 4.0), 750.0 / 670.0);
         let draw = |m: &Arc<MeshData>, x: f32| Draw {
             mesh: m.clone(),
             object: ObjectUniform {
