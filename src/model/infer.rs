@@ -62,6 +62,8 @@ struct Tiles {
 #[derive(Debug, Clone)]
 pub struct Decoder {
     w_xyz: Tensor<2>,
+    /// `w_xyz` as plain values (`[3, hidden]`), for the tiles path's first layer.
+    w_xyz_flat: Vec<f32>,
     w_z: Tensor<2>,
     b_in: Tensor<1>,
     in_norm: Norm,
@@ -159,6 +161,7 @@ impl Decoder {
         });
         Self {
             w_xyz: w.clone().slice([0..3, 0..hidden]),
+            w_xyz_flat: floats(w.clone().slice([0..3, 0..hidden]).reshape([3 * hidden])),
             w_z: w.slice([3..3 + z_dim, 0..hidden]),
             b_in: model
                 .dec_in
@@ -222,7 +225,7 @@ impl Decoder {
             // three products a value, by hand: burn's batched matmul with k = 3 takes ~35 ms
             // for 50 bodies (a broadcast weight and 50 tiny products); this path is not
             // bitwise anyway
-            let w = floats(self.w_xyz.clone().reshape([3 * h]));
+            let w = &self.w_xyz_flat;
             let mut xw = vec![0.0f32; xyz_rows * v * h];
             xw.par_chunks_mut(h).zip(xyz.par_chunks(3)).for_each(|(row, p)| {
                 for (j, o) in row.iter_mut().enumerate() {
