@@ -359,3 +359,36 @@ fn a_wide_core_is_a_rounded_slab() {
     assert!((lo - Vec3::new(-0.25, -0.1, -0.1)).length() < 1e-6, "{lo}");
     assert!((hi - Vec3::new(0.25, 0.5, 0.1)).length() < 1e-6, "{hi}");
 }
+
+#[test]
+fn an_occupant_from_a_kept_fit_is_the_occupant_made_from_scratch() {
+    use posa::place::populate::Occupant;
+    let body = body();
+    let mut params = pose("sit_upright");
+    params.betas = vec![0.8, -0.5];
+    params.transl = Vec3::new(0.3, 0.1, -0.2);
+    let fresh = Occupant::new(&body, &params).unwrap();
+    let fit = Occupant::fit(&body, &params.betas).unwrap();
+    let kept = Occupant::with_fit(&body, &params, &fit).unwrap();
+    assert_eq!(fresh.obstacle.capsules(), kept.obstacle.capsules());
+    assert_eq!(*fresh.vertices, *kept.vertices);
+    // the same fit serves another pose and place of that shape
+    let mut moved = pose("stand_arms_down");
+    moved.betas = params.betas.clone();
+    moved.transl = Vec3::new(-1.0, 0.0, 0.5);
+    let a = Occupant::new(&body, &moved).unwrap();
+    let b = Occupant::with_fit(&body, &moved, &fit).unwrap();
+    assert_eq!(a.obstacle.capsules(), b.obstacle.capsules());
+    assert_ne!(a.obstacle.capsules(), kept.obstacle.capsules());
+    // and the closed meshes agree: a standing body in the sitting one's place overlaps both
+    // the same
+    let mut there = moved.clone();
+    there.transl = params.transl;
+    let standing = Occupant::new(&body, &there).unwrap();
+    let n = fresh.volume().penetrating_vertices(&standing.vertices, 0.0);
+    assert!(n > 100, "{n}");
+    assert_eq!(kept.penetrating_vertices(&standing.vertices, 0.0), n);
+    // a body across the room: none, whichever way it is asked
+    assert_eq!(kept.penetrating_vertices(&a.vertices, 0.0), 0);
+    assert_eq!(kept.volume().penetrating_vertices(&a.vertices, 0.0), 0);
+}

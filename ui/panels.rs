@@ -180,17 +180,26 @@ fn library_ui(ui: &mut egui::Ui, app: &mut App) {
         }
     }
     ui.separator();
-    ui.heading("Shape");
-    ui.small(format!(
-        "{}: shape coefficients of new bodies (standard deviations)",
-        app.body.name()
-    ));
-    for (k, b) in app.betas.iter_mut().enumerate() {
-        ui.add(egui::Slider::new(b, -3.0..=3.0).text(format!("shape {k}")));
-    }
-    if ui.button("Reset shape").clicked() {
-        app.betas.iter_mut().for_each(|b| *b = 0.0);
-    }
+    // folded by default, as in Blender's side panels: the sliders are for new bodies' shape,
+    // not every placement, and under a software rasteriser the ten of them cost about 2 ms
+    // of every frame (BENCHMARKS.md)
+    let changed = app.betas.iter().any(|b| *b != 0.0);
+    let title = if changed { "Shape (changed)" } else { "Shape" };
+    egui::CollapsingHeader::new(egui::RichText::new(title).heading()).id_salt("shape").show(
+        ui,
+        |ui| {
+            ui.small(format!(
+                "{}: shape coefficients of new bodies (standard deviations)",
+                app.body.name()
+            ));
+            for (k, b) in app.betas.iter_mut().enumerate() {
+                ui.add(egui::Slider::new(b, -3.0..=3.0).text(format!("shape {k}")));
+            }
+            if ui.button("Reset shape").clicked() {
+                app.betas.iter_mut().for_each(|b| *b = 0.0);
+            }
+        },
+    );
     ui.separator();
     if ui
         .button("Add body from parameters...")

@@ -33,6 +33,9 @@ pub struct Scripted {
     started: Instant,
     settled_frames: usize,
     measured: Vec<(f32, f32, f32)>,
+    /// Per measured frame: what the view's previous render was (see `render_kind`).
+    kinds: Vec<&'static str>,
+    counts: [u64; 5],
     last_frame: Option<Instant>,
     screenshot_asked: bool,
     shot: std::sync::Arc<std::sync::Mutex<Option<std::sync::Arc<egui::ColorImage>>>>,
@@ -66,6 +69,8 @@ impl Scripted {
             started: Instant::now(),
             settled_frames: 0,
             measured: Vec::new(),
+            kinds: Vec::new(),
+            counts: [0; 5],
             last_frame: None,
             screenshot_asked: false,
             shot: Default::default(),
@@ -82,6 +87,23 @@ impl Scripted {
             eprintln!("  message: {}", m.text);
         }
         std::process::exit(3);
+    }
+
+    /// What the 3D view rendered since the last call (the renders of the interval just ended).
+    fn render_kind(&mut self) -> &'static str {
+        use crate::ui::viewport::resources::RENDER_COUNTS;
+        let now: [u64; 5] =
+            std::array::from_fn(|k| RENDER_COUNTS[k].load(std::sync::atomic::Ordering::Relaxed));
+        let d: [u64; 5] = std::array::from_fn(|k| now[k] - self.counts[k]);
+        self.counts = now;
+        match d {
+            [_, 0, 0, 0, 0] => "skipped",
+            [_, _, 0, 0, 0] => "whole",
+            [_, 0, _, 0, 0] => "over_layer",
+            [_, 0, 0, _, 0] => "layer_redrawn",
+            [_, 0, 0, 0, _] => "base_redrawn",
+            _ => "several",
+        }
     }
 
     fn write_frame_times(&self, path: &std::path::Path, size: egui::Vec2) {
@@ -105,7 +127,12 @@ impl Scripted {
             "ui_ms": {"p50": pct(0, 0.5), "p95": pct(0, 0.95), "max": pct(0, 1.0)},
             "cpu_usage_ms": {"p50": pct(1, 0.5), "p95": pct(1, 0.95), "max": pct(1, 1.0)},
             "interval_ms": {"p50": pct(2, 0.5), "p95": pct(2, 0.95), "max": pct(2, 1.0)},
-            "note": "ui_ms: App::ui on the UI thread; cpu_usage_ms: eframe's whole frame on the UI thread (egui, tessellation, wgpu submission) as frame.info().cpu_usage reports it; interval_ms: between frames (includes present and vsync)",
+            "per_frame": {
+                "interval_ms": self.measured.iter().map(|m| m.2).collect::<Vec<_>>(),
+                "cpu_usage_ms": self.measured.iter().map(|m| m.1).collect::<Vec<_>>(),
+                "view": self.kinds,
+            },
+            "note": "ui_ms: App::ui on the UI thread; cpu_usage_ms: eframe's whole frame on the UI thread (egui, tessellation, wgpu submission) as frame.info().cpu_usage reports it; interval_ms: between frames (includes present and vsync); per_frame.view: what the 3D view's render in the interval was (skipped, whole, moving over the static layer, over a redrawn layer, over a redrawn layer and base)",
         });
         let text = serde_json::to_string_pretty(&json).unwrap_or_default();
         if let Err(e) = posa::atomic::write_atomic(path, text.as_bytes()) {
@@ -211,12 +238,17 @@ impl eframe::App for Scripted {
                 }
             }
             Phase::Measuring => {
+                if self.last_frame.is_none() {
+                    self.render_kind(); // the renders before measuring
+                }
                 let now = Instant::now();
                 let interval =
                     self.last_frame.map(|t| (now - t).as_secs_f32() * 1e3).unwrap_or(f32::NAN);
                 self.last_frame = Some(now);
                 let cpu = frame.info().cpu_usage.map(|s| s * 1e3).unwrap_or(f32::NAN);
                 self.measured.push((ui_ms, cpu, interval));
+                let kind = self.render_kind();
+                self.kinds.push(kind);
                 // keep the worker busy: nudge a body every few frames, as a drag would
                 let ids: Vec<u64> = self.app.project.bodies.iter().map(|b| b.id).collect();
                 let k = self.measured.len();

@@ -260,6 +260,8 @@ struct State {
     model: Option<PosaModel>,
     loaded: Option<Loaded>,
     occupants: HashMap<u64, (BodyParams, Occupant)>,
+    /// Capsule fits by shape (the betas' bits), for the occupants.
+    fits: Vec<(Vec<u32>, Arc<posa::place::obstacle::CapsuleFit>)>,
     tickets: Arc<Tickets>,
     events: Sender<Event>,
     wake: Arc<dyn Fn() + Send + Sync>,
@@ -311,6 +313,7 @@ impl Worker {
                     model,
                     loaded: None,
                     occupants: HashMap::new(),
+                    fits: Vec::new(),
                     tickets: t,
                     events: events_tx,
                     wake,
@@ -436,7 +439,20 @@ impl State {
             match self.occupants.get(&o.id) {
                 Some((p, occ)) if *p == o.params => out.push(occ.clone()),
                 _ => {
-                    let occ = Occupant::new(&*self.body, &o.params)?;
+                    let key: Vec<u32> = o.params.betas.iter().map(|b| b.to_bits()).collect();
+                    let fit = match self.fits.iter().find(|(k, _)| *k == key) {
+                        Some((_, f)) => f.clone(),
+                        None => {
+                            let f = Arc::new(Occupant::fit(&*self.body, &o.params.betas)?);
+                            // a few shapes at a time: the default and the ones being tried
+                            if self.fits.len() >= 8 {
+                                self.fits.remove(0);
+                            }
+                            self.fits.push((key, f.clone()));
+                            f
+                        }
+                    };
+                    let occ = Occupant::with_fit(&*self.body, &o.params, &fit)?;
                     self.occupants.insert(o.id, (o.params.clone(), occ.clone()));
                     out.push(occ);
                 }

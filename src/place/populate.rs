@@ -7,7 +7,7 @@
 use super::PlaceError;
 use super::energy::{Energy, EnergyWeights, Obstacle, Rigid, Terms};
 use super::metrics::{contact, non_collision};
-use super::obstacle::{BodyObstacle, MeshVolume};
+use super::obstacle::{BodyObstacle, CapsuleFit, FitSettings, MeshVolume};
 use super::optimise::Step;
 use super::pose_refine::{PoseSettings, refine_pose};
 use super::search::{NearSettings, SearchSettings, refine_near, search};
@@ -38,25 +38,76 @@ impl Obstacle for BodyObstacle {
 /// A person already in the scene: capsules for the energy (fast, smooth) and the closed mesh
 /// for the final check (exact), so that two people never overlap. Cheap to clone (the mesh
 /// parts are shared), so that a caller keeping occupants between placements (the editor)
-/// hands out copies.
+/// hands out copies. The closed mesh's BVH is built the first time a body comes within its
+/// box: most placements never need the volumes of people across the room.
 #[derive(Clone)]
 pub struct Occupant {
     /// The capsules the energy pushes against.
     pub obstacle: BodyObstacle,
-    /// The closed mesh the check tests vertices against.
-    pub volume: Arc<MeshVolume>,
     /// Its vertices, tested against the closed mesh of a body placed after it.
     pub vertices: Arc<Vec<Vec3>>,
+    faces: Arc<Vec<[u32; 3]>>,
+    /// The box of `vertices`.
+    bounds: (Vec3, Vec3),
+    volume: Arc<std::sync::OnceLock<MeshVolume>>,
 }
 
 impl Occupant {
     /// The occupant a body posed with `params` makes.
     pub fn new(body: &dyn Body, params: &BodyParams) -> Result<Self, PlaceError> {
+        Self::with_fit(body, params, &Self::fit(body, &params.betas)?)
+    }
+
+    /// The capsule fit of `body` with shape `betas`, the part of [`Occupant::new`] that
+    /// depends on the shape only (a T-pose and a pass over its vertices, about half the
+    /// cost): a caller making many occupants of one shape (the editor, as bodies move) keeps
+    /// it and calls [`Occupant::with_fit`].
+    pub fn fit(body: &dyn Body, betas: &[f32]) -> Result<CapsuleFit, PlaceError> {
+        CapsuleFit::new(body, betas, &FitSettings::default())
+            .map_err(|e| PlaceError::Input(e.to_string()))
+    }
+
+    /// The occupant a body posed with `params` makes, with `fit` made by [`Occupant::fit`]
+    /// for `params.betas`.
+    pub fn with_fit(
+        body: &dyn Body,
+        params: &BodyParams,
+        fit: &CapsuleFit,
+    ) -> Result<Self, PlaceError> {
         let posed = body.pose(params).map_err(|e| PlaceError::Input(e.to_string()))?;
-        let obstacle = BodyObstacle::from_posed(body, &params.betas, &posed)
-            .map_err(|e| PlaceError::Input(e.to_string()))?;
-        let volume = Arc::new(MeshVolume::new(&posed.vertices, body.faces()));
-        Ok(Self { obstacle, volume, vertices: Arc::new(posed.vertices) })
+        let obstacle = fit.obstacle(&posed).map_err(|e| PlaceError::Input(e.to_string()))?;
+        let bounds = posed
+            .vertices
+            .iter()
+            .filter(|v| v.is_finite())
+            .fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(l, h), v| (l.min(*v), h.max(*v)));
+        Ok(Self {
+            obstacle,
+            vertices: Arc::new(posed.vertices),
+            faces: Arc::new(body.faces().to_vec()),
+            bounds,
+            volume: Arc::default(),
+        })
+    }
+
+    /// The closed mesh (built on first use, shared by clones).
+    pub fn volume(&self) -> &MeshVolume {
+        self.volume.get_or_init(|| MeshVolume::new(&self.vertices, &self.faces))
+    }
+
+    /// How many of `vertices` are inside this person's mesh deeper than `tolerance`
+    /// ([`MeshVolume::penetrating_vertices`]); none when their box misses this person's, and
+    /// then the mesh is not built.
+    pub fn penetrating_vertices(&self, vertices: &[Vec3], tolerance: f32) -> usize {
+        let (lo, hi) = self.bounds;
+        let (vlo, vhi) = vertices
+            .iter()
+            .filter(|v| v.is_finite())
+            .fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(l, h), v| (l.min(*v), h.max(*v)));
+        if vlo.cmpgt(hi).any() || vhi.cmplt(lo).any() {
+            return 0;
+        }
+        self.volume().penetrating_vertices(vertices, tolerance)
     }
 }
 
@@ -254,7 +305,7 @@ fn check(
     // both ways: a hand in someone's torso puts the hand's vertices inside the torso, not the
     // torso's inside the hand
     let mut overlapping =
-        others.iter().map(|o| o.volume.penetrating_vertices(vertices, tolerance)).sum::<usize>();
+        others.iter().map(|o| o.penetrating_vertices(vertices, tolerance)).sum::<usize>();
     let (lo, hi) = vertices
         .iter()
         .fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(l, h), v| (l.min(*v), h.max(*v)));

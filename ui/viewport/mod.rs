@@ -41,6 +41,14 @@ pub struct Draw {
     pub object: ObjectUniform,
 }
 
+impl Draw {
+    /// Whether this is a scene draw (its uniform block's flag): scenes go into the static
+    /// base of the view and are drawn two-sided.
+    pub fn is_scene(&self) -> bool {
+        self.object.flags[0] > 0.5
+    }
+}
+
 /// What one frame of the viewport shows.
 #[derive(Debug, Clone)]
 pub struct ViewFrame {

@@ -20,8 +20,22 @@ struct GpuMesh {
     indices: wgpu::Buffer,
     index_count: u32,
     object: wgpu::Buffer,
+    /// What `object` holds (written only when it changes).
+    written: Option<ObjectUniform>,
     bind_group: wgpu::BindGroup,
 }
+
+/// Bodies drawn as one mesh (`Resources::merge`): their vertices in world space, in buffers
+/// that grow as needed and are rewritten whenever the group is drawn.
+struct Merged {
+    vertices: wgpu::Buffer,
+    indices: wgpu::Buffer,
+    index_count: u32,
+}
+
+/// The merged groups: one per pass that may draw bodies in one render (the whole render uses
+/// the first), since all writes of a submission land before its first pass.
+const MERGED_SLOTS: usize = 2;
 
 /// The offscreen targets at one size.
 pub struct Target {
@@ -34,8 +48,15 @@ pub struct Target {
     depth: wgpu::TextureView,
     /// `color` bound for the blit.
     blit_group: wgpu::BindGroup,
-    /// The still draws' picture (single-sampled targets only, where copies are allowed).
-    layer: Option<Layer>,
+    /// The still draws' pictures (single-sampled targets only, where copies are allowed).
+    layers: Option<Layers>,
+}
+
+/// The two static pictures of `layer.rs`: the base (the scene and the grid) and the layer (the
+/// base with the still bodies over it).
+struct Layers {
+    base: Layer,
+    layer: Layer,
 }
 
 /// What [`Resources::render`] did.
@@ -46,13 +67,34 @@ pub enum Rendered {
     /// Every draw.
     Whole,
     /// The moving draws (indices into the frame's) over the static layer, which was redrawn
-    /// first if `layer_redrawn`.
+    /// first if `layer_redrawn` (over a base that was redrawn first if `base_redrawn`).
     OverLayer {
         /// The draws drawn over the layer.
         moving: Vec<usize>,
-        /// Whether the layer itself was drawn this time.
+        /// Whether the layer was drawn this time.
         layer_redrawn: bool,
+        /// Whether its base (the scene) was drawn this time.
+        base_redrawn: bool,
     },
+}
+
+/// How many renders of each kind this process made: skipped, whole, over the layer, over a
+/// redrawn layer, over a redrawn layer and base (what the frame-time script reports per frame).
+pub static RENDER_COUNTS: [std::sync::atomic::AtomicU64; 5] =
+    [const { std::sync::atomic::AtomicU64::new(0) }; 5];
+
+impl Rendered {
+    fn count(self) -> Self {
+        let k = match &self {
+            Rendered::Skipped => 0,
+            Rendered::Whole => 1,
+            Rendered::OverLayer { layer_redrawn: false, base_redrawn: false, .. } => 2,
+            Rendered::OverLayer { base_redrawn: false, .. } => 3,
+            Rendered::OverLayer { .. } => 4,
+        };
+        RENDER_COUNTS[k].fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        self
+    }
 }
 
 /// Where a pass draws.
@@ -159,6 +201,11 @@ pub struct Resources {
     shown: Vec<u8>,
     /// Which draws move, for the static layer.
     motion: Motion,
+    /// Whether plain bodies are drawn as one mesh (see [`Resources::merge`]).
+    pub merge_bodies: bool,
+    merged: [Option<Merged>; MERGED_SLOTS],
+    /// The object block of merged bodies: identity placement, no rim, opaque.
+    merged_group: wgpu::BindGroup,
 }
 
 fn uniform_layout(device: &wgpu::Device, label: &str) -> wgpu::BindGroupLayout {
@@ -330,6 +377,19 @@ impl Resources {
         let frame_group = bind(device, &frame_layout, &frame_buffer);
         let grid_buffer = uniform_buffer(device, "posa grid", std::mem::size_of::<GridUniform>());
         let grid_group = bind(device, &object_layout, &grid_buffer);
+        let merged_object = wgpu::util::DeviceExt::create_buffer_init(
+            device,
+            &wgpu::util::BufferInitDescriptor {
+                label: Some("posa merged object"),
+                contents: bytemuck::bytes_of(&ObjectUniform {
+                    world_from_local: glam::Mat4::IDENTITY.to_cols_array_2d(),
+                    rim: [0.0; 4],
+                    flags: [0.0, 1.0, 0.0, 0.0],
+                }),
+                usage: wgpu::BufferUsages::UNIFORM,
+            },
+        );
+        let merged_group = bind(device, &object_layout, &merged_object);
         Self {
             mesh_pipelines,
             grid_pipeline,
@@ -344,7 +404,81 @@ impl Resources {
             meshes: HashMap::new(),
             shown: Vec::new(),
             motion: Motion::default(),
+            merge_bodies: true,
+            merged: [None, None],
+            merged_group,
         }
+    }
+
+    /// Puts the plain bodies among `which` (opaque, unselected) into merged group `slot`, one
+    /// mesh in world space, when there are at least two; returns the draws left to draw one by
+    /// one. Under lavapipe every mesh a pass switches to costs about 0.7 ms whatever its size
+    /// (ten one-triangle meshes: 10 ms, one mesh drawn ten times: 3.4 ms; BENCHMARKS.md), more
+    /// than a level-2 body's triangles; moving the vertices on the CPU costs microseconds.
+    fn merge(
+        &mut self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        slot: usize,
+        view: &ViewFrame,
+        which: &[usize],
+    ) -> Vec<usize> {
+        let plain = |d: &Draw| {
+            !d.is_scene()
+                && d.object.rim[3] == 0.0
+                && d.object.flags[1] >= 1.0
+                && !d.mesh.indices.is_empty()
+        };
+        let (bodies, rest): (Vec<usize>, Vec<usize>) =
+            which.iter().partition(|&&i| self.merge_bodies && plain(&view.draws[i]));
+        if bodies.len() < 2 {
+            if let Some(m) = self.merged[slot].as_mut() {
+                m.index_count = 0;
+            }
+            return which.to_vec();
+        }
+        let mut vertices: Vec<Vertex> = Vec::new();
+        let mut indices: Vec<u32> = Vec::new();
+        for &i in &bodies {
+            let d = &view.draws[i];
+            let m = glam::Mat4::from_cols_array_2d(&d.object.world_from_local);
+            let first = vertices.len() as u32;
+            vertices.extend(d.mesh.vertices.iter().map(|v| Vertex {
+                position: m.transform_point3(v.position.into()).into(),
+                normal: m.transform_vector3(v.normal.into()).into(),
+                ..*v
+            }));
+            indices.extend(d.mesh.indices.iter().map(|k| k + first));
+        }
+        let bytes = bytemuck::cast_slice::<Vertex, u8>(&vertices);
+        let index_bytes = bytemuck::cast_slice::<u32, u8>(&indices);
+        let fits = self.merged[slot].as_ref().is_some_and(|m| {
+            m.vertices.size() >= bytes.len() as u64 && m.indices.size() >= index_bytes.len() as u64
+        });
+        if !fits {
+            let buffer = |label, usage, len: usize| {
+                device.create_buffer(&wgpu::BufferDescriptor {
+                    label: Some(label),
+                    size: (len as u64).next_power_of_two().max(256),
+                    usage: usage | wgpu::BufferUsages::COPY_DST,
+                    mapped_at_creation: false,
+                })
+            };
+            self.merged[slot] = Some(Merged {
+                vertices: buffer("posa merged vertices", wgpu::BufferUsages::VERTEX, bytes.len()),
+                indices: buffer(
+                    "posa merged indices",
+                    wgpu::BufferUsages::INDEX,
+                    index_bytes.len(),
+                ),
+                index_count: 0,
+            });
+        }
+        let m = self.merged[slot].as_mut().expect("made above");
+        queue.write_buffer(&m.vertices, 0, bytes);
+        queue.write_buffer(&m.indices, 0, index_bytes);
+        m.index_count = indices.len() as u32;
+        rest
     }
 
     /// Makes the targets for `size` unless they already have it.
@@ -354,7 +488,7 @@ impl Resources {
             return;
         }
         let extent = wgpu::Extent3d { width: size[0], height: size[1], depth_or_array_layers: 1 };
-        let texture = |label, format, samples, usage| {
+        let texture = |label: &str, format, samples, usage| {
             device
                 .create_texture(&wgpu::TextureDescriptor {
                     label: Some(label),
@@ -390,21 +524,24 @@ impl Resources {
             wgpu::TextureUsages::RENDER_ATTACHMENT | copies,
         );
         // multisampled textures cannot be copied; a GPU draws the whole frame fast anyway
-        let layer = (self.samples == 1).then(|| Layer {
+        let layer = |name: &str| Layer {
             color: texture(
-                "posa layer colour",
+                &format!("posa {name} colour"),
                 COLOR_FORMAT,
                 1,
                 wgpu::TextureUsages::RENDER_ATTACHMENT | copies,
             ),
             depth: texture(
-                "posa layer depth",
+                &format!("posa {name} depth"),
                 DEPTH_FORMAT,
                 1,
                 wgpu::TextureUsages::RENDER_ATTACHMENT | copies,
             ),
             key: Vec::new(),
-        });
+        };
+        // multisampled textures cannot be copied; a GPU draws the whole frame fast anyway
+        let layers =
+            (self.samples == 1).then(|| Layers { base: layer("base"), layer: layer("layer") });
         let blit_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("posa blit"),
             layout: &self.blit.layout,
@@ -413,7 +550,7 @@ impl Resources {
                 resource: wgpu::BindingResource::TextureView(&color),
             }],
         });
-        self.target = Some(Target { size, msaa, color, depth, blit_group, layer });
+        self.target = Some(Target { size, msaa, color, depth, blit_group, layers });
         self.shown.clear();
     }
 
@@ -454,6 +591,7 @@ impl Resources {
                 indices: buffer("posa indices", wgpu::BufferUsages::INDEX, index_bytes),
                 index_count: mesh.indices.len() as u32,
                 object,
+                written: None,
                 bind_group,
             },
         );
@@ -471,7 +609,8 @@ impl Resources {
         // what it shows changed, which on a software rasteriser is most of the frame's cost
         let signature = view.signature();
         if signature == self.shown && self.target.is_some() {
-            return Rendered::Skipped;
+            self.motion.tick();
+            return Rendered::Skipped.count();
         }
         self.shown = signature;
         for d in &view.draws {
@@ -482,37 +621,62 @@ impl Resources {
         queue.write_buffer(&self.frame_buffer, 0, bytemuck::bytes_of(&view.frame));
         queue.write_buffer(&self.grid_buffer, 0, bytemuck::bytes_of(&view.grid));
         for d in &view.draws {
-            let m = &self.meshes[&d.mesh.id];
-            queue.write_buffer(&m.object, 0, bytemuck::bytes_of(&d.object));
+            let m = self.meshes.get_mut(&d.mesh.id).expect("uploaded above");
+            let same =
+                m.written.is_some_and(|w| bytemuck::bytes_of(&w) == bytemuck::bytes_of(&d.object));
+            if !same {
+                queue.write_buffer(&m.object, 0, bytemuck::bytes_of(&d.object));
+                m.written = Some(d.object);
+            }
         }
         let plan = self.motion.plan(view);
-        let Some(mut target) = self.target.take() else { return Rendered::Skipped };
-        let rendered = match (plan, target.layer.as_mut()) {
-            (Plan::Layered { still, moving, key }, Some(layer)) => {
-                let layer_redrawn = layer.key != key;
-                if layer_redrawn {
-                    let into = Attachments {
-                        color: &layer.color,
-                        resolve: None,
-                        depth: &layer.depth,
-                        clear: Some(view.background),
-                        keep_depth: true,
-                    };
-                    self.record(encoder, into, view, &still, true);
-                    layer.key = key;
-                }
-                let extent = wgpu::Extent3d {
-                    width: target.size[0],
-                    height: target.size[1],
-                    depth_or_array_layers: 1,
-                };
-                for (from, to) in [(&layer.color, &target.color), (&layer.depth, &target.depth)] {
+        let Some(mut target) = self.target.take() else { return Rendered::Skipped.count() };
+        let extent = wgpu::Extent3d {
+            width: target.size[0],
+            height: target.size[1],
+            depth_or_array_layers: 1,
+        };
+        let copy =
+            |encoder: &mut wgpu::CommandEncoder, from: &Layer, to: [&wgpu::TextureView; 2]| {
+                for (from, to) in [(&from.color, to[0]), (&from.depth, to[1])] {
                     encoder.copy_texture_to_texture(
                         from.texture().as_image_copy(),
                         to.texture().as_image_copy(),
                         extent,
                     );
                 }
+            };
+        let rendered = match (plan, target.layers.as_mut()) {
+            (Plan::Layered { base, still, moving, base_key, key }, Some(layers)) => {
+                let base_redrawn = layers.base.key != base_key;
+                if base_redrawn {
+                    let into = Attachments {
+                        color: &layers.base.color,
+                        resolve: None,
+                        depth: &layers.base.depth,
+                        clear: Some(view.background),
+                        keep_depth: true,
+                    };
+                    self.record(encoder, into, view, &base, None, true);
+                    layers.base.key = base_key;
+                }
+                // no still bodies: the base is the layer
+                let layer_redrawn = !still.is_empty() && (base_redrawn || layers.layer.key != key);
+                if layer_redrawn {
+                    let still = self.merge(device, queue, 0, view, &still);
+                    copy(encoder, &layers.base, [&layers.layer.color, &layers.layer.depth]);
+                    let into = Attachments {
+                        color: &layers.layer.color,
+                        resolve: None,
+                        depth: &layers.layer.depth,
+                        clear: None,
+                        keep_depth: true,
+                    };
+                    self.record(encoder, into, view, &still, Some(0), false);
+                    layers.layer.key = key;
+                }
+                let from = if still.is_empty() { &layers.base } else { &layers.layer };
+                copy(encoder, from, [&target.color, &target.depth]);
                 let into = Attachments {
                     color: &target.color,
                     resolve: None,
@@ -520,8 +684,9 @@ impl Resources {
                     clear: None,
                     keep_depth: false,
                 };
-                self.record(encoder, into, view, &moving, false);
-                Rendered::OverLayer { moving, layer_redrawn }
+                let separate = self.merge(device, queue, 1, view, &moving);
+                self.record(encoder, into, view, &separate, Some(1), false);
+                Rendered::OverLayer { moving, layer_redrawn, base_redrawn }
             }
             _ => {
                 let (color, resolve) = match &target.msaa {
@@ -536,22 +701,25 @@ impl Resources {
                     keep_depth: false,
                 };
                 let all: Vec<usize> = (0..view.draws.len()).collect();
-                self.record(encoder, into, view, &all, true);
+                let separate = self.merge(device, queue, 0, view, &all);
+                self.record(encoder, into, view, &separate, Some(0), true);
                 Rendered::Whole
             }
         };
         self.target = Some(target);
-        rendered
+        rendered.count()
     }
 
-    /// Records one pass into `into` of the draws `which` (opaque first, then the see-through
-    /// ones, a body being dragged), then the grid if `grid` and the view shows it.
+    /// Records one pass into `into` of the draws `which` and merged group `merged` (opaque
+    /// first, then the see-through ones, a body being dragged), then the grid if `grid` and
+    /// the view shows it.
     fn record(
         &self,
         encoder: &mut wgpu::CommandEncoder,
         into: Attachments<'_>,
         view: &ViewFrame,
         which: &[usize],
+        merged: Option<usize>,
         grid: bool,
     ) {
         let (color_load, depth_load) = match into.clear {
@@ -594,7 +762,7 @@ impl Resources {
             pass.draw_indexed(0..m.index_count, 0, 0..1);
         };
         let draws = || which.iter().map(|&i| &view.draws[i]);
-        let scene = |d: &&Draw| d.object.flags[0] > 0.5;
+        let scene = |d: &&Draw| d.is_scene();
         let opaque = |d: &&Draw| d.object.flags[1] >= 1.0;
         // opaque first, the see-through ones last (the scene is always opaque)
         let groups: [(&wgpu::RenderPipeline, Vec<&Draw>); 3] = [
@@ -605,11 +773,19 @@ impl Resources {
                 draws().filter(|d| !scene(d) && !opaque(d)).collect(),
             ),
         ];
-        for (pipeline, group) in groups {
-            if group.is_empty() {
+        let merged = merged.and_then(|k| self.merged[k].as_ref()).filter(|m| m.index_count > 0);
+        for (k, (pipeline, group)) in groups.into_iter().enumerate() {
+            let with_merged = k == 1 && merged.is_some();
+            if group.is_empty() && !with_merged {
                 continue;
             }
             pass.set_pipeline(pipeline);
+            if let Some(m) = merged.filter(|_| with_merged) {
+                pass.set_bind_group(1, &self.merged_group, &[]);
+                pass.set_vertex_buffer(0, m.vertices.slice(..));
+                pass.set_index_buffer(m.indices.slice(..), wgpu::IndexFormat::Uint32);
+                pass.draw_indexed(0..m.index_count, 0, 0..1);
+            }
             for d in group {
                 draw(&mut pass, d);
             }
@@ -647,7 +823,7 @@ fn looking_at(eye: glam::Vec3, aspect: f32) -> shaders::FrameUniform {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::ui::viewport::layer::MOVING_RENDERS;
+    use crate::ui::viewport::layer::MOVING_FRAMES;
     use crate::ui::viewport::mesh::colored_mesh;
     use crate::ui::viewport::shaders::GridUniform;
     use glam::{Mat4, Vec3};
@@ -714,12 +890,27 @@ mod tests {
     }
 
     /// One render of `view` (after `before`, each rendered in turn) into a fresh target.
+    /// (Still bodies go into the layer, however few their triangles.)
     fn picture(
         rs: &eframe::egui_wgpu::RenderState,
         before: &[ViewFrame],
         view: &ViewFrame,
     ) -> (Vec<u8>, Rendered) {
+        picture_merged(rs, before, view, true, 0)
+    }
+
+    /// [`picture`], with bodies drawn as one mesh or not, and still bodies of fewer than
+    /// `over_base` triangles drawn over the base.
+    fn picture_merged(
+        rs: &eframe::egui_wgpu::RenderState,
+        before: &[ViewFrame],
+        view: &ViewFrame,
+        merge: bool,
+        over_base: usize,
+    ) -> (Vec<u8>, Rendered) {
         let mut r = Resources::with_samples(&rs.device, rs.target_format, 1);
+        r.merge_bodies = merge;
+        r.motion.over_base_triangles = over_base;
         r.ensure_target(&rs.device, [160, 120]);
         let mut last = Rendered::Skipped;
         for v in before.iter().chain([view]) {
@@ -745,7 +936,14 @@ mod tests {
             frame,
             // the mover passes behind and through the still box: depth from the layer matters
             draws: vec![
-                draw(&room, Vec3::ZERO, 1.0),
+                // the room is the scene: it goes into the base with the grid
+                Draw {
+                    object: ObjectUniform {
+                        flags: [1.0, 1.0, 0.0, 0.0],
+                        ..draw(&room, Vec3::ZERO, 1.0).object
+                    },
+                    mesh: room.clone(),
+                },
                 draw(&still, Vec3::new(0.0, 0.3, 0.0), 1.0),
                 draw(&mover, Vec3::new(x, 0.25, -0.2), opacity),
             ],
@@ -754,12 +952,15 @@ mod tests {
             background: [0.17, 0.18, 0.2],
         };
         for opacity in [1.0, 0.75] {
-            let steps: Vec<ViewFrame> = (0..=MOVING_RENDERS as usize + 3)
+            let steps: Vec<ViewFrame> = (0..=MOVING_FRAMES as usize + 3)
                 .map(|i| view(-1.0 + 0.02 * i as f32, opacity))
                 .collect();
             let (last, before) = steps.split_last().unwrap();
             let (layered, plan) = picture(&rs, before, last);
-            assert_eq!(plan, Rendered::OverLayer { moving: vec![2], layer_redrawn: false });
+            assert_eq!(
+                plan,
+                Rendered::OverLayer { moving: vec![2], layer_redrawn: false, base_redrawn: false }
+            );
             let (whole, plan) = picture(&rs, &[], last);
             assert_eq!(plan, Rendered::Whole);
             let differ = layered
@@ -768,11 +969,100 @@ mod tests {
                 .filter(|(a, b)| a.iter().zip(b.iter()).any(|(x, y)| x.abs_diff(*y) > 1));
             let n = differ.count();
             // the mover is see-through at 0.75: the grid lines under it show through it over
-            // the layer (the whole render draws the grid last, where depth hides it)
-            let allowed = if opacity < 1.0 { 150 } else { 0 };
+            // the layer (the whole render draws the grid last, where depth hides it). The base
+            // draws the grid before the still box: the 2 mm of the box under the grid's plane
+            // are not lined (a few pixels).
+            let allowed = if opacity < 1.0 { 150 } else { 8 };
             assert!(n <= allowed, "opacity {opacity}: {n} of {} pixels differ", whole.len() / 4);
             assert!(whole.chunks(4).any(|p| p[0] > 180 && p[1] < 120), "the mover is in view");
         }
+    }
+
+    #[test]
+    fn bodies_drawn_as_one_mesh_look_as_drawn_one_by_one() {
+        let rs = egui_kittest::wgpu::create_render_state(
+            egui_kittest::wgpu::default_wgpu_setup(),
+            eframe::egui_wgpu::RendererOptions::PREDICTABLE,
+        );
+        let mut room = ObjectUniform {
+            flags: [1.0, 1.0, 0.0, 0.0],
+            ..draw(&cuboid(1, Vec3::ZERO, Vec3::ONE, [0; 3]), Vec3::ZERO, 1.0).object
+        };
+        room.world_from_local = Mat4::IDENTITY.to_cols_array_2d();
+        let floor =
+            cuboid(1, Vec3::new(-2.0, -0.1, -2.0), Vec3::new(2.0, 0.0, 2.0), [200, 180, 150]);
+        let boxes: Vec<Arc<MeshData>> = (0..5)
+            .map(|i| {
+                let c = [60 + 35 * i as u8, 120, 220 - 30 * i as u8];
+                cuboid(10 + i, Vec3::splat(-0.2), Vec3::new(0.2, 0.5, 0.2), c)
+            })
+            .collect();
+        let frame = looking_at(Vec3::new(0.5, 2.0, 4.0), 4.0 / 3.0);
+        // five bodies, turned and placed apart, overlapping on screen; body 4 is selected
+        // (a rim: drawn on its own); `shift` moves bodies 0 and 1
+        let view = |shift: f32| {
+            let mut draws = vec![Draw { mesh: floor.clone(), object: room }];
+            for (i, b) in boxes.iter().enumerate() {
+                let at = Vec3::new(
+                    -1.2 + 0.55 * i as f32 + if i < 2 { shift } else { 0.0 },
+                    0.0,
+                    -0.3 * i as f32,
+                );
+                let mut d = draw(b, Vec3::ZERO, 1.0);
+                d.object.world_from_local = (Mat4::from_translation(at)
+                    * Mat4::from_rotation_y(0.4 * i as f32))
+                .to_cols_array_2d();
+                if i == 4 {
+                    d.object.rim = [1.0, 0.6, 0.2, 1.0];
+                }
+                draws.push(d);
+            }
+            ViewFrame {
+                frame,
+                draws,
+                grid: GridUniform { center: [0.0, 0.002, 0.0, 3.0] },
+                show_grid: true,
+                background: [0.17, 0.18, 0.2],
+            }
+        };
+        let differing = |a: &[u8], b: &[u8]| {
+            a.chunks(4)
+                .zip(b.chunks(4))
+                .filter(|(p, q)| p.iter().zip(q.iter()).any(|(x, y)| x.abs_diff(*y) > 2))
+                .count()
+        };
+        // a whole render
+        let (merged, plan) = picture_merged(&rs, &[], &view(0.0), true, 0);
+        assert_eq!(plan, Rendered::Whole);
+        let (separate, _) = picture_merged(&rs, &[], &view(0.0), false, 0);
+        // the vertices are moved on the CPU instead of in the shader: the same up to rounding
+        // at the edges of triangles
+        let n = differing(&merged, &separate);
+        assert!(n <= 40, "{n} of {} pixels differ", merged.len() / 4);
+        // bodies moving over the layer (two merged over three still, one of them selected)
+        let steps: Vec<ViewFrame> = (0..6).map(|k| view(0.01 * k as f32)).collect();
+        let (last, before) = steps.split_last().unwrap();
+        let (whole, _) = picture_merged(&rs, &[], last, false, 0);
+        let (layered, plan) = picture_merged(&rs, before, last, true, 0);
+        assert!(
+            matches!(plan, Rendered::OverLayer { ref moving, .. } if *moving == vec![1, 2]),
+            "{plan:?}"
+        );
+        let n = differing(&layered, &whole);
+        assert!(n <= 40, "{n} of {} pixels differ", whole.len() / 4);
+        // the still bodies drawn over the base with the moving ones (the selected one on its
+        // own, the rest as one mesh)
+        let (over_base, plan) = picture_merged(&rs, before, last, true, 1000);
+        assert!(
+            matches!(plan, Rendered::OverLayer { ref moving, .. } if *moving == vec![1, 2, 3, 4, 5]),
+            "{plan:?}"
+        );
+        let n = differing(&over_base, &whole);
+        assert!(n <= 40, "{n} of {} pixels differ", whole.len() / 4);
+        assert!(
+            merged.chunks(4).filter(|p| p[2] > 150 && p[0] < 120).count() > 500,
+            "the bodies are in view"
+        );
     }
 }
 
@@ -837,6 +1127,31 @@ mod timing {
         };
         let (full, coarse, far) =
             (bodies(Detail::Full, 100), bodies(Detail::Coarse, 200), bodies(Detail::Far, 300));
+        // the ten level-2 bodies as one mesh, placed as `view` places them: one draw
+        let merged = {
+            let mut vertices = Vec::new();
+            let mut indices = Vec::new();
+            for (i, m) in far.iter().enumerate() {
+                let first = vertices.len() as u32;
+                vertices.extend(m.vertices.iter().map(|v| {
+                    let mut v = *v;
+                    v.position[0] += 0.1 * i as f32;
+                    v
+                }));
+                indices.extend(m.indices.iter().map(|k| k + first));
+            }
+            vec![Arc::new(MeshData { id: 400, generation: 1, vertices, indices })]
+        };
+        // what a draw costs by itself: ten draws of one small triangle each
+        let tiny: Vec<Arc<MeshData>> = (0..10)
+            .map(|i| {
+                let mut m = (*far[0]).clone();
+                m.id = 500 + i;
+                m.indices.truncate(3);
+                Arc::new(m)
+            })
+            .collect();
+        let tiny_same: Vec<Arc<MeshData>> = vec![tiny[0].clone(); 10];
         let frame = super::looking_at(Vec3::new(4.0, 4.0, 4.0), 750.0 / 670.0);
         let draw = |m: &Arc<MeshData>, x: f32| Draw {
             mesh: m.clone(),
@@ -846,39 +1161,50 @@ mod timing {
                 flags: [if m.id == 1 { 1.0 } else { 0.0 }, 1.0, 0.0, 0.0],
             },
         };
-        // `with_room`, then the first `n` of `meshes`, moved by `shift` (a new picture)
-        let view = |with_room: bool, meshes: &[Arc<MeshData>], n: usize, shift: f32| ViewFrame {
-            frame,
-            draws: with_room
-                .then(|| draw(&room, 0.0))
-                .into_iter()
-                .chain(
-                    meshes.iter().take(n).enumerate().map(|(i, m)| draw(m, 0.1 * i as f32 + shift)),
-                )
-                .collect(),
-            grid: GridUniform { center: [0.0, 0.002, 0.0, 3.0] },
-            show_grid: true,
-            background: [0.1; 3],
-        };
-        let cases: [(&str, bool, &[Arc<MeshData>], usize); 9] = [
-            ("clear + grid only", false, &far, 0),
-            ("the room", true, &far, 0),
-            ("1 body, full", false, &full, 1),
-            ("10 bodies, full", false, &full, 10),
-            ("10 bodies, level 1", false, &coarse, 10),
-            ("10 bodies, level 2", false, &far, 10),
-            ("the room + 10 bodies at level 1", true, &coarse, 10),
-            ("the room + 10 bodies at level 2", true, &far, 10),
-            ("10 level-2 bodies moving over the room's static layer", true, &far, 10),
+        // `with_room`, then the first `n` of `meshes`, the first `m` of them moved by `shift`
+        // (a new picture)
+        let view =
+            |with_room: bool, meshes: &[Arc<MeshData>], n: usize, m: usize, shift: f32| ViewFrame {
+                frame,
+                draws: with_room
+                    .then(|| draw(&room, 0.0))
+                    .into_iter()
+                    .chain(meshes.iter().take(n).enumerate().map(|(i, mesh)| {
+                        draw(mesh, 0.1 * i as f32 + if i < m { shift } else { 0.0 })
+                    }))
+                    .collect(),
+                grid: GridUniform { center: [0.0, 0.002, 0.0, 3.0] },
+                show_grid: true,
+                background: [0.1; 3],
+            };
+        // (name, the room?, meshes, bodies, bodies moving over the static layer: 0 for whole
+        // renders)
+        type Case<'a> = (&'a str, bool, &'a [Arc<MeshData>], usize, usize);
+        let cases: [Case; 16] = [
+            ("10 draws of one triangle of one mesh", false, &tiny_same, 10, 0),
+            ("1 draw of one triangle", false, &tiny, 1, 0),
+            ("10 draws of one triangle", false, &tiny, 10, 0),
+            ("10 level-2 bodies in one mesh", false, &merged, 1, 0),
+            ("the room + 10 level-2 bodies in one mesh", true, &merged, 1, 0),
+            ("clear + grid only", false, &far, 0, 0),
+            ("the room", true, &far, 0, 0),
+            ("1 body, full", false, &full, 1, 0),
+            ("10 bodies, full", false, &full, 10, 0),
+            ("10 bodies, level 1", false, &coarse, 10, 0),
+            ("10 bodies, level 2", false, &far, 10, 0),
+            ("the room + 10 bodies at level 1", true, &coarse, 10, 0),
+            ("the room + 10 bodies at level 2", true, &far, 10, 0),
+            ("10 level-2 bodies moving over the room's static layer", true, &far, 10, 10),
+            ("1 level-2 body moving over the layer of the room and 9 more", true, &far, 10, 1),
+            ("3 level-2 bodies moving over the layer of the room and 7 more", true, &far, 10, 3),
         ];
-        for (i, (name, with_room, meshes, n)) in cases.into_iter().enumerate() {
-            let layered = i == cases.len() - 1;
-            // whole renders: the camera moves a little each time; the layered case keeps it
-            // still and moves the bodies, past the first renders that build the layer
+        for (name, with_room, meshes, n, m) in cases {
+            let layered = m > 0;
+            // whole renders: the camera moves a little each time; the layered cases keep it
+            // still and move the bodies, past the first renders that build the layer
             let views: Vec<ViewFrame> = (0..40)
                 .map(|k| {
-                    let mut v =
-                        view(with_room, meshes, n, if layered { 1e-3 * k as f32 } else { 0.0 });
+                    let mut v = view(with_room, meshes, n, m, 1e-3 * k as f32);
                     if !layered {
                         v.frame.eye[3] = 1.0 + 1e-3 * k as f32;
                     }
