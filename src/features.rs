@@ -51,14 +51,24 @@ pub fn from_sdf(vertices: &[Vec3], sdf: &Sdf) -> FeatureMap {
 /// The exact feature map: distances and classes of the nearest triangle (BVH), signs from the
 /// SDF (which knows what is enclosed).
 pub fn exact(vertices: &[Vec3], scene: &Scene, bvh: &TriangleBvh, sdf: &Sdf) -> FeatureMap {
+    // The field's value is near the true distance (within about a voxel, more where a sheet
+    // was thickened), so the search starts with a radius a little beyond it and prunes most of
+    // the tree at once; when nothing lies within that radius it searches again without one, so
+    // the answer is the nearest triangle either way.
+    let slack = 4.0 * sdf.voxel + 0.05;
     let (distance, labels): (Vec<f32>, Vec<u8>) = vertices
         .par_iter()
-        .map(|v| match bvh.nearest(*v, f32::INFINITY) {
-            Some(n) => {
-                let signed = if sdf.value(*v) < 0.0 { -n.distance } else { n.distance };
-                (signed, scene.triangle_label(n.triangle as usize))
+        .map(|v| {
+            let field = sdf.value(*v);
+            let reach = if field.is_finite() { field.abs() + slack } else { f32::INFINITY };
+            let nearest = bvh.nearest(*v, reach).or_else(|| bvh.nearest(*v, f32::INFINITY));
+            match nearest {
+                Some(n) => {
+                    let signed = if field < 0.0 { -n.distance } else { n.distance };
+                    (signed, scene.triangle_label(n.triangle as usize))
+                }
+                None => (f32::INFINITY, VOID),
             }
-            None => (f32::INFINITY, VOID),
         })
         .unzip();
     FeatureMap::from_parts(distance, labels)

@@ -56,3 +56,35 @@ fn sitting_on_the_sofa_touches_sofa_and_floor() {
     assert!(near(j("left_foot"), "floor") && near(j("right_foot"), "floor"));
     assert!(near(j("pelvis") - Vec3::Y * 0.1, "sofa"));
 }
+
+#[test]
+fn the_exact_map_is_the_nearest_triangle_of_an_unbounded_search_everywhere() {
+    // `exact` starts each search at a radius from the field; what it finds must be what a
+    // search without one finds, for points on and in furniture, in the air, under the floor
+    // and outside the room
+    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes/demo_room.glb");
+    let scene = Scene::import(&p, &ImportOptions::default()).unwrap();
+    let bvh = TriangleBvh::build(&scene.vertices, &scene.triangles);
+    let sdf = Sdf::build(&scene, &bvh, SdfSettings::default(), &|_| true).unwrap();
+    let (lo, hi) = scene.bounds();
+    let mut state = 12345u64;
+    let mut unit = || {
+        state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (state >> 40) as f32 / (1u64 << 24) as f32
+    };
+    let pad = Vec3::splat(1.5);
+    let points: Vec<Vec3> = (0..4000)
+        .map(|_| {
+            let t = Vec3::new(unit(), unit(), unit());
+            (lo - pad) + t * (hi - lo + 2.0 * pad)
+        })
+        .collect();
+    let map = exact(&points, &scene, &bvh, &sdf);
+    for (i, p) in points.iter().enumerate() {
+        let n = bvh.nearest(*p, f32::INFINITY).unwrap();
+        assert_eq!(map.distance[i].abs(), n.distance, "point {p}");
+        assert_eq!(map.distance[i] < 0.0, sdf.value(*p) < 0.0);
+        let class = scene.triangle_label(n.triangle as usize);
+        assert_eq!(map.class[i], if map.contact[i] { class } else { VOID }, "point {p}");
+    }
+}
