@@ -11,12 +11,18 @@ use posa::scene::{ImportOptions, Scene};
 use posa::sdf::{Sdf, SdfSettings};
 use std::path::Path;
 
-#[test]
-fn sitting_on_the_sofa_touches_sofa_and_floor() {
+/// The demo room with its BVH and its field at the default settings.
+fn demo_room() -> (Scene, TriangleBvh, Sdf) {
     let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes/demo_room.glb");
     let scene = Scene::import(&p, &ImportOptions::default()).unwrap();
     let bvh = TriangleBvh::build(&scene.vertices, &scene.triangles);
     let sdf = Sdf::build(&scene, &bvh, SdfSettings::default(), &|_| true).unwrap();
+    (scene, bvh, sdf)
+}
+
+#[test]
+fn sitting_on_the_sofa_touches_sofa_and_floor() {
+    let (scene, bvh, sdf) = demo_room();
     let body = DefaultBody::bundled().unwrap();
     let params = PoseLibrary::bundled().unwrap().get("sit_upright").unwrap().to_params();
     let (_, posed) = posa::body::place_on_ground(
@@ -62,10 +68,7 @@ fn the_exact_map_is_the_nearest_triangle_of_an_unbounded_search_everywhere() {
     // `exact` starts each search at a radius from the field; what it finds must be what a
     // search without one finds, for points on and in furniture, in the air, under the floor
     // and outside the room
-    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes/demo_room.glb");
-    let scene = Scene::import(&p, &ImportOptions::default()).unwrap();
-    let bvh = TriangleBvh::build(&scene.vertices, &scene.triangles);
-    let sdf = Sdf::build(&scene, &bvh, SdfSettings::default(), &|_| true).unwrap();
+    let (scene, bvh, sdf) = demo_room();
     let (lo, hi) = scene.bounds();
     let mut state = 12345u64;
     let mut unit = || {

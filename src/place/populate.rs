@@ -76,11 +76,7 @@ impl Occupant {
     ) -> Result<Self, PlaceError> {
         let posed = body.pose(params).map_err(|e| PlaceError::Input(e.to_string()))?;
         let obstacle = fit.obstacle(&posed).map_err(|e| PlaceError::Input(e.to_string()))?;
-        let bounds = posed
-            .vertices
-            .iter()
-            .filter(|v| v.is_finite())
-            .fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(l, h), v| (l.min(*v), h.max(*v)));
+        let bounds = finite_bounds(&posed.vertices);
         Ok(Self {
             obstacle,
             vertices: Arc::new(posed.vertices),
@@ -99,16 +95,30 @@ impl Occupant {
     /// ([`MeshVolume::penetrating_vertices`]); none when their box misses this person's, and
     /// then the mesh is not built.
     pub fn penetrating_vertices(&self, vertices: &[Vec3], tolerance: f32) -> usize {
+        self.penetrating_within(vertices, finite_bounds(vertices), tolerance)
+    }
+
+    /// [`Occupant::penetrating_vertices`] with the box of `vertices` already known.
+    fn penetrating_within(
+        &self,
+        vertices: &[Vec3],
+        (vlo, vhi): (Vec3, Vec3),
+        tolerance: f32,
+    ) -> usize {
         let (lo, hi) = self.bounds;
-        let (vlo, vhi) = vertices
-            .iter()
-            .filter(|v| v.is_finite())
-            .fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(l, h), v| (l.min(*v), h.max(*v)));
         if vlo.cmpgt(hi).any() || vhi.cmplt(lo).any() {
             return 0;
         }
         self.volume().penetrating_vertices(vertices, tolerance)
     }
+}
+
+/// The box of the finite points among `points` (inverted, empty, when there are none).
+fn finite_bounds(points: &[Vec3]) -> (Vec3, Vec3) {
+    points
+        .iter()
+        .filter(|v| v.is_finite())
+        .fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(l, h), v| (l.min(*v), h.max(*v)))
 }
 
 /// The scene with the fields placement reads.
@@ -304,11 +314,9 @@ fn check(
     let map = features::exact(vertices, world.scene, world.bvh, world.sdf);
     // both ways: a hand in someone's torso puts the hand's vertices inside the torso, not the
     // torso's inside the hand
+    let (lo, hi) = finite_bounds(vertices);
     let mut overlapping =
-        others.iter().map(|o| o.penetrating_vertices(vertices, tolerance)).sum::<usize>();
-    let (lo, hi) = vertices
-        .iter()
-        .fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(l, h), v| (l.min(*v), h.max(*v)));
+        others.iter().map(|o| o.penetrating_within(vertices, (lo, hi), tolerance)).sum::<usize>();
     let near: Vec<&Occupant> =
         others.iter().filter(|o| o.obstacle.may_touch(lo, hi, 0.0)).collect();
     if !near.is_empty() {

@@ -7,8 +7,9 @@
 //! depth, of the rest. That picture is itself made in two levels: the *base*, the scene and the
 //! grid, which only the camera or the scene changes, and the *layer*, the base with the still
 //! bodies drawn over it, redrawn when a still body starts moving (a copy of the base and a few
-//! bodies, not the room again). This module decides the split from plain data; `resources`
-//! keeps the textures.
+//! bodies, not the room again). Still bodies of few triangles in all
+//! ([`OVER_BASE_TRIANGLES`]) skip the layer and are drawn over the base with the moving ones.
+//! This module decides the split from plain data; `resources` keeps the textures.
 
 use super::ViewFrame;
 use std::collections::{HashMap, HashSet};
@@ -26,7 +27,7 @@ const RESTED: usize = 2;
 /// instead of into a layer of their own: bodies drawn as one mesh cost lavapipe about 0.4 ms a
 /// thousand triangles (ten level-2 bodies, 17 000 triangles: 4 ms), while redrawing the layer
 /// whenever another body starts moving costs two more copies of the view and a frame that
-/// stands out (BENCHMARKS.md, "ninth session"). Bodies seen whole, near the camera (27 000
+/// stands out (BENCHMARKS.md, "Eighth session"). Bodies seen whole, near the camera (27 000
 /// triangles each), go into the layer.
 pub const OVER_BASE_TRIANGLES: usize = 20_000;
 
@@ -132,14 +133,13 @@ impl Motion {
         if !recent.is_subset(&self.over) || self.over.len() >= view.draws.len() || rested > RESTED {
             self.over = recent;
         }
-        let (moving, resting): (Vec<usize>, Vec<usize>) =
+        let (mut moving, resting): (Vec<usize>, Vec<usize>) =
             (0..view.draws.len()).partition(|&i| self.over.contains(&view.draws[i].mesh.id));
         if resting.is_empty() {
             return Plan::Full;
         }
         let (base, mut still): (Vec<usize>, Vec<usize>) =
             resting.into_iter().partition(|&i| view.draws[i].is_scene());
-        let mut moving = moving;
         let still_triangles: usize =
             still.iter().map(|&i| view.draws[i].mesh.indices.len() / 3).sum();
         if still_triangles < self.over_base_triangles {

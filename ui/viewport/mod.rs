@@ -47,6 +47,11 @@ impl Draw {
     pub fn is_scene(&self) -> bool {
         self.object.flags[0] > 0.5
     }
+
+    /// Whether it is drawn opaque (its uniform block's opacity is 1; a dragged body is not).
+    pub fn is_opaque(&self) -> bool {
+        self.object.flags[1] >= 1.0
+    }
 }
 
 /// What one frame of the viewport shows.

@@ -20,8 +20,6 @@ struct GpuMesh {
     indices: wgpu::Buffer,
     index_count: u32,
     object: wgpu::Buffer,
-    /// What `object` holds (written only when it changes).
-    written: Option<ObjectUniform>,
     bind_group: wgpu::BindGroup,
 }
 
@@ -424,10 +422,7 @@ impl Resources {
         which: &[usize],
     ) -> Vec<usize> {
         let plain = |d: &Draw| {
-            !d.is_scene()
-                && d.object.rim[3] == 0.0
-                && d.object.flags[1] >= 1.0
-                && !d.mesh.indices.is_empty()
+            !d.is_scene() && d.is_opaque() && d.object.rim[3] == 0.0 && !d.mesh.indices.is_empty()
         };
         let (bodies, rest): (Vec<usize>, Vec<usize>) =
             which.iter().partition(|&&i| self.merge_bodies && plain(&view.draws[i]));
@@ -523,7 +518,6 @@ impl Resources {
             self.samples,
             wgpu::TextureUsages::RENDER_ATTACHMENT | copies,
         );
-        // multisampled textures cannot be copied; a GPU draws the whole frame fast anyway
         let layer = |name: &str| Layer {
             color: texture(
                 &format!("posa {name} colour"),
@@ -591,7 +585,6 @@ impl Resources {
                 indices: buffer("posa indices", wgpu::BufferUsages::INDEX, index_bytes),
                 index_count: mesh.indices.len() as u32,
                 object,
-                written: None,
                 bind_group,
             },
         );
@@ -621,13 +614,8 @@ impl Resources {
         queue.write_buffer(&self.frame_buffer, 0, bytemuck::bytes_of(&view.frame));
         queue.write_buffer(&self.grid_buffer, 0, bytemuck::bytes_of(&view.grid));
         for d in &view.draws {
-            let m = self.meshes.get_mut(&d.mesh.id).expect("uploaded above");
-            let same =
-                m.written.is_some_and(|w| bytemuck::bytes_of(&w) == bytemuck::bytes_of(&d.object));
-            if !same {
-                queue.write_buffer(&m.object, 0, bytemuck::bytes_of(&d.object));
-                m.written = Some(d.object);
-            }
+            let m = &self.meshes[&d.mesh.id];
+            queue.write_buffer(&m.object, 0, bytemuck::bytes_of(&d.object));
         }
         let plan = self.motion.plan(view);
         let Some(mut target) = self.target.take() else { return Rendered::Skipped.count() };
@@ -763,7 +751,7 @@ impl Resources {
         };
         let draws = || which.iter().map(|&i| &view.draws[i]);
         let scene = |d: &&Draw| d.is_scene();
-        let opaque = |d: &&Draw| d.object.flags[1] >= 1.0;
+        let opaque = |d: &&Draw| d.is_opaque();
         // opaque first, the see-through ones last (the scene is always opaque)
         let groups: [(&wgpu::RenderPipeline, Vec<&Draw>); 3] = [
             (&self.mesh_pipelines.scene, draws().filter(scene).collect()),
@@ -857,6 +845,13 @@ mod tests {
         }
     }
 
+    /// `mesh` drawn as the scene, where it is (it goes into the base with the grid).
+    fn scene_draw(mesh: &Arc<MeshData>) -> Draw {
+        let mut d = draw(mesh, Vec3::ZERO, 1.0);
+        d.object.flags[0] = 1.0;
+        d
+    }
+
     fn read(r: &Resources, device: &wgpu::Device, queue: &wgpu::Queue) -> Vec<u8> {
         let t = r.target.as_ref().expect("a target");
         let [w, h] = t.size;
@@ -936,14 +931,7 @@ mod tests {
             frame,
             // the mover passes behind and through the still box: depth from the layer matters
             draws: vec![
-                // the room is the scene: it goes into the base with the grid
-                Draw {
-                    object: ObjectUniform {
-                        flags: [1.0, 1.0, 0.0, 0.0],
-                        ..draw(&room, Vec3::ZERO, 1.0).object
-                    },
-                    mesh: room.clone(),
-                },
+                scene_draw(&room),
                 draw(&still, Vec3::new(0.0, 0.3, 0.0), 1.0),
                 draw(&mover, Vec3::new(x, 0.25, -0.2), opacity),
             ],
@@ -984,11 +972,6 @@ mod tests {
             egui_kittest::wgpu::default_wgpu_setup(),
             eframe::egui_wgpu::RendererOptions::PREDICTABLE,
         );
-        let mut room = ObjectUniform {
-            flags: [1.0, 1.0, 0.0, 0.0],
-            ..draw(&cuboid(1, Vec3::ZERO, Vec3::ONE, [0; 3]), Vec3::ZERO, 1.0).object
-        };
-        room.world_from_local = Mat4::IDENTITY.to_cols_array_2d();
         let floor =
             cuboid(1, Vec3::new(-2.0, -0.1, -2.0), Vec3::new(2.0, 0.0, 2.0), [200, 180, 150]);
         let boxes: Vec<Arc<MeshData>> = (0..5)
@@ -1001,7 +984,7 @@ mod tests {
         // five bodies, turned and placed apart, overlapping on screen; body 4 is selected
         // (a rim: drawn on its own); `shift` moves bodies 0 and 1
         let view = |shift: f32| {
-            let mut draws = vec![Draw { mesh: floor.clone(), object: room }];
+            let mut draws = vec![scene_draw(&floor)];
             for (i, b) in boxes.iter().enumerate() {
                 let at = Vec3::new(
                     -1.2 + 0.55 * i as f32 + if i < 2 { shift } else { 0.0 },
@@ -1079,10 +1062,16 @@ mod timing {
     use posa::body::Body;
     use std::sync::Arc;
 
-    /// Renders `views` in turn into one target; the times (ms) of those after the first
-    /// `warm`, sorted, each waited for on the device.
-    fn times(rs: &eframe::egui_wgpu::RenderState, views: &[ViewFrame], warm: usize) -> Vec<f64> {
+    /// Renders `views` in turn into one target, plain bodies merged into one mesh or not; the
+    /// times (ms) of those after the first `warm`, sorted, each waited for on the device.
+    fn times(
+        rs: &eframe::egui_wgpu::RenderState,
+        views: &[ViewFrame],
+        warm: usize,
+        merge: bool,
+    ) -> Vec<f64> {
         let mut r = Resources::with_samples(&rs.device, rs.target_format, 1);
+        r.merge_bodies = merge;
         r.ensure_target(&rs.device, [750, 670]);
         let mut out = Vec::new();
         for (k, v) in views.iter().enumerate() {
@@ -1127,21 +1116,6 @@ mod timing {
         };
         let (full, coarse, far) =
             (bodies(Detail::Full, 100), bodies(Detail::Coarse, 200), bodies(Detail::Far, 300));
-        // the ten level-2 bodies as one mesh, placed as `view` places them: one draw
-        let merged = {
-            let mut vertices = Vec::new();
-            let mut indices = Vec::new();
-            for (i, m) in far.iter().enumerate() {
-                let first = vertices.len() as u32;
-                vertices.extend(m.vertices.iter().map(|v| {
-                    let mut v = *v;
-                    v.position[0] += 0.1 * i as f32;
-                    v
-                }));
-                indices.extend(m.indices.iter().map(|k| k + first));
-            }
-            vec![Arc::new(MeshData { id: 400, generation: 1, vertices, indices })]
-        };
         // what a draw costs by itself: ten draws of one small triangle each
         let tiny: Vec<Arc<MeshData>> = (0..10)
             .map(|i| {
@@ -1180,12 +1154,10 @@ mod timing {
         // (name, the room?, meshes, bodies, bodies moving over the static layer: 0 for whole
         // renders)
         type Case<'a> = (&'a str, bool, &'a [Arc<MeshData>], usize, usize);
-        let cases: [Case; 16] = [
+        let cases: [Case; 14] = [
             ("10 draws of one triangle of one mesh", false, &tiny_same, 10, 0),
             ("1 draw of one triangle", false, &tiny, 1, 0),
             ("10 draws of one triangle", false, &tiny, 10, 0),
-            ("10 level-2 bodies in one mesh", false, &merged, 1, 0),
-            ("the room + 10 level-2 bodies in one mesh", true, &merged, 1, 0),
             ("clear + grid only", false, &far, 0, 0),
             ("the room", true, &far, 0, 0),
             ("1 body, full", false, &full, 1, 0),
@@ -1211,8 +1183,12 @@ mod timing {
                     v
                 })
                 .collect();
-            let t = times(&rs, &views, 8);
-            eprintln!("{name}: min {:.1} ms, median {:.1} ms", t[0], t[t.len() / 2]);
+            let (one_by_one, merged) = (times(&rs, &views, 8, false), times(&rs, &views, 8, true));
+            let [a, b] = [&one_by_one, &merged].map(|t| (t[0], t[t.len() / 2]));
+            eprintln!(
+                "{name}: one by one min {:.1} ms, median {:.1} ms; merged min {:.1}, median {:.1}",
+                a.0, a.1, b.0, b.1
+            );
         }
     }
 }
