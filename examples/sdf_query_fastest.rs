@@ -1,7 +1,7 @@
 //! The batched SDF query's throughput as the fastest of 25 repetitions, for machines whose
 //! noise moves criterion's medians (BENCHMARKS.md, "Scenes, sixth session"): the demo room's
-//! field at 2 cm, 1 M scattered points and a body's vertices on the sofa, one thread, each with
-//! the field's grid on 2 MB pages (as built) and on ordinary pages (a copy).
+//! field at 2 cm, 1 M scattered points, a body's vertices on the sofa and one point repeated,
+//! one thread.
 //!
 //! `cargo run --release --example sdf_query_fastest`
 
@@ -17,10 +17,21 @@ fn main() -> anyhow::Result<()> {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes/demo_room.glb");
     let scene = Scene::import(&path, &ImportOptions::default())?;
     let bvh = TriangleBvh::build(&scene.vertices, &scene.triangles);
-    let huge = Sdf::build(&scene, &bvh, SdfSettings::default(), &|_| true)?;
-    let mut plain = huge.clone();
-    // a fresh allocation without the advice: ordinary 4 kB pages
-    plain.values = huge.values.to_vec();
+    let t = Instant::now();
+    let sdf = Sdf::build(&scene, &bvh, SdfSettings::default(), &|_| true)?;
+    let build = t.elapsed().as_secs_f64();
+    // what laying the distances out for queries costs of that (`posa::sdf_grid`)
+    let (flat, labels) = (sdf.values(), sdf.labels.clone());
+    let t = Instant::now();
+    let again = Sdf::new(sdf.origin, sdf.voxel, sdf.dims, &flat, labels, sdf.settings)?;
+    let layout = t.elapsed().as_secs_f64();
+    drop(again);
+    println!(
+        "build: {:.2} s for {} points, of which {:.0} ms laying out the distances",
+        build,
+        sdf.len(),
+        layout * 1e3
+    );
     // the scene bench's points (benches/scene.rs)
     let scattered: Vec<Vec3> = (0..1_000_000)
         .map(|i| {
@@ -35,16 +46,13 @@ fn main() -> anyhow::Result<()> {
         .to_params();
     params.transl = Vec3::new(3.15, 0.55, 3.5);
     let posed = body.pose(&params)?;
-    let cases = [
-        ("scattered, 2 MB pages", &huge, &scattered),
-        ("scattered, 4 kB pages", &plain, &scattered),
-        ("body, 2 MB pages", &huge, &posed.vertices),
-        ("body, 4 kB pages", &plain, &posed.vertices),
-    ];
-    let mut fastest = [f64::MAX; 4];
+    // one point a million times: every load hits the cache, so this is the compute's bound
+    let same = vec![Vec3::new(3.0, 0.5, 2.0); 1_000_000];
+    let cases = [("scattered", &scattered), ("body", &posed.vertices), ("same", &same)];
+    let mut fastest = [f64::MAX; 3];
     let mut out = Vec::new();
     for _ in 0..25 {
-        for (k, (_, sdf, points)) in cases.iter().enumerate() {
+        for (k, (_, points)) in cases.iter().enumerate() {
             let reps = (1_000_000 / points.len()).max(1);
             let t = Instant::now();
             for _ in 0..reps {
@@ -54,8 +62,15 @@ fn main() -> anyhow::Result<()> {
             std::hint::black_box(&out);
         }
     }
-    for ((name, _, points), s) in cases.iter().zip(fastest) {
-        println!("{name}: {:.1} M points/s", 1e-6 * points.len() as f64 / s);
+    for ((name, points), s) in cases.iter().zip(fastest) {
+        // a digest of the numbers, so that two builds can be seen to give the same ones
+        sdf.values_and_gradients_into(points, &mut out);
+        let digest = out.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, (v, g)| {
+            [*v, g.x, g.y, g.z]
+                .iter()
+                .fold(h, |h, x| (h ^ x.to_bits() as u64).wrapping_mul(0x100_0000_01b3))
+        });
+        println!("{name}: {:.1} M points/s (digest {digest:016x})", 1e-6 * points.len() as f64 / s);
     }
     Ok(())
 }

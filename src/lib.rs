@@ -34,4 +34,5 @@ pub mod render;
 pub mod scene;
 pub mod sdf;
 pub mod sdf_cache;
+pub mod sdf_grid;
 pub mod synth;

@@ -24,6 +24,7 @@
 
 use crate::bvh::TriangleBvh;
 use crate::scene::Scene;
+use crate::sdf_grid::TiledGrid;
 use glam::{IVec3, UVec3, Vec3};
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
@@ -85,9 +86,20 @@ pub enum SdfError {
     /// The labels cannot be updated in place; the field must be built again.
     #[error("the SDF must be rebuilt: {0}")]
     NeedsRebuild(String),
+    /// A field's values or labels do not fit its grid.
+    #[error("SDF grid of {dims:?} points: {what} has {len} entries")]
+    Shape {
+        /// The grid's points along x, y, z.
+        dims: [u32; 3],
+        /// Which array.
+        what: &'static str,
+        /// Its length.
+        len: usize,
+    },
 }
 
-/// The most grid points a field may have (400 M points is 2 GB of f32 + labels).
+/// The most grid points a field may have: 400 M points are 2.8 GB of distances (f32 in the
+/// overlapping columns of [`crate::sdf_grid`]), 0.4 GB of labels and 1.6 GB of parts.
 pub const MAX_POINTS: u64 = 400_000_000;
 
 /// A signed distance field with a label grid.
@@ -99,8 +111,8 @@ pub struct Sdf {
     pub voxel: f32,
     /// Points along x, y, z.
     pub dims: UVec3,
-    /// Signed distances, x fastest.
-    pub values: Vec<f32>,
+    /// Signed distances, laid out for queries ([`Sdf::value_at`], [`Sdf::values`]).
+    grid: TiledGrid,
     /// Class of the nearest surface at each point.
     pub labels: Vec<u8>,
     /// The scene part of the nearest triangle at each point, so that relabelling a part
@@ -317,31 +329,68 @@ impl Sdf {
                 }
             })
             .collect();
-        let values = on_huge_pages(values);
         let parts: Vec<u32> =
             nearest_tri.par_iter().map(|&t| scene.triangle_part[t as usize]).collect();
         let labels = part_labels(scene, &parts);
+        let sdf = Sdf::new(origin, h, dims, &values, labels, settings)?
+            .with_parts(parts, ground_parts(scene));
         progress(1.0);
-        Ok(Sdf {
+        Ok(sdf)
+    }
+
+    /// A field from its grid: `values` (signed distances in metres) and `labels` at the
+    /// `dims` points from `origin`, `voxel` apart, x fastest, then y, then z; without a part
+    /// grid ([`Sdf::with_parts`] adds one). Refused when a length is not the number of points.
+    pub fn new(
+        origin: Vec3,
+        voxel: f32,
+        dims: UVec3,
+        values: &[f32],
+        labels: Vec<u8>,
+        settings: SdfSettings,
+    ) -> Result<Self, SdfError> {
+        let shape = |what, len| SdfError::Shape { dims: dims.to_array(), what, len };
+        let grid = TiledGrid::from_flat(dims, values).ok_or(shape("values", values.len()))?;
+        if labels.len() != grid.len() {
+            return Err(shape("labels", labels.len()));
+        }
+        Ok(Self {
             origin,
-            voxel: h,
+            voxel,
             dims,
-            values,
+            grid,
             labels,
-            parts,
-            ground_parts: ground_parts(scene),
+            parts: Vec::new(),
+            ground_parts: Vec::new(),
             settings,
         })
     }
 
+    /// The field with the scene part of the nearest triangle at each point and the parts that
+    /// were floor when it was built, which [`Sdf::relabel`] needs.
+    pub fn with_parts(self, parts: Vec<u32>, ground_parts: Vec<u32>) -> Self {
+        Self { parts, ground_parts, ..self }
+    }
+
     /// The number of grid points.
     pub fn len(&self) -> usize {
-        self.values.len()
+        self.grid.len()
     }
 
     /// Whether the grid is empty.
     pub fn is_empty(&self) -> bool {
-        self.values.is_empty()
+        self.grid.is_empty()
+    }
+
+    /// The signed distance at grid point `(x, y, z)`; `None` outside the grid.
+    pub fn value_at(&self, x: u32, y: u32, z: u32) -> Option<f32> {
+        self.grid.get(x, y, z)
+    }
+
+    /// All signed distances, x fastest, then y, then z (a copy: the field keeps them in the
+    /// layout of [`crate::sdf_grid`]).
+    pub fn values(&self) -> Vec<f32> {
+        self.grid.to_flat()
     }
 
     /// The position of grid point `(x, y, z)`.
@@ -360,8 +409,9 @@ impl Sdf {
     /// [`Sdf::value_and_gradient`] at every point of `points`, in order, into `out` (cleared
     /// first, so that a caller can keep one buffer).
     pub fn values_and_gradients_into(&self, points: &[Vec3], out: &mut Vec<(f32, Vec3)>) {
+        // appended chunk by chunk: a buffer filled with zeros first would be written twice
         out.clear();
-        out.resize(points.len(), (0.0, Vec3::ZERO));
+        out.reserve(points.len());
         let q = Query::new(self);
         #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx2") {
@@ -397,7 +447,7 @@ impl Sdf {
     /// again) when the field has no part grid, belongs to another scene, or a part became or
     /// stopped being floor, which changes distances, not only labels.
     pub fn relabel(&mut self, scene: &Scene) -> Result<(), SdfError> {
-        if self.parts.len() != self.values.len() {
+        if self.parts.len() != self.len() {
             return Err(SdfError::NeedsRebuild("the field has no part grid".into()));
         }
         let n = scene.parts.len() as u32;
@@ -417,7 +467,7 @@ impl Sdf {
 
     /// The share of grid points with a negative value.
     pub fn inside_fraction(&self) -> f32 {
-        self.values.iter().filter(|v| **v < 0.0).count() as f32 / self.values.len().max(1) as f32
+        self.grid.count(|v| v < 0.0) as f32 / self.len().max(1) as f32
     }
 }
 
@@ -426,48 +476,61 @@ impl Sdf {
 /// numbers, with 8-wide arithmetic where the baseline build has 4-wide.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn batch_avx2(q: &Query<'_>, points: &[Vec3], out: &mut [(f32, Vec3)]) {
+unsafe fn batch_avx2(q: &Query<'_>, points: &[Vec3], out: &mut Vec<(f32, Vec3)>) {
     batch(q, points, out)
 }
 
-/// Sixteen points at a time ([`LANES`]), each step over all lanes in plain arrays: the
-/// compiler vectorises the arithmetic, and the lanes' cell loads are independent, so their
-/// cache misses overlap.
+/// [`LANES`] points at a time, each step over all lanes in plain arrays: the compiler
+/// vectorises the arithmetic, and the lanes' cell loads are independent, so their cache misses
+/// overlap.
 #[inline(always)]
-fn batch(q: &Query<'_>, points: &[Vec3], out: &mut [(f32, Vec3)]) {
-    // Pipelined by one chunk: the next chunk's cells are located and their cache lines
-    // prefetched before this chunk's corners are loaded, so that far-apart points (a field
-    // much larger than the cache) wait for memory once per two chunks, not once per point.
-    let mut chunks = points.chunks_exact(LANES).zip(out.chunks_exact_mut(LANES));
-    if let Some((first, mut pending_out)) = chunks.next() {
-        let mut pending = Lanes::locate(q, first);
-        pending.prefetch(q);
-        for (chunk, o) in chunks {
-            let next = Lanes::locate(q, chunk);
-            next.prefetch(q);
-            pending.finish(q, pending_out);
-            pending = next;
-            pending_out = o;
+fn batch(q: &Query<'_>, points: &[Vec3], out: &mut Vec<(f32, Vec3)>) {
+    // Pipelined by AHEAD chunks: a chunk's cells are located and their cache lines
+    // prefetched AHEAD chunks before its corners are loaded, so that far-apart points (a field
+    // much larger than the cache) have several chunks' misses in flight.
+    let n = points.len() / LANES;
+    let chunk = |i: usize| &points[i * LANES..(i + 1) * LANES];
+    // AHEAD chunks in flight and the one being finished, each in its own slot (no copies)
+    let mut ring = [Lanes::EMPTY; AHEAD + 1];
+    for (i, slot) in ring.iter_mut().enumerate().take(n.min(AHEAD)) {
+        *slot = Lanes::locate(q, chunk(i));
+        slot.prefetch(q);
+    }
+    for i in 0..n {
+        if i + AHEAD < n {
+            let slot = &mut ring[(i + AHEAD) % (AHEAD + 1)];
+            *slot = Lanes::locate(q, chunk(i + AHEAD));
+            slot.prefetch(q);
         }
-        pending.finish(q, pending_out);
+        out.extend_from_slice(&ring[i % (AHEAD + 1)].finish(q));
     }
-    let done = points.len() - points.len() % LANES;
-    for (p, o) in points[done..].iter().zip(&mut out[done..]) {
-        *o = q.one(*p);
-    }
+    out.extend(points[n * LANES..].iter().map(|p| q.one(*p)));
 }
 
-/// Points per step of the batched query: 16 measured faster than 8 and 32 (BENCHMARKS.md).
-const LANES: usize = 16;
+/// Points per step of the batched query. With [`AHEAD`], measured on scattered points
+/// (BENCHMARKS.md, "ninth session"): 32 lanes 2 ahead was fastest; 8 lanes 2 or 4 ahead, 16
+/// lanes 1 or 2 ahead and 64 lanes 1 ahead were slower.
+const LANES: usize = 32;
+
+/// Chunks located and prefetched ahead of the one being finished ([`batch`]).
+const AHEAD: usize = 2;
+
+/// A bound on grid coordinates before the conversion to a cell: 2^30, far above any grid's
+/// size (a field has at most [`MAX_POINTS`] points); the cell is clamped to the grid after.
+const CELL_LIMIT: f32 = (1u32 << 30) as f32;
 
 /// A chunk of points located in the grid: grid coordinates, cells, and cells' first values.
+#[derive(Clone, Copy)]
 struct Lanes {
     g: [[f32; LANES]; 3],
     c: [[u32; LANES]; 3],
-    base: [usize; LANES],
+    base: [u32; LANES],
 }
 
 impl Lanes {
+    /// A chunk before it is located.
+    const EMPTY: Self = Self { g: [[0.0; LANES]; 3], c: [[0; LANES]; 3], base: [0; LANES] };
+
     #[inline(always)]
     fn locate(q: &Query<'_>, chunk: &[Vec3]) -> Self {
         let mut x = [[0.0f32; LANES]; 3];
@@ -488,38 +551,40 @@ impl Lanes {
                 c[a][l] = q.cell(g[a][l], a);
             }
         }
-        let mut base = [0usize; LANES];
+        let mut base = [0u32; LANES];
         for l in 0..LANES {
             base[l] = q.base([c[0][l], c[1][l], c[2][l]]);
         }
         Self { g, c, base }
     }
 
-    /// Asks for the cache lines of every lane's cell (the x neighbours share a line but at a
-    /// line's end, so four lines per cell).
+    /// Asks for the cache lines of every lane's cell: two per cell, its z slab and the next
+    /// ([`crate::sdf_grid`]), into the second-level cache (the T1 hint measured a little
+    /// faster than T0 for scattered points).
     #[inline(always)]
     fn prefetch(&self, q: &Query<'_>) {
         #[cfg(target_arch = "x86_64")]
         {
-            use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
-            let [_, sy, sz] = q.stride;
+            use std::arch::x86_64::{_MM_HINT_T1, _mm_prefetch};
+            let [_, _, sz] = TiledGrid::STRIDES;
             let p = q.values.as_ptr();
-            for &b in &self.base {
-                for o in [0, sy, sz, sy + sz] {
+            for b in self.base.map(|b| b as usize) {
+                for o in [0, sz] {
                     // SAFETY: a prefetch never faults and reads nothing into the program;
                     // the address is computed without dereferencing (wrapping_add)
-                    unsafe { _mm_prefetch::<_MM_HINT_T0>(p.wrapping_add(b + o).cast()) };
+                    unsafe { _mm_prefetch::<_MM_HINT_T1>(p.wrapping_add(b + o).cast()) };
                 }
             }
         }
     }
 
-    /// Loads the corners and writes each lane's value and gradient.
+    /// Loads the corners and gives each lane's value and gradient.
     #[inline(always)]
-    fn finish(&self, q: &Query<'_>, out: &mut [(f32, Vec3)]) {
+    fn finish(&self, q: &Query<'_>) -> [(f32, Vec3); LANES] {
+        let mut out = [(0.0, Vec3::ZERO); LANES];
         let mut k = [[0.0f32; 8]; LANES];
         for (k, &base) in k.iter_mut().zip(&self.base) {
-            *k = q.corners(base);
+            *k = q.corners(base as usize);
         }
         for l in 0..LANES {
             let f = [
@@ -530,12 +595,14 @@ impl Lanes {
             let (v, d) = q.interpolate(k[l], f);
             out[l] = (v, Vec3::from(d));
         }
+        out
     }
 }
 
 /// What a trilinear query needs from a field, computed once per call (or per batch). The
 /// one-point and the batched query share these steps, so that they agree bit for bit.
 struct Query<'a> {
+    grid: &'a TiledGrid,
     values: &'a [f32],
     origin: [f32; 3],
     voxel: f32,
@@ -544,31 +611,19 @@ struct Query<'a> {
     /// The largest cell's lower corner along each axis (one below the last point, so that the
     /// cell is inside; 0 along an axis with a single point).
     last_cell: [u32; 3],
-    /// Points along x and y.
-    nx: usize,
-    ny: usize,
-    /// Strides to the cell's far corners along x, y, z (0 along an axis with a single point).
-    stride: [usize; 3],
 }
 
 impl<'a> Query<'a> {
     #[inline(always)]
     fn new(sdf: &'a Sdf) -> Self {
         let d = sdf.dims;
-        let (nx, ny, nz) = (d.x as usize, d.y as usize, d.z as usize);
         Self {
-            values: &sdf.values,
+            grid: &sdf.grid,
+            values: sdf.grid.values(),
             origin: sdf.origin.to_array(),
             voxel: sdf.voxel,
             max: (d.max(UVec3::ONE) - UVec3::ONE).as_vec3().to_array(),
             last_cell: (d.max(UVec3::splat(2)) - UVec3::splat(2)).to_array(),
-            nx,
-            ny,
-            stride: [
-                usize::from(nx > 1),
-                if ny > 1 { nx } else { 0 },
-                if nz > 1 { nx * ny } else { 0 },
-            ],
         }
     }
 
@@ -577,7 +632,7 @@ impl<'a> Query<'a> {
     fn one(&self, p: Vec3) -> (f32, Vec3) {
         let g = [self.grid(p.x, 0), self.grid(p.y, 1), self.grid(p.z, 2)];
         let c = [self.cell(g[0], 0), self.cell(g[1], 1), self.cell(g[2], 2)];
-        let k = self.corners(self.base(c));
+        let k = self.corners(self.base(c) as usize);
         let f = [g[0] - c[0] as f32, g[1] - c[1] as f32, g[2] - c[2] as f32];
         let (v, d) = self.interpolate(k, f);
         (v, Vec3::from(d))
@@ -591,23 +646,30 @@ impl<'a> Query<'a> {
         ((x - self.origin[a]) / self.voxel).clamp(0.0, self.max[a])
     }
 
-    /// The lower corner of the cell holding grid coordinate `g` (>= 0, so truncation is the
-    /// floor; it vectorises where `floor` is a library call on baseline x86-64).
+    /// The lower corner of the cell holding grid coordinate `g` (from [`Query::grid`]: in
+    /// `[0, max]`, or NaN, whose cell is 0). Truncation is the floor for `g >= 0`; it
+    /// vectorises where `floor` is a library call on baseline x86-64.
     #[inline(always)]
     fn cell(&self, g: f32, a: usize) -> u32 {
-        ((g as i32) as u32).min(self.last_cell[a])
+        // `as i32` would saturate and map NaN to 0 with scalar compares per lane; with the
+        // range made explicit the conversion is one vector instruction
+        let g = if g >= 0.0 { g.min(CELL_LIMIT) } else { 0.0 };
+        // SAFETY: `g` is finite and in [0, 2^30], which i32 holds
+        let c = unsafe { g.to_int_unchecked::<i32>() } as u32;
+        c.min(self.last_cell[a])
     }
 
     /// The index of a cell's lower corner.
     #[inline(always)]
-    fn base(&self, c: [u32; 3]) -> usize {
-        c[0] as usize + self.nx * (c[1] as usize + self.ny * c[2] as usize)
+    fn base(&self, c: [u32; 3]) -> u32 {
+        self.grid.corner_index(c)
     }
 
     /// The cell's eight values, x fastest: 000, 100, 010, 110, 001, 101, 011, 111.
     #[inline(always)]
     fn corners(&self, base: usize) -> [f32; 8] {
-        let [sx, sy, sz] = self.stride;
+        // along an axis with a single point the grid holds a copy, so the strides are never 0
+        let [sx, sy, sz] = TiledGrid::STRIDES;
         let far = base + sx + sy + sz;
         // `cell` clamps every coordinate to the last cell, so the far corner is in the grid;
         // the check stays (one compare per cell) and the eight loads need none
@@ -640,37 +702,6 @@ impl<'a> Query<'a> {
     }
 }
 
-/// `values` moved into memory that the kernel is asked to back with 2 MB pages (Linux's
-/// transparent huge pages in `madvise` mode). Far-apart queries then miss the TLB once per
-/// 2 MB, not once per 4 kB: scattered queries over the demo room's 41 MB grid ran 1.2-1.3x
-/// faster (BENCHMARKS.md). Elsewhere, or if the kernel says no, the values are returned as
-/// they are.
-pub(crate) fn on_huge_pages(values: Vec<f32>) -> Vec<f32> {
-    #[cfg(target_os = "linux")]
-    {
-        const HUGE: usize = 2 << 20;
-        let bytes = values.len() * std::mem::size_of::<f32>();
-        if bytes < 2 * HUGE {
-            return values;
-        }
-        let mut moved: Vec<f32> = Vec::with_capacity(values.len());
-        // the 2 MB-aligned interior of the fresh, untouched allocation
-        let start = moved.as_mut_ptr() as usize;
-        let first = start.next_multiple_of(HUGE);
-        let end = (start + bytes) / HUGE * HUGE;
-        if end > first {
-            // SAFETY: the range lies inside `moved`'s allocation; advice changes no contents
-            unsafe {
-                libc::madvise(first as *mut libc::c_void, end - first, libc::MADV_HUGEPAGE);
-            }
-        }
-        moved.extend_from_slice(&values);
-        moved
-    }
-    #[cfg(not(target_os = "linux"))]
-    values
-}
-
 /// The label grid of a part grid.
 fn part_labels(scene: &Scene, parts: &[u32]) -> Vec<u8> {
     let labels: Vec<u8> = scene.parts.iter().map(|p| p.label).collect();
@@ -681,19 +712,4 @@ fn part_labels(scene: &Scene, parts: &[u32]) -> Vec<u8> {
 pub(crate) fn ground_parts(scene: &Scene) -> Vec<u32> {
     let floor = crate::scene::labels::class_id("floor").expect("a class");
     (0..scene.parts.len() as u32).filter(|&p| scene.parts[p as usize].label == floor).collect()
-}
-
-#[cfg(test)]
-mod tests {
-    use super::on_huge_pages;
-
-    #[test]
-    fn values_moved_onto_huge_pages_are_the_same_values() {
-        for n in [0, 5, 3 << 20] {
-            let v: Vec<f32> = (0..n).map(|i| (i as f32).sin()).collect();
-            let moved = on_huge_pages(v.clone());
-            assert_eq!(moved.len(), v.len());
-            assert!(moved.iter().zip(&v).all(|(a, b)| a.to_bits() == b.to_bits()));
-        }
-    }
 }

@@ -88,24 +88,18 @@ pub fn load(path: &Path, key: u64, scene: &Scene) -> Option<Sdf> {
     }
     let dims = UVec3::new(meta[[4]] as u32, meta[[5]] as u32, meta[[6]] as u32);
     let shape = [Some(dims.z as usize), Some(dims.y as usize), Some(dims.x as usize)];
-    let values =
-        crate::sdf::on_huge_pages(npz.f32("values", &shape).ok()?.into_raw_vec_and_offset().0);
+    let values = npz.f32("values", &shape).ok()?.into_raw_vec_and_offset().0;
     let parts: Vec<u32> = npz
         .i64("parts", &shape)
         .ok()?
         .iter()
         .map(|&p| p.clamp(0, u32::MAX as i64) as u32)
         .collect();
-    let mut sdf = Sdf {
-        origin: Vec3::new(meta[[0]], meta[[1]], meta[[2]]),
-        voxel: meta[[3]],
-        dims,
-        labels: vec![0; values.len()],
-        values,
-        parts,
-        ground_parts: crate::sdf::ground_parts(scene),
-        settings: SdfSettings { voxel: meta[[7]], padding: meta[[8]], sheet_thickness: meta[[9]] },
-    };
+    let settings = SdfSettings { voxel: meta[[7]], padding: meta[[8]], sheet_thickness: meta[[9]] };
+    let origin = Vec3::new(meta[[0]], meta[[1]], meta[[2]]);
+    let mut sdf = Sdf::new(origin, meta[[3]], dims, &values, vec![0; values.len()], settings)
+        .ok()?
+        .with_parts(parts, crate::sdf::ground_parts(scene));
     sdf.relabel(scene).ok()?;
     Some(sdf)
 }
@@ -117,7 +111,7 @@ pub fn save(path: &Path, key: u64, sdf: &Sdf) -> Result<(), String> {
     }
     let d = sdf.dims;
     let shape = (d.z as usize, d.y as usize, d.x as usize);
-    let values = Array3::from_shape_vec(shape, sdf.values.clone()).map_err(|e| e.to_string())?;
+    let values = Array3::from_shape_vec(shape, sdf.values()).map_err(|e| e.to_string())?;
     let parts = Array3::from_shape_vec(shape, sdf.parts.clone()).map_err(|e| e.to_string())?;
     let s = sdf.settings;
     let meta = Array1::from(vec![

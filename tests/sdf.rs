@@ -118,7 +118,7 @@ fn signs_are_right_in_a_room() {
                     continue;
                 }
                 checked += 1;
-                let v = sdf.values[(x + sdf.dims.x * (y + sdf.dims.y * z)) as usize];
+                let v = sdf.value_at(x, y, z).unwrap();
                 if (v < 0.0) != truly_inside(p) {
                     wrong += 1;
                 }
@@ -196,9 +196,12 @@ fn the_batched_query_equals_the_one_point_query_bit_for_bit() {
         Vec3::splat(1e6),
         Vec3::splat(-1e6),
         sdf.point(sdf.dims.x - 1, 0, sdf.dims.z - 1),
+        Vec3::new(f32::NAN, 1.0, 1.0),
+        Vec3::new(1.0, f32::INFINITY, f32::NEG_INFINITY),
     ]);
     let batched = sdf.values_and_gradients(&points);
     assert_eq!(batched.len(), points.len());
+    assert!(batched[batched.len() - 2].0.is_nan(), "a NaN point reads NaN, not a number");
     for (p, (v, g)) in points.iter().zip(&batched) {
         let (v1, g1) = sdf.value_and_gradient(*p);
         assert_eq!(
@@ -241,8 +244,8 @@ fn the_cache_returns_the_same_field_and_rebuilds_when_anything_changes() {
     let (b, second) = build_cached(&scene, &bvh, settings, &|_| true).unwrap();
     assert_eq!(second, CacheOutcome::Hit(path.clone()));
     assert_eq!(
-        (a.values, a.labels, a.dims, a.origin),
-        (b.values.clone(), b.labels.clone(), b.dims, b.origin)
+        (a.values(), a.labels, a.dims, a.origin),
+        (b.values(), b.labels.clone(), b.dims, b.origin)
     );
     // other settings, a relabelled part, or a corrupt file: built again
     let coarser = SdfSettings { voxel: 0.06, ..settings };
@@ -267,7 +270,7 @@ fn the_cache_returns_the_same_field_and_rebuilds_when_anything_changes() {
     std::fs::write(&path, b"garbage").unwrap();
     let (c, third) = build_cached(&scene, &bvh, coarser, &|_| true).unwrap();
     assert!(matches!(third, CacheOutcome::Built(_)));
-    assert!(c.values.iter().all(|v| v.is_finite()));
+    assert!(c.values().iter().all(|v| v.is_finite()));
 }
 
 #[test]
@@ -281,14 +284,83 @@ fn relabelling_a_part_updates_the_label_grid_without_a_rebuild() {
     let desk = (0..scene.parts.len()).find(|&p| scene.parts[p].label == table).unwrap();
     let stool = posa::scene::labels::class_id("stool").unwrap();
     scene.set_part_label(desk, stool).unwrap();
-    let before = sdf.values.clone();
+    let before = sdf.values();
     sdf.relabel(&scene).unwrap();
     let fresh = Sdf::build(&scene, &bvh, settings, &|_| true).unwrap();
     assert_eq!(sdf.labels, fresh.labels, "the same labels as a fresh build");
-    assert_eq!(sdf.values, before, "distances untouched");
+    assert_eq!(sdf.values(), before, "distances untouched");
     assert!(!sdf.labels.contains(&table) || scene.parts.iter().any(|p| p.label == table));
     // a part that becomes floor changes distances: refused, with the reason
     scene.set_part_label(desk, 2).unwrap();
     let err = sdf.relabel(&scene).unwrap_err().to_string();
     assert!(err.contains("floor") && err.contains("rebuilt"), "{err}");
+}
+
+#[test]
+fn a_field_made_from_values_interpolates_them_on_every_grid_shape() {
+    for d in [[1, 1, 1], [1, 3, 2], [4, 1, 5], [2, 2, 2], [7, 6, 5], [10, 4, 1]] {
+        let dims = glam::UVec3::from_array(d);
+        let n = (d[0] * d[1] * d[2]) as usize;
+        let values: Vec<f32> = (0..n).map(|i| ((i * 7919) % 101) as f32 * 0.01 - 0.5).collect();
+        let origin = Vec3::new(0.5, -0.2, 1.0);
+        let voxel = 0.1;
+        let sdf =
+            Sdf::new(origin, voxel, dims, &values, vec![3; n], SdfSettings::default()).unwrap();
+        assert_eq!(sdf.values(), values);
+        assert_eq!(sdf.len(), n);
+        assert_eq!(sdf.value_at(d[0] - 1, d[1] - 1, d[2] - 1), values.last().copied());
+        assert_eq!(sdf.value_at(d[0], 0, 0), None);
+        // the trilinear interpolation of the flat grid, clamped to its borders, written out
+        let at = |p: [i64; 3]| {
+            let q: [usize; 3] = std::array::from_fn(|a| p[a].clamp(0, d[a] as i64 - 1) as usize);
+            values[q[0] + d[0] as usize * (q[1] + d[1] as usize * q[2])] as f64
+        };
+        let expected = |p: Vec3| {
+            let g: [f64; 3] = std::array::from_fn(|a| {
+                (((p[a] - origin[a]) / voxel) as f64).clamp(0.0, (d[a] - 1) as f64)
+            });
+            let c: [i64; 3] =
+                std::array::from_fn(|a| (g[a].floor() as i64).min(d[a] as i64 - 2).max(0));
+            let mut v = 0.0;
+            for k in 0..8 {
+                let o = [k & 1, (k >> 1) & 1, (k >> 2) & 1];
+                let w: f64 = (0..3)
+                    .map(|a| {
+                        let f = g[a] - c[a] as f64;
+                        if o[a] == 1 { f } else { 1.0 - f }
+                    })
+                    .product();
+                v += w * at([c[0] + o[0], c[1] + o[1], c[2] + o[2]]);
+            }
+            v
+        };
+        let points: Vec<Vec3> = (0..500)
+            .map(|i| {
+                let f = i as f32;
+                origin
+                    + Vec3::new(
+                        (f * 0.618_034) % 1.2 - 0.1,
+                        (f * 0.414_213) % 0.8 - 0.1,
+                        (f * 0.732_05) % 0.7 - 0.1,
+                    )
+            })
+            .collect();
+        let batched = sdf.values_and_gradients(&points);
+        for (p, (v, _)) in points.iter().zip(&batched) {
+            assert!(
+                (*v as f64 - expected(*p)).abs() < 1e-5,
+                "{d:?} at {p}: {v} vs {}",
+                expected(*p)
+            );
+        }
+    }
+    let dims = glam::UVec3::new(2, 2, 2);
+    assert!(matches!(
+        Sdf::new(Vec3::ZERO, 0.1, dims, &[0.0; 7], vec![0; 8], SdfSettings::default()),
+        Err(posa::sdf::SdfError::Shape { what: "values", len: 7, .. })
+    ));
+    assert!(matches!(
+        Sdf::new(Vec3::ZERO, 0.1, dims, &[0.0; 8], vec![0; 9], SdfSettings::default()),
+        Err(posa::sdf::SdfError::Shape { what: "labels", len: 9, .. })
+    ));
 }

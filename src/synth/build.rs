@@ -1272,16 +1272,8 @@ pub(crate) fn sign_field(solids: &[Solid], points: &[Vec3], voxel: f32) -> Sdf {
             }
         }
     }
-    Sdf {
-        origin,
-        voxel,
-        dims,
-        values,
-        labels,
-        parts: Vec::new(),
-        ground_parts: Vec::new(),
-        settings: SdfSettings { voxel, padding: voxel, sheet_thickness: 0.0 },
-    }
+    let settings = SdfSettings { voxel, padding: voxel, sheet_thickness: 0.0 };
+    Sdf::new(origin, voxel, dims, &values, labels, settings).expect("one value and label per point")
 }
 
 #[cfg(test)]
