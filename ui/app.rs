@@ -188,6 +188,8 @@ pub struct App {
     pub scene: Option<Arc<Scene>>,
     bvh: Option<Arc<TriangleBvh>>,
     scene_mesh: Option<Arc<MeshData>>,
+    /// The scene's box, kept with the scene: the view needs it every frame.
+    scene_bounds: (Vec3, Vec3),
     scene_generation: u64,
     /// Classes of the parts as imported (before hand fixes).
     original_labels: Vec<u8>,
@@ -343,6 +345,7 @@ impl App {
             scene: None,
             bvh: None,
             scene_mesh: None,
+            scene_bounds: (Vec3::ZERO, Vec3::ZERO),
             scene_generation: 0,
             original_labels: Vec::new(),
             applied_labels: HashMap::new(),
@@ -1412,6 +1415,7 @@ impl App {
         self.scene_generation += 1;
         self.scene_mesh =
             Some(Arc::new(scene_mesh(&scene, 1, self.scene_generation, self.scene_colors)));
+        self.scene_bounds = scene.bounds();
         self.scene = Some(scene);
     }
 
@@ -1500,7 +1504,8 @@ impl App {
                 },
             });
         }
-        let floor = self.scene.as_ref().map(|s| s.bounds().0.y).unwrap_or(0.0);
+        let (lo, hi) = self.scene_bounds;
+        let floor = lo.y;
         viewport::ViewFrame {
             frame: FrameUniform {
                 clip_from_world: self.camera.clip_from_world(aspect).to_cols_array_2d(),
@@ -1513,8 +1518,6 @@ impl App {
                     0,
                 ],
                 cutaway: {
-                    let (lo, hi) =
-                        self.scene.as_ref().map(|s| s.bounds()).unwrap_or((Vec3::ZERO, Vec3::ZERO));
                     let c = (lo + hi) * 0.5;
                     [c.x, c.y, c.z, if self.cutaway { 1.0 } else { 0.0 }]
                 },
