@@ -340,7 +340,8 @@ impl Sdf {
 
     /// A field from its grid: `values` (signed distances in metres) and `labels` at the
     /// `dims` points from `origin`, `voxel` apart, x fastest, then y, then z; without a part
-    /// grid ([`Sdf::with_parts`] adds one). Refused when a length is not the number of points.
+    /// grid ([`Sdf::with_parts`] adds one). Refused when a length is not the number of points
+    /// or the grid has more than [`MAX_POINTS`].
     pub fn new(
         origin: Vec3,
         voxel: f32,
@@ -349,7 +350,14 @@ impl Sdf {
         labels: Vec<u8>,
         settings: SdfSettings,
     ) -> Result<Self, SdfError> {
+        let points = dims.x as u64 * dims.y as u64 * dims.z as u64;
+        if points > MAX_POINTS {
+            let dims = dims.as_u64vec3().to_array();
+            return Err(SdfError::TooLarge { points, dims, limit: MAX_POINTS });
+        }
         let shape = |what, len| SdfError::Shape { dims: dims.to_array(), what, len };
+        // within MAX_POINTS the layout always fits (at most 8 values per point, on 2 x 2 x 1
+        // grids), so `None` is a length that does not match
         let grid = TiledGrid::from_flat(dims, values).ok_or(shape("values", values.len()))?;
         if labels.len() != grid.len() {
             return Err(shape("labels", labels.len()));

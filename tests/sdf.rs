@@ -363,4 +363,10 @@ fn a_field_made_from_values_interpolates_them_on_every_grid_shape() {
         Sdf::new(Vec3::ZERO, 0.1, dims, &[0.0; 8], vec![0; 9], SdfSettings::default()),
         Err(posa::sdf::SdfError::Shape { what: "labels", len: 9, .. })
     ));
+    // refused before anything is allocated or read
+    let huge = glam::UVec3::new(100_000, 100_000, 100);
+    assert!(matches!(
+        Sdf::new(Vec3::ZERO, 0.1, huge, &[], Vec::new(), SdfSettings::default()),
+        Err(posa::sdf::SdfError::TooLarge { points: 1_000_000_000_000, .. })
+    ));
 }
