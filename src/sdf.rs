@@ -351,17 +351,20 @@ impl Sdf {
         settings: SdfSettings,
     ) -> Result<Self, SdfError> {
         let points = dims.x as u64 * dims.y as u64 * dims.z as u64;
+        let too_large =
+            SdfError::TooLarge { points, dims: dims.as_u64vec3().to_array(), limit: MAX_POINTS };
         if points > MAX_POINTS {
-            let dims = dims.as_u64vec3().to_array();
-            return Err(SdfError::TooLarge { points, dims, limit: MAX_POINTS });
+            return Err(too_large);
         }
         let shape = |what, len| SdfError::Shape { dims: dims.to_array(), what, len };
-        // within MAX_POINTS the layout always fits (at most 8 values per point, on 2 x 2 x 1
-        // grids), so `None` is a length that does not match
-        let grid = TiledGrid::from_flat(dims, values).ok_or(shape("values", values.len()))?;
-        if labels.len() != grid.len() {
-            return Err(shape("labels", labels.len()));
+        for (what, len) in [("values", values.len()), ("labels", labels.len())] {
+            if len as u64 != points {
+                return Err(shape(what, len));
+            }
         }
+        // the lengths match, so `None` is a layout past 2^32 values: only a grid of a few
+        // points across and hundreds of millions long (a column holds 16 values per z)
+        let grid = TiledGrid::from_flat(dims, values).ok_or(too_large)?;
         Ok(Self {
             origin,
             voxel,
