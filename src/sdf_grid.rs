@@ -32,12 +32,9 @@ struct Slab([f32; SLAB]);
 pub struct TiledGrid {
     dims: UVec3,
     /// Columns along x and y.
-    columns: [usize; 2],
+    columns: [u32; 2],
     /// Slabs per column: the points along z, at least two.
-    depth: usize,
-    /// `columns[0]` and `depth` for the queries' u32 index arithmetic.
-    columns_x: u32,
-    depth_u32: u32,
+    depth: u32,
     slabs: Vec<Slab>,
 }
 
@@ -61,8 +58,7 @@ impl TiledGrid {
             return None;
         }
         if values.is_empty() {
-            let (columns, depth, columns_x, depth_u32) = ([0, 0], 0, 0, 0);
-            return Some(Self { dims, columns, depth, columns_x, depth_u32, slabs: Vec::new() });
+            return Some(Self { dims, columns: [0, 0], depth: 0, slabs: Vec::new() });
         }
         let columns = [
             nx.saturating_sub(1).div_ceil(STEP).max(1),
@@ -94,8 +90,9 @@ impl TiledGrid {
         // SAFETY: the capacity is the length (`huge_page_vec`), and every slab of it was
         // written just above (the columns' chunks of `depth` slabs cover it)
         unsafe { slabs.set_len(slabs.capacity()) };
-        let (columns_x, depth_u32) = (columns[0] as u32, depth as u32);
-        Some(Self { dims, columns, depth, columns_x, depth_u32, slabs })
+        // every index fits u32 (checked above), so the queries' arithmetic can be u32
+        let (columns, depth) = (columns.map(|c| c as u32), depth as u32);
+        Some(Self { dims, columns, depth, slabs })
     }
 
     /// The grid's points along x, y, z.
@@ -118,7 +115,8 @@ impl TiledGrid {
         (x < self.dims.x && y < self.dims.y && z < self.dims.z).then(|| {
             let (tx, lx) = self.split(x as usize, 0);
             let (ty, ly) = self.split(y as usize, 1);
-            self.slabs[(ty * self.columns[0] + tx) * self.depth + z as usize].0[ly * SIDE + lx]
+            let column = ty * self.columns[0] as usize + tx;
+            self.slabs[column * self.depth as usize + z as usize].0[ly * SIDE + lx]
         })
     }
 
@@ -163,7 +161,7 @@ impl TiledGrid {
         let (step, side, slab) = (STEP as u32, SIDE as u32, SLAB as u32);
         let (tx, lx) = (c[0] / step, c[0] % step);
         let (ty, ly) = (c[1] / step, c[1] % step);
-        ((ty * self.columns_x + tx) * self.depth_u32 + c[2]) * slab + ly * side + lx
+        ((ty * self.columns[0] + tx) * self.depth + c[2]) * slab + ly * side + lx
     }
 
     /// The offsets from a cell's lower corner to its far corners along x, y and z. Always
@@ -172,7 +170,7 @@ impl TiledGrid {
 
     /// The column along axis `a` holding point `i`, and the point's place in it.
     fn split(&self, i: usize, a: usize) -> (usize, usize) {
-        let t = (i / STEP).min(self.columns[a] - 1);
+        let t = (i / STEP).min(self.columns[a] as usize - 1);
         (t, i - t * STEP)
     }
 }
