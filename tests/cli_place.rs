@@ -3,6 +3,8 @@
 use std::path::Path;
 use std::process::Command;
 
+mod common;
+
 fn posa(args: &[&str]) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_posa")).args(args).output().expect("runs")
 }
@@ -272,4 +274,72 @@ fn a_parameter_file_is_a_proxy() {
     assert_eq!(o.status.code(), Some(1));
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("bad.npz") && !err.contains("panicked"), "{err}");
+}
+
+/// A user's own SMPL-X body (here a synthetic file of the real schema, 3485 vertices: SMPL-X
+/// itself is licensed) is populated through the correspondence with the default body: the
+/// sitter on a seat, the stander on the floor, and the export holds the SMPL-X meshes.
+#[test]
+fn populate_places_a_users_smplx_body() {
+    let dir = tempfile::tempdir().unwrap();
+    let npz = dir.path().join("SMPLX_NEUTRAL.npz");
+    common::smplx_like_default_body(&npz);
+    let out = dir.path().join("smplx.glb");
+    let report = dir.path().join("smplx.json");
+    let o = posa(&[
+        "populate",
+        ROOM,
+        "--poses",
+        "sit_upright,stand_arms_down",
+        "--smplx",
+        npz.to_str().unwrap(),
+        "--seed",
+        "2",
+        "--out",
+        out.to_str().unwrap(),
+        "--report",
+        report.to_str().unwrap(),
+    ]);
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}\n{stdout}", String::from_utf8_lossy(&o.stderr));
+    eprintln!("{stdout}");
+    assert!(stdout.contains("3485 vertices, paired with the default body"), "{stdout}");
+    assert!(stdout.contains("2 of 2 placed"), "{stdout}");
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    let seats = ["chair", "sofa", "seating", "stool", "bed", "cushion"];
+    for b in r["bodies"].as_array().unwrap() {
+        assert_eq!(b["placed"], true, "{b}");
+        assert!(b["body"].as_str().unwrap().contains("smplx"), "{b}");
+        assert!(b["check"]["non_collision"].as_f64().unwrap() >= 0.9, "{b}");
+        let touched: Vec<&str> =
+            b["touches"].as_array().unwrap().iter().map(|t| t[0].as_str().unwrap()).collect();
+        assert!(touched.contains(&"floor"), "{b}");
+        if b["pose"] == "sit_upright" {
+            assert!(touched.iter().any(|t| seats.contains(t)), "{touched:?}");
+        }
+    }
+    let (doc, _, _) = gltf::import(&out).unwrap();
+    let counts: Vec<usize> = doc
+        .meshes()
+        .flat_map(|m| m.primitives().map(|p| p.get(&gltf::Semantic::Positions).unwrap().count()))
+        .collect();
+    assert_eq!(counts.iter().filter(|&&n| n == 3485).count(), 2, "{counts:?}");
+    validate(&[&out]);
+
+    // a file that is not an SMPL-X model is an error that names it
+    let bad = dir.path().join("broken.npz");
+    std::fs::write(&bad, b"not a zip").unwrap();
+    let o = posa(&[
+        "populate",
+        ROOM,
+        "--poses",
+        "sit_upright",
+        "--smplx",
+        bad.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("broken.npz"));
 }

@@ -366,6 +366,101 @@ fn sample_diversity_is_zero_for_copies_and_counts_what_differs() {
     assert_eq!(Diversity::of(&[&a], &[&class_a], &truth), Diversity::default());
 }
 
+/// The predictive map: mean contact probability above one half, and the non-void class of
+/// highest mean probability, which need not be any one sample's class.
+#[test]
+fn the_predictive_map_averages_the_samples_probabilities() {
+    use posa::model::SampledMap;
+    use posa::model::eval::predictive_map;
+    let classes = 3;
+    let map = |contact: Vec<f32>, probs: [[f32; 3]; 2]| {
+        let class_log_prob = probs.iter().flatten().map(|p| p.ln()).collect();
+        let class = probs.iter().map(|p| if p[2] > p[1] { 2 } else { 1 }).collect();
+        SampledMap { contact, class, class_log_prob, classes }
+    };
+    // vertex 0: classes 1 and 2 by turns, 1 more probable on the mean; vertex 1: void is the
+    // most probable class everywhere, yet a non-void class is chosen
+    let a = map(vec![0.9, 0.3], [[0.1, 0.8, 0.1], [0.6, 0.1, 0.3]]);
+    let b = map(vec![0.2, 0.6], [[0.1, 0.3, 0.6], [0.6, 0.1, 0.3]]);
+    let (contact, class) = predictive_map(&[a.clone(), b.clone()]);
+    assert_eq!(contact, vec![true, false], "means 0.55 and 0.45");
+    assert_eq!(class, vec![1, 2]);
+    // one map is its own prediction
+    let (contact, class) = predictive_map(std::slice::from_ref(&b));
+    assert_eq!(contact, vec![false, true]);
+    assert_eq!(class, b.class);
+    assert_eq!(predictive_map(&[]), (vec![], vec![]));
+}
+
+/// `evaluate` through its public interface: scored on the training examples themselves, the
+/// nearest training pose is each example's own map (perfect scores); at temperature 0 every
+/// sample is the same map, so the predictive figures are the per-sample ones; a vertex count
+/// that is not the model's is refused.
+#[test]
+fn evaluation_scores_the_model_and_both_baselines() {
+    use posa::model::eval::evaluate;
+    let (h, config, _, fresh) = small_model(5);
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("m.bpk");
+    store::save(&fresh, &header(&h, config.clone()), &path).unwrap();
+    let mut model = PosaModel::load(&path, h.clone()).unwrap();
+    // four examples of four poses (more would repeat a body with other labels)
+    let (v, c, s) = examples(&h, 4);
+    let ex = Examples { vertices: &v, contact: &c, class: &s, vertex_count: config.vertices[0] };
+    model.set_temperature(0.0).unwrap();
+    let report = evaluate(&model, &ex, &ex, 4, 1).unwrap();
+    assert_eq!((report.examples, report.samples_per_example), (4, 4));
+    assert_eq!(report.nearest.f1, 1.0);
+    assert_eq!(report.nearest.semantic_accuracy, 1.0);
+    // every contact in these examples is class 2, so the prior's class is right wherever
+    // there is contact
+    assert_eq!(report.prior.semantic_accuracy, 1.0);
+    assert!(report.prior.f1 > 0.0 && report.prior.f1 <= 1.0);
+    assert_eq!(report.predictive, report.model);
+    assert_eq!(report.diversity, posa::model::eval::Diversity::default());
+    for s in [report.model, report.prior] {
+        for x in [s.precision, s.recall, s.f1, s.semantic_accuracy] {
+            assert!((0.0..=1.0).contains(&x), "{s:?}");
+        }
+    }
+    let short = Examples { vertex_count: config.vertices[0] - 1, ..ex };
+    assert!(evaluate(&model, &short, &short, 1, 1).is_err());
+    let none = Examples { vertices: &[], contact: &[], class: &[], ..ex };
+    assert!(evaluate(&model, &ex, &none, 1, 1).is_err());
+}
+
+/// The temperature scales the latents: at 0 every sample is the prior mean's map, at 1 they
+/// differ (fresh weights use their latent), and a bad value is refused.
+#[test]
+fn the_sampling_temperature_scales_the_spread_of_the_maps() {
+    let (h, config, _, fresh) = small_model(5);
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("m.bpk");
+    store::save(&fresh, &header(&h, config.clone()), &path).unwrap();
+    let mut model = PosaModel::load(&path, h).unwrap();
+    assert_eq!(model.temperature(), 1.0);
+    let body = DefaultBody::bundled().unwrap();
+    let params = PoseLibrary::bundled().unwrap().get("sit_upright").unwrap().to_params();
+    let posed = body.pose(&params).unwrap();
+    let spread = |maps: &[posa::model::SampledMap]| {
+        let contact: Vec<&[f32]> = maps.iter().map(|m| m.contact.as_slice()).collect();
+        let class: Vec<&[u8]> = maps.iter().map(|m| m.class.as_slice()).collect();
+        let truth = vec![1u8; maps[0].contact.len()];
+        posa::model::eval::Diversity::of(&contact, &class, &truth).contact_std
+    };
+    let hot = spread(&model.sample(&posed, &params, 6, 3).unwrap());
+    model.set_temperature(0.3).unwrap();
+    let warm = spread(&model.sample(&posed, &params, 6, 3).unwrap());
+    model.set_temperature(0.0).unwrap();
+    let cold = model.sample(&posed, &params, 6, 3).unwrap();
+    assert!(cold.iter().all(|m| *m == cold[0]), "t = 0 decodes z = 0 every time");
+    assert!(hot > 0.0 && warm < hot, "std {warm} at t = 0.3, {hot} at t = 1");
+    for bad in [-0.1, f32::NAN, f32::INFINITY] {
+        assert!(model.set_temperature(bad).is_err(), "{bad}");
+    }
+    assert_eq!(model.temperature(), 0.0, "a refused value leaves the temperature as it was");
+}
+
 /// The reference's semantic filter, on a model whose maps differ with the latent (fresh
 /// weights): with every class present the maps are `sample`'s; a map whose main contact class
 /// the scene lacks is swapped for one whose class it has; with no class present nothing passes

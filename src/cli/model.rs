@@ -79,6 +79,10 @@ pub struct SampleArgs {
     /// (f32, bitwise the training path) or `bf16`.
     #[arg(long, value_enum, default_value_t = PrecisionArg::Fastest)]
     precision: PrecisionArg,
+    /// Spread of the latents, z ~ N(0, t^2 I): 1 is the prior the model was trained with,
+    /// 0 the prior's mean (see `PosaModel::temperature`).
+    #[arg(long, default_value_t = 1.0)]
+    temperature: f32,
 }
 
 /// `--precision` of `sample` and `eval-model`.
@@ -127,6 +131,10 @@ pub struct EvalArgs {
     /// The decoder's products (see `posa sample --help`).
     #[arg(long, value_enum, default_value_t = PrecisionArg::Fastest)]
     precision: PrecisionArg,
+    /// Spread of the latents, z ~ N(0, t^2 I): 1 is the prior the model was trained with,
+    /// 0 the prior's mean (see `PosaModel::temperature`).
+    #[arg(long, default_value_t = 1.0)]
+    temperature: f32,
 }
 
 /// A dataset split into its training and held-out examples.
@@ -298,6 +306,7 @@ pub fn sample(args: &SampleArgs) -> anyhow::Result<()> {
     let body = DefaultBody::bundled().context("loading the default body")?;
     let mut model = load_model(args.model.as_deref())?;
     set_precision(&mut model, args.precision)?;
+    model.set_temperature(args.temperature).context("--temperature")?;
     let pose = PoseLibrary::bundled()?.resolve(&args.pose)?;
     let (params, posed) =
         posa::body::place_on_ground(&body, &pose.to_params(), glam::Vec3::ZERO, 0.0)?;
@@ -386,6 +395,7 @@ pub fn sample(args: &SampleArgs) -> anyhow::Result<()> {
 pub fn eval(args: &EvalArgs) -> anyhow::Result<()> {
     let mut model = load_model(args.model.as_deref())?;
     set_precision(&mut model, args.precision)?;
+    model.set_temperature(args.temperature).context("--temperature")?;
     let split = Split::open(&args.data, None)?;
     let start = std::time::Instant::now();
     let report = posa::model::eval::evaluate(
@@ -396,17 +406,19 @@ pub fn eval(args: &EvalArgs) -> anyhow::Result<()> {
         args.seed,
     )?;
     println!(
-        "{} held-out examples, {} samples each ({:?} decoder), against {} training examples \
-         ({:.0} s)",
+        "{} held-out examples, {} samples each ({:?} decoder, temperature {}), against {} \
+         training examples ({:.0} s)",
         report.examples,
         report.samples_per_example,
         model.precision(),
+        model.temperature(),
         split.train().len(),
         start.elapsed().as_secs_f32()
     );
     println!("{:28} {:>9} {:>9} {:>9} {:>9}", "", "precision", "recall", "F1", "semantic");
     for (name, s) in [
-        ("model (sampled maps)", report.model),
+        ("model (each sampled map)", report.model),
+        ("model (predictive, mean)", report.predictive),
         ("baseline: per-vertex prior", report.prior),
         ("baseline: nearest pose", report.nearest),
     ] {

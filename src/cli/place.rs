@@ -5,7 +5,7 @@ use super::scene::ImportArgs;
 use anyhow::Context;
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
-use posa::body::{Body, DefaultBody};
+use posa::body::{Body, DefaultBody, SmplxBody};
 use posa::bvh::TriangleBvh;
 use posa::export::{MeshExport, Populated, scene_meshes, write_populated};
 use posa::features::contact_probability_color;
@@ -46,6 +46,11 @@ pub struct PlaceCommon {
     /// moves with it and is what the export holds. Read with the same --up/--scale options.
     #[arg(long)]
     scan: Option<PathBuf>,
+    /// Place your own SMPL-X body model (SMPLX_NEUTRAL.npz, MALE or FEMALE) instead of the
+    /// default body: the shipped model runs on it through a vertex correspondence with the
+    /// default body (`posa::model::retarget`), and --betas are its shape coefficients.
+    #[arg(long, conflicts_with = "scan")]
+    smplx: Option<PathBuf>,
     /// The bodies' shape: coefficients in standard deviations (the proxy's shape with --scan).
     #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
     betas: Vec<f32>,
@@ -54,6 +59,34 @@ pub struct PlaceCommon {
     scan_offset: Vec<f32>,
     #[command(flatten)]
     import: ImportArgs,
+}
+
+impl PlaceCommon {
+    /// The body to place (the default body, or the SMPL-X body of --smplx) and the model run
+    /// on it.
+    fn body_and_model(&self) -> anyhow::Result<(Box<dyn Body>, PosaModel)> {
+        let default = DefaultBody::bundled()?;
+        let model = PosaModel::bundled()?;
+        let Some(path) = &self.smplx else {
+            return Ok((Box::new(default), model));
+        };
+        let smplx =
+            SmplxBody::load(path).with_context(|| format!("loading SMPL-X {}", path.display()))?;
+        let model = model
+            .retargeted(&default, &smplx)
+            .with_context(|| format!("running the model on {}", path.display()))?;
+        if let Some(c) = model.correspondence() {
+            println!(
+                "{}: {} vertices, paired with the default body's in the T-pose (surface gap \
+                 mean {:.1} mm, largest {:.1} mm)",
+                path.display(),
+                c.target_vertices(),
+                c.mean_gap * 1e3,
+                c.max_gap * 1e3
+            );
+        }
+        Ok((Box::new(smplx), model))
+    }
 }
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
@@ -333,11 +366,11 @@ pub fn place(args: &PlaceArgs) -> anyhow::Result<()> {
     }
     let scan = args.common.scan()?;
     let loaded = load(&args.scene, &args.common)?;
-    let body = DefaultBody::bundled()?;
-    let model = PosaModel::bundled()?;
+    let (body, model) = args.common.body_and_model()?;
+    let body: &dyn Body = &*body;
     let request = resolve_poses(std::slice::from_ref(&args.pose), &args.common.betas)?.remove(0);
     let (params, _) = posa::body::place_on_ground(
-        &body,
+        body,
         &request.params,
         glam::Vec3::new(args.at[0], args.at[1], args.at[2]),
         args.at[3],
@@ -346,7 +379,7 @@ pub fn place(args: &PlaceArgs) -> anyhow::Result<()> {
     let mut steps = 0usize;
     let placed = refine_one(
         &loaded.world(),
-        &body,
+        body,
         &model,
         &request,
         &[],
@@ -361,13 +394,13 @@ pub fn place(args: &PlaceArgs) -> anyhow::Result<()> {
     print_outcome(&outcome);
     let Outcome::Placed(p) = &outcome else { unreachable!() };
     println!("{steps} steps, {} energy evaluations", p.evaluations);
-    let bodies = [body_mesh(&body, p, 0, scan.as_ref())];
+    let bodies = [body_mesh(body, p, 0, scan.as_ref())];
     write_populated(&args.out, &Populated { scene: Some(&loaded.scene), bodies: &bodies })?;
     println!("wrote {}", args.out.display());
     if let Some(r) = &args.report {
         write_report(
             r,
-            &json!({"scene": args.scene, "seed": args.common.seed, "bodies": [report_entry(&body, &outcome)]}),
+            &json!({"scene": args.scene, "seed": args.common.seed, "bodies": [report_entry(body, &outcome)]}),
         )?;
     }
     Ok(())
@@ -387,8 +420,8 @@ pub fn populate_cmd(args: &PopulateArgs) -> anyhow::Result<()> {
         anyhow::bail!("--scan binds one scan to one pose (its proxy); {} poses given", poses.len());
     }
     let loaded = load(&args.scene, &args.common)?;
-    let body = DefaultBody::bundled()?;
-    let model = PosaModel::bundled()?;
+    let (body, model) = args.common.body_and_model()?;
+    let body: &dyn Body = &*body;
     let requests: Vec<Request> = (0..args.count).flat_map(|_| poses.iter().cloned()).collect();
     let mut settings = args.common.settings();
     settings.maps = args.maps;
@@ -398,7 +431,7 @@ pub fn populate_cmd(args: &PopulateArgs) -> anyhow::Result<()> {
             .expect("a valid template"),
     );
     let start = Instant::now();
-    let outcomes = populate(&loaded.world(), &body, &model, &requests, &settings, &|i, f| {
+    let outcomes = populate(&loaded.world(), body, &model, &requests, &settings, &|i, f| {
         bar.set_position(i as u64 * 100 + (f * 100.0) as u64);
         bar.set_message(requests[i].name.clone());
         true
@@ -411,7 +444,7 @@ pub fn populate_cmd(args: &PopulateArgs) -> anyhow::Result<()> {
     let placed: Vec<&Placed> = outcomes.iter().filter_map(|o| o.placed()).collect();
     println!("{} of {} placed in {:.1} s", placed.len(), outcomes.len(), total_ms / 1e3);
     let bodies: Vec<MeshExport> =
-        placed.iter().enumerate().map(|(i, p)| body_mesh(&body, p, i, scan.as_ref())).collect();
+        placed.iter().enumerate().map(|(i, p)| body_mesh(body, p, i, scan.as_ref())).collect();
     write_populated(&args.out, &Populated { scene: Some(&loaded.scene), bodies: &bodies })?;
     println!("wrote {}", args.out.display());
     if let Some(png) = &args.preview {
@@ -425,7 +458,7 @@ pub fn populate_cmd(args: &PopulateArgs) -> anyhow::Result<()> {
             &json!({
                 "scene": args.scene,
                 "seed": args.common.seed,
-                "bodies": outcomes.iter().map(|o| report_entry(&body, o)).collect::<Vec<_>>(),
+                "bodies": outcomes.iter().map(|o| report_entry(body, o)).collect::<Vec<_>>(),
                 "summary": {
                     "placed": placed.len(),
                     "unplaced": outcomes.len() - placed.len(),
@@ -478,8 +511,8 @@ pub fn eval(args: &EvalArgs) -> anyhow::Result<()> {
     let poses = resolve_poses(&args.poses, &args.common.betas)?;
     let loaded = load(&args.scene, &args.common)?;
     let world = loaded.world();
-    let body = DefaultBody::bundled()?;
-    let model = PosaModel::bundled()?;
+    let (body, model) = args.common.body_and_model()?;
+    let body: &dyn Body = &*body;
     let settings = args.common.settings();
     let bar = ProgressBar::new((poses.len() * args.samples) as u64);
     bar.set_style(
@@ -497,7 +530,7 @@ pub fn eval(args: &EvalArgs) -> anyhow::Result<()> {
         let mut scores = Vec::new();
         for s in 0..args.samples {
             let seed = args.common.seed.wrapping_add((k * args.samples + s) as u64 * 7919);
-            match place_one(&world, &body, &model, r, &[], &settings, seed, &|_| true)? {
+            match place_one(&world, body, &model, r, &[], &settings, seed, &|_| true)? {
                 Outcome::Placed(p) => {
                     scores.push((p.check.non_collision, p.check.contact));
                     all_params.push(parameter_vector(&p.params));
@@ -535,7 +568,7 @@ pub fn eval(args: &EvalArgs) -> anyhow::Result<()> {
     println!("median time per placement {median_ms:.0} ms");
     let mut population = serde_json::Value::Null;
     if args.population {
-        let outcomes = populate(&world, &body, &model, &poses, &settings, &|_, _| true)?;
+        let outcomes = populate(&world, body, &model, &poses, &settings, &|_, _| true)?;
         let placed: Vec<&Placed> = outcomes.iter().filter_map(|o| o.placed()).collect();
         // the exact check: every body's vertices against every other body's closed mesh
         let volumes: Vec<MeshVolume> =

@@ -264,10 +264,10 @@ impl<'a> Fitter<'a> {
         prior: &'a PosePrior,
     ) -> Result<Self, FitError> {
         let landmarks = Landmarks::for_body(body)?;
-        if model.hierarchy().vertex_count(0) != body.vertex_count() {
+        if model.body_vertex_count() != body.vertex_count() {
             return Err(FitError::Input(format!(
                 "the model runs on a body of {} vertices, this one has {}",
-                model.hierarchy().vertex_count(0),
+                model.body_vertex_count(),
                 body.vertex_count()
             )));
         }

@@ -6,6 +6,14 @@
 //! that truly are in contact (predicted class equals the true class). And how much the sampled
 //! maps of one body differ ([`Diversity`]): a model whose KL term collapsed ignores its latent
 //! and gives the same map for every sample.
+//!
+//! The model is scored twice. Each sampled map on its own ([`EvalReport::model`]) is what the
+//! placement uses, but where the truth is multimodal (a sitting body rests on a chair, a stool
+//! or a sofa) a sampler that draws each class as often as the data does scores below one that
+//! always answers the most frequent class. The model's predictive distribution
+//! ([`EvalReport::predictive`]: p(y | body) = E_z p(y | z, body), estimated by the mean of the
+//! samples' probabilities) is the point prediction that compares with the baselines', which
+//! are point predictions too.
 
 use super::ModelError;
 use super::sample::PosaModel;
@@ -54,6 +62,15 @@ impl Counts {
                 self.class_right += u64::from(pred_class[i] == class[i]);
             }
         }
+    }
+
+    /// Adds another set of counts to these.
+    pub fn merge(&mut self, other: &Counts) {
+        self.tp += other.tp;
+        self.fp += other.fp;
+        self.fn_ += other.fn_;
+        self.class_right += other.class_right;
+        self.class_total += other.class_total;
     }
 
     /// The scores.
@@ -129,8 +146,13 @@ pub struct EvalReport {
     pub examples: usize,
     /// Sampled maps per example for the model (scores pool over them).
     pub samples_per_example: usize,
-    /// The model's sampled maps.
+    /// The model's sampled maps, each scored on its own.
     pub model: Scores,
+    /// The model's predictive distribution, estimated from the same samples: contact where the
+    /// mean contact probability is above one half, the non-void class of highest mean
+    /// probability.
+    #[serde(default)]
+    pub predictive: Scores,
     /// How much the model's sampled maps of one body differ.
     #[serde(default)]
     pub diversity: Diversity,
@@ -140,6 +162,41 @@ pub struct EvalReport {
     /// The feature map of the training example whose canonical body is nearest (L2 over all
     /// model-level vertices).
     pub nearest: Scores,
+}
+
+/// The point prediction of a body's sampled maps (at least one, all of one body): contact
+/// where the mean contact probability is above one half, and per vertex the non-void class
+/// whose mean probability is highest (the first of equal ones), as [`SampledMap::class`] picks
+/// within one map.
+///
+/// [`SampledMap::class`]: super::sample::SampledMap::class
+pub fn predictive_map(maps: &[super::sample::SampledMap]) -> (Vec<bool>, Vec<u8>) {
+    let Some(first) = maps.first() else {
+        return (Vec::new(), Vec::new());
+    };
+    let v = first.contact.len();
+    let k = first.classes;
+    let n = maps.len() as f32;
+    let mut contact = Vec::with_capacity(v);
+    let mut class = Vec::with_capacity(v);
+    let mut mean = vec![0f32; k];
+    for i in 0..v {
+        contact.push(maps.iter().map(|m| m.contact[i]).sum::<f32>() / n > 0.5);
+        mean.fill(0.0);
+        for m in maps {
+            for (acc, lp) in mean.iter_mut().zip(&m.class_log_prob[i * k..(i + 1) * k]) {
+                *acc += lp.exp();
+            }
+        }
+        let mut best = 1.min(k.saturating_sub(1));
+        for c in 2..k {
+            if mean[c] > mean[best] {
+                best = c;
+            }
+        }
+        class.push(best as u8);
+    }
+    (contact, class)
 }
 
 /// The per-vertex prior of a training set: contact frequency and most frequent contact class.
@@ -211,7 +268,7 @@ pub fn evaluate(
         )));
     }
     let samples = samples.max(1);
-    let per_example: Vec<Result<(Counts, Diversity), ModelError>> = (0..held.len())
+    let per_example: Vec<Result<(Counts, Counts, Diversity), ModelError>> = (0..held.len())
         .into_par_iter()
         .map(|e| {
             let xyz: Vec<Vec3> = held.vertices[e * v * 3..(e + 1) * v * 3]
@@ -226,24 +283,25 @@ pub fn evaluate(
                 let pc: Vec<bool> = m.contact.iter().map(|p| *p > 0.5).collect();
                 counts.add(&pc, &m.class, truth_c, truth_s);
             }
+            let (pc, pclass) = predictive_map(&maps);
+            let mut predictive = Counts::default();
+            predictive.add(&pc, &pclass, truth_c, truth_s);
             let contact: Vec<&[f32]> = maps.iter().map(|m| m.contact.as_slice()).collect();
             let class: Vec<&[u8]> = maps.iter().map(|m| m.class.as_slice()).collect();
-            Ok((counts, Diversity::of(&contact, &class, truth_c)))
+            Ok((counts, predictive, Diversity::of(&contact, &class, truth_c)))
         })
         .collect();
     let mut model_counts = Counts::default();
+    let mut predictive_counts = Counts::default();
     let mut diversity = Diversity::default();
     let examples = per_example.len().max(1) as f32;
     for r in per_example {
-        let (c, d) = r?;
+        let (c, p, d) = r?;
+        predictive_counts.merge(&p);
         diversity.contact_std += d.contact_std / examples;
         diversity.contact_disagreement += d.contact_disagreement / examples;
         diversity.class_disagreement += d.class_disagreement / examples;
-        model_counts.tp += c.tp;
-        model_counts.fp += c.fp;
-        model_counts.fn_ += c.fn_;
-        model_counts.class_right += c.class_right;
-        model_counts.class_total += c.class_total;
+        model_counts.merge(&c);
     }
 
     let (freq, prior_class) = contact_prior(train);
@@ -262,6 +320,7 @@ pub fn evaluate(
         examples: held.len(),
         samples_per_example: samples,
         model: model_counts.scores(),
+        predictive: predictive_counts.scores(),
         diversity,
         prior: prior.scores(),
         nearest: nearest.scores(),

@@ -9,12 +9,14 @@
 //! - [`amx`]: matrix products on Intel AMX tiles (bf16 factors, f32 sums).
 //! - [`sample`]: [`PosaModel`], sampling feature maps for a posed body.
 //! - [`eval`]: held-out scores against two baselines.
+//! - [`retarget`]: running a model on a body of another topology (a user's SMPL-X body).
 
 pub mod amx;
 pub mod cvae;
 pub mod eval;
 pub mod infer;
 pub mod plot;
+pub mod retarget;
 pub mod sample;
 pub mod spiral;
 pub mod store;

@@ -13,9 +13,10 @@
 use super::ModelError;
 use super::cvae::{Cvae, MeshLevels};
 use super::infer::{Decoder, Precision};
+use super::retarget::Correspondence;
 use super::store::{self, ModelHeader};
 use super::train::normal;
-use crate::body::{BodyParams, PosedBody, canonical_frame};
+use crate::body::{Body, BodyParams, PosedBody, canonical_frame};
 use crate::mesh::Hierarchy;
 use burn::prelude::*;
 use glam::Vec3;
@@ -94,6 +95,9 @@ pub struct PosaModel {
     hierarchy: Arc<Hierarchy>,
     full_indices: Vec<u32>,
     device: Device,
+    temperature: f32,
+    /// Where the model runs on a body of another topology: its vertex correspondence.
+    target: Option<Arc<Correspondence>>,
 }
 
 impl PosaModel {
@@ -149,6 +153,8 @@ impl PosaModel {
             hierarchy: Arc::new(hierarchy),
             full_indices,
             device,
+            temperature: 1.0,
+            target: None,
         })
     }
 
@@ -169,6 +175,37 @@ impl PosaModel {
         self.decoder.set_precision(precision)
     }
 
+    /// The spread of the latents the maps are decoded from: z ~ N(0, t^2 I). 1 (the default)
+    /// is the prior the model was trained with; below 1 the samples keep nearer the prior's
+    /// centre, where the decoder has seen most latents, and differ less; 0 gives the map of
+    /// the prior's mean for every sample.
+    pub fn temperature(&self) -> f32 {
+        self.temperature
+    }
+
+    /// Sets [`PosaModel::temperature`]; refuses a value that is negative or not finite.
+    pub fn set_temperature(&mut self, temperature: f32) -> Result<(), ModelError> {
+        if !(temperature.is_finite() && temperature >= 0.0) {
+            return Err(ModelError::Data(format!(
+                "a sampling temperature must be finite and at least 0, not {temperature}"
+            )));
+        }
+        self.temperature = temperature;
+        Ok(())
+    }
+
+    /// `rows` latents from N(0, t^2 I), flat.
+    fn latents(&self, rng: &mut impl rand::Rng, rows: usize) -> Result<Vec<f32>, ModelError> {
+        let mut z = normal(rng, rows, self.model.z_dim(), &self.device)
+            .into_data()
+            .try_into_vec::<f32>()
+            .map_err(|e| ModelError::Data(format!("{e:?}")))?;
+        if self.temperature != 1.0 {
+            z.iter_mut().for_each(|x| *x *= self.temperature);
+        }
+        Ok(z)
+    }
+
     /// The mesh tensors the model runs on.
     pub fn mesh(&self) -> &MeshLevels {
         &self.mesh
@@ -184,18 +221,59 @@ impl PosaModel {
         &self.hierarchy
     }
 
-    /// The model level's vertices as indices into the full body.
+    /// The model level's vertices as indices into the body it samples for: the hierarchy's
+    /// own body, or the body it was [retargeted](PosaModel::retargeted) to.
     pub fn level_vertices(&self) -> &[u32] {
-        &self.full_indices
+        match &self.target {
+            Some(t) => t.level(),
+            None => &self.full_indices,
+        }
+    }
+
+    /// The vertex count of the body the model samples for.
+    pub fn body_vertex_count(&self) -> usize {
+        match &self.target {
+            Some(t) => t.target_vertices(),
+            None => self.hierarchy.vertex_count(0),
+        }
+    }
+
+    /// The correspondence the model runs through, where it was retargeted.
+    pub fn correspondence(&self) -> Option<&Correspondence> {
+        self.target.as_deref()
+    }
+
+    /// This model run on `target`, a body of another topology (a user's SMPL-X body), through
+    /// a vertex correspondence with `source`, the body its hierarchy was built for (see
+    /// [`super::retarget`]). A target of the model's own topology gives the model as it is.
+    /// Errors where `source` is not the hierarchy's body or the target cannot be paired.
+    pub fn retargeted(&self, source: &dyn Body, target: &dyn Body) -> Result<Self, ModelError> {
+        if !self.hierarchy.matches(source.vertex_count(), source.faces()) {
+            return Err(ModelError::Data(format!(
+                "body {:?} ({} vertices) is not the body the model's hierarchy was built for ({} \
+                 vertices)",
+                source.name(),
+                source.vertex_count(),
+                self.hierarchy.vertex_count(0)
+            )));
+        }
+        let mut out = self.clone();
+        out.target = if self.hierarchy.matches(target.vertex_count(), target.faces()) {
+            None
+        } else {
+            Some(Arc::new(Correspondence::new(source, target, &self.full_indices)?))
+        };
+        Ok(out)
     }
 
     /// The model level's vertices of a posed body in the canonical frame (pelvis at the
     /// origin, yaw removed), the model's input.
     pub fn canonical_input(&self, posed: &PosedBody, params: &BodyParams) -> Vec<Vec3> {
-        canonical_level_vertices(posed, params, &self.full_indices)
+        canonical_level_vertices(posed, params, self.level_vertices())
     }
 
-    /// `n` feature maps sampled for a posed body (z ~ N(0, I), seeded).
+    /// `n` feature maps sampled for a posed body (z ~ N(0, t^2 I) at the
+    /// [`PosaModel::temperature`] t, seeded).
     pub fn sample(
         &self,
         posed: &PosedBody,
@@ -203,11 +281,11 @@ impl PosaModel {
         n: usize,
         seed: u64,
     ) -> Result<Vec<SampledMap>, ModelError> {
-        if posed.vertices.len() != self.hierarchy.vertex_count(0) {
+        if posed.vertices.len() != self.body_vertex_count() {
             return Err(ModelError::Data(format!(
-                "the body has {} vertices, the model's hierarchy {}",
+                "the body has {} vertices, the model samples for a body of {}",
                 posed.vertices.len(),
-                self.hierarchy.vertex_count(0)
+                self.body_vertex_count()
             )));
         }
         let input = self.canonical_input(posed, params);
@@ -245,10 +323,7 @@ impl PosaModel {
             });
             let reserve = FILTER_CANDIDATES - 1;
             let mut rng = rand::rngs::StdRng::seed_from_u64(super::train::mix(seed, k as u64));
-            let z = normal(&mut rng, reserve, self.model.z_dim(), &self.device)
-                .into_data()
-                .try_into_vec::<f32>()
-                .map_err(|e| ModelError::Data(format!("{e:?}")))?;
+            let z = self.latents(&mut rng, reserve)?;
             // in growing chunks (1, 7, then the rest), each latent decoded once
             let z_dim = self.model.z_dim();
             let mut tried = 0;
@@ -286,10 +361,7 @@ impl PosaModel {
         }
         let flat: Vec<f32> = canonical.iter().flat_map(|p| p.to_array()).collect();
         let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
-        let z = normal(&mut rng, n, self.model.z_dim(), &self.device)
-            .into_data()
-            .try_into_vec::<f32>()
-            .map_err(|e| ModelError::Data(format!("{e:?}")))?;
+        let z = self.latents(&mut rng, n)?;
         self.decode_latents(&flat, &z, n)
     }
 
@@ -344,13 +416,17 @@ impl PosaModel {
     }
 
     /// A sampled map carried to every vertex of the full body: contact probability by
-    /// barycentric up-sampling, classes from the dominant model-level vertex.
+    /// barycentric up-sampling, classes from the dominant model-level vertex (and then through
+    /// the correspondence, on a retargeted model).
     pub fn on_full_body(&self, map: &SampledMap) -> (Vec<f32>, Vec<u8>) {
         let level = self.header.level;
         let contact = self.hierarchy.up_to_full(level, &map.contact);
-        let class =
+        let class: Vec<u8> =
             self.hierarchy.nearest_to_full(level).iter().map(|&i| map.class[i as usize]).collect();
-        (contact, class)
+        match &self.target {
+            Some(t) => (t.carry_f32(&contact), t.carry_labels(&class)),
+            None => (contact, class),
+        }
     }
 }
 

@@ -39,6 +39,8 @@ pub struct Synthetic {
     /// (feature, vertex, offset): entries of posedirs (V, 3, 486).
     pub posedirs: Vec<(usize, usize, [f32; 3])>,
     pub hands_mean: [f32; 45],
+    /// Triangles (indices into all vertices, markers first); three small ones when empty.
+    pub faces: Vec<[u32; 3]>,
 }
 
 impl Synthetic {
@@ -49,6 +51,7 @@ impl Synthetic {
             shapedirs: Vec::new(),
             posedirs: Vec::new(),
             hands_mean: [0.0; 45],
+            faces: Vec::new(),
         }
     }
 
@@ -88,7 +91,12 @@ impl Synthetic {
                 pd[[vi, c, k]] = o[c];
             }
         }
-        let f = Array2::<u32>::from_shape_vec((3, 3), vec![0, 1, 2, 1, 2, 3, 2, 3, 4]).unwrap();
+        let f = if self.faces.is_empty() {
+            Array2::<u32>::from_shape_vec((3, 3), vec![0, 1, 2, 1, 2, 3, 2, 3, 4]).unwrap()
+        } else {
+            let flat = self.faces.iter().flatten().copied().collect();
+            Array2::<u32>::from_shape_vec((self.faces.len(), 3), flat).unwrap()
+        };
         let mut kt = Array2::<u32>::zeros((2, 55));
         for (j, p) in smplx_parents().iter().enumerate() {
             kt[[0, j]] = if *p < 0 { u32::MAX } else { *p as u32 };
@@ -113,6 +121,49 @@ impl Synthetic {
         }
         z.finish().unwrap();
     }
+}
+
+/// An SMPL-X file of a body like the default one, for a user's SMPL-X model (licensed, not
+/// here): the default body's level-1 mesh (3430 vertices) in its T-pose, each vertex skinned
+/// rigidly to the joint whose bone (joint to child) passes nearest, on the default body's
+/// skeleton. Another topology, another vertex count, the same parameters.
+pub fn smplx_like_default_body(path: &Path) {
+    use posa::body::{Body, BodyParams, DefaultBody};
+    let body = DefaultBody::bundled().unwrap();
+    let h = posa::mesh::Hierarchy::bundled().unwrap();
+    let rest = body.pose(&BodyParams::default()).unwrap();
+    let parents = smplx_parents();
+    let mut joints = chain_joints();
+    for (j, p) in rest.body_joints.iter().enumerate() {
+        joints[j] = p.to_array();
+    }
+    // the hand and face joints sit at their parents (they do not move in a body pose)
+    for j in 22..55 {
+        joints[j] = joints[parents[j] as usize];
+    }
+    let bones: Vec<(usize, usize)> = (1..22).map(|j| (parents[j] as usize, j)).collect();
+    let leaves = [10, 11, 15, 20, 21];
+    let joint = |j: usize| Vec3::from_array(joints[j]);
+    let idx = h.full_indices(1);
+    let extra = idx
+        .iter()
+        .map(|&i| {
+            let v = rest.vertices[i as usize];
+            let mut best = (f32::INFINITY, 0usize);
+            for &(p, c) in &bones {
+                let (a, b) = (joint(p), joint(c));
+                let t = ((v - a).dot(b - a) / (b - a).length_squared().max(1e-12)).clamp(0.0, 1.0);
+                let d = (a + (b - a) * t).distance(v);
+                let owner = if t >= 1.0 && leaves.contains(&c) { c } else { p };
+                if d < best.0 {
+                    best = (d, owner);
+                }
+            }
+            (v.to_array(), vec![(best.1, 1.0)])
+        })
+        .collect();
+    let faces = h.faces(1).iter().map(|f| f.map(|k| k + 55)).collect();
+    Synthetic { extra, faces, ..Synthetic::new(joints) }.write(path);
 }
 
 /// Joints for a small synthetic skeleton: each joint a little away from its parent.
