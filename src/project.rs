@@ -56,6 +56,10 @@
 //!   - `scan` (optional): a clothed scan bound to the body as a proxy: `path` (a mesh file,
 //!     stored like `scene`) and `offset` (metres, in the proxy's frame, see
 //!     [`crate::place::scan`]).
+//! - `body_model` (optional, default none: the default body): an SMPL-X model file
+//!   (`SMPLX_NEUTRAL.npz`, MALE or FEMALE; licensed, the user's own) that every body is made of,
+//!   stored like `scene`. The shipped model runs on it through a vertex correspondence
+//!   ([`crate::model::retarget`]).
 //! - `next_id` (required): the id the next body gets.
 //!
 //! Unknown fields are refused everywhere except inside `params`, which follows
@@ -246,6 +250,10 @@ pub struct Project {
     /// The people, in display order.
     #[serde(default)]
     pub bodies: Vec<ProjectBody>,
+    /// The SMPL-X model file the people are made of (none: the default body); absolute after
+    /// [`Project::load`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub body_model: Option<PathBuf>,
     /// The id the next added body gets.
     pub next_id: u64,
 }
@@ -259,6 +267,7 @@ impl Project {
             import: SceneImport::default(),
             labels: Vec::new(),
             bodies: Vec::new(),
+            body_model: None,
             next_id: 1,
         }
     }
@@ -430,6 +439,9 @@ impl Project {
         let mut project: Project = serde_json::from_slice(&bytes).map_err(parse)?;
         let dir = folder_of(path);
         project.scene = resolve(&dir, &project.scene);
+        if let Some(m) = &mut project.body_model {
+            *m = resolve(&dir, m);
+        }
         for b in &mut project.bodies {
             if let Some(scan) = &mut b.scan {
                 scan.path = resolve(&dir, &scan.path);
@@ -459,6 +471,9 @@ impl Project {
         let store = |p: &Path| if relative { stored_path(p, &dir) } else { absolute(p) };
         let mut doc = self.clone();
         doc.scene = store(&self.scene);
+        if let Some(m) = &mut doc.body_model {
+            *m = store(m);
+        }
         for b in &mut doc.bodies {
             if let Some(scan) = &mut b.scan {
                 scan.path = store(&scan.path);
@@ -483,6 +498,11 @@ impl Project {
         }
         if self.scene.as_os_str().is_empty() {
             return Err("the scene path is empty".into());
+        }
+        if self.body_model.as_ref().is_some_and(|m| m.as_os_str().is_empty()) {
+            return Err(
+                "the body_model path is empty (leave the field out for the default body)".into()
+            );
         }
         let scale = self.import.scale;
         if !(scale.is_finite() && scale > 0.0) {

@@ -41,6 +41,7 @@ fn sample_project(dir: &Path) -> Project {
         path: dir.join("scans").join("sleeper.ply"),
         offset: Vec3::new(0.0, -0.02, 0.5),
     });
+    p.body_model = Some(dir.join("models").join("SMPLX_NEUTRAL.npz"));
     p
 }
 
@@ -62,6 +63,7 @@ fn a_saved_project_loads_back_equal_with_relative_paths_and_one_line_vectors() {
     assert_eq!(doc["version"], json!(PROJECT_VERSION));
     assert_eq!(doc["scene"], json!("scenes/room.glb"));
     assert_eq!(doc["bodies"][1]["scan"]["path"], json!("scans/sleeper.ply"));
+    assert_eq!(doc["body_model"], json!("models/SMPLX_NEUTRAL.npz"));
     assert_eq!(doc["import"], json!({"up": "z", "scale": 0.01}));
     // vectors take one line each, lists of vectors one line per vector
     assert!(text.contains("\"transl\": [1.25, 0.013, -0.4]"), "{text}");
@@ -69,6 +71,12 @@ fn a_saved_project_loads_back_equal_with_relative_paths_and_one_line_vectors() {
     assert!(text.ends_with("}\n"));
     // the body without a scan has no scan field
     assert!(doc["bodies"][0].get("scan").is_none());
+    // a project of the default body has no body_model field
+    let plain_file = dir.path().join("plain.json");
+    Project::new(dir.path().join("room.glb")).save(&plain_file).unwrap();
+    let plain: Value =
+        serde_json::from_str(&std::fs::read_to_string(&plain_file).unwrap()).unwrap();
+    assert!(plain.get("body_model").is_none(), "{plain}");
 
     // saving what was loaded gives the same bytes
     let again = dir.path().join("again.json");
@@ -96,8 +104,11 @@ fn relative_paths_follow_the_project_folder_when_it_moves() {
     assert_eq!(loaded.scene, b.join("scenes").join("room.glb"));
     let scan = loaded.bodies[1].scan.as_ref().unwrap();
     assert_eq!(scan.path, b.join("scans").join("sleeper.ply"));
+    let model = b.join("models").join("SMPLX_NEUTRAL.npz");
+    assert_eq!(loaded.body_model.as_ref(), Some(&model));
     // everything else is as saved
     project.scene = loaded.scene.clone();
+    project.body_model = Some(model);
     project.bodies[1].scan.as_mut().unwrap().path = scan.path.clone();
     assert_eq!(loaded, project);
     assert_eq!(Project::load(&b.join("other.json")).unwrap().scene, shared);

@@ -13,7 +13,7 @@ use super::worker::{
 };
 use eframe::egui;
 use glam::{Mat4, Quat, Vec3};
-use posa::body::{Body, BodyParams, DefaultBody};
+use posa::body::{Body, BodyParams, DefaultBody, SmplxBody};
 use posa::bvh::TriangleBvh;
 use posa::features::{FeatureMap, class_color, contact_color, contact_probability_color};
 use posa::place::populate::{Outcome, Placed, Request};
@@ -147,6 +147,8 @@ pub struct Options {
     pub picker: Box<dyn FilePicker>,
     /// Offer to recover autosaved work.
     pub offer_recovery: bool,
+    /// An SMPL-X model file the bodies are made of (the project's, if none).
+    pub body_model: Option<PathBuf>,
 }
 
 impl Default for Options {
@@ -156,6 +158,7 @@ impl Default for Options {
             project: None,
             picker: Box::new(NativePicker::default()),
             offer_recovery: true,
+            body_model: None,
         }
     }
 }
@@ -197,8 +200,19 @@ pub struct App {
     applied_labels: HashMap<String, u8>,
     /// Field state.
     pub field: FieldState,
-    /// The body model.
-    pub body: Arc<DefaultBody>,
+    /// The body model every body is made of: the default body, or the project's SMPL-X model
+    /// once loaded.
+    pub body: Arc<dyn Body>,
+    /// The default body (the model's own; kept for switching back).
+    default_body: Arc<DefaultBody>,
+    /// The SMPL-X file `body` was loaded from (none: the default body).
+    body_model: Option<PathBuf>,
+    /// A body model file being loaded on a thread.
+    body_job: Option<Receiver<(PathBuf, Result<SmplxBody, String>)>>,
+    /// Body model files of the project that failed to load (not tried again every frame).
+    failed_body_models: Vec<PathBuf>,
+    /// A body model file the user chose, loading: it joins the project once loaded.
+    asked_body_model: Option<PathBuf>,
     /// The body's coarse mesh for far bodies (none if the hierarchy asset did not load).
     body_lod: Option<BodyLod>,
     /// The pose library.
@@ -350,7 +364,12 @@ impl App {
             original_labels: Vec::new(),
             applied_labels: HashMap::new(),
             field: FieldState::None,
-            body,
+            body: body.clone(),
+            default_body: body,
+            body_model: None,
+            body_job: None,
+            failed_body_models: Vec::new(),
+            asked_body_model: None,
             body_lod,
             library,
             views: HashMap::new(),
@@ -392,8 +411,14 @@ impl App {
             view_rect: egui::Rect::NOTHING,
             drop_pos: None,
         };
+        if let Some(m) = options.body_model {
+            // chosen on the command line: part of the document as opened, not an edit
+            app.project.body_model = Some(m);
+            app.saved.body_model = app.project.body_model.clone();
+        }
         app.load_scene();
         app.sync_views();
+        app.sync_body_model();
         app
     }
 
@@ -655,6 +680,124 @@ impl App {
                 self.load_scan(p);
             }
         }
+    }
+
+    /// Makes the body model the project's: loads its SMPL-X file on a thread (the bodies keep
+    /// the body they have until it is in), or goes back to the default body. A file the user
+    /// chose ([`App::use_body_model`]) becomes part of the project only once it loaded.
+    fn sync_body_model(&mut self) {
+        if let Some(rx) = &self.body_job {
+            match rx.try_recv() {
+                Ok((path, Ok(body))) => {
+                    self.body_job = None;
+                    let asked = self.asked_body_model.as_ref() == Some(&path);
+                    if asked {
+                        self.asked_body_model = None;
+                        self.record("use SMPL-X bodies");
+                        self.project.body_model = Some(path.clone());
+                    }
+                    if self.project.body_model.as_ref() == Some(&path) {
+                        let n = body.vertex_count();
+                        self.set_body(Arc::new(body), Some(path.clone()));
+                        self.tell(
+                            format!("bodies are now {} ({n} vertices)", path.display()),
+                            false,
+                        );
+                    }
+                }
+                Ok((path, Err(e))) => {
+                    self.body_job = None;
+                    if self.asked_body_model.as_ref() == Some(&path) {
+                        self.asked_body_model = None;
+                    } else {
+                        self.failed_body_models.push(path);
+                    }
+                    self.tell(e, true);
+                }
+                Err(std::sync::mpsc::TryRecvError::Empty) => return,
+                Err(std::sync::mpsc::TryRecvError::Disconnected) => self.body_job = None,
+            }
+        }
+        let want = match &self.asked_body_model {
+            Some(p) => Some(p.clone()),
+            None if self.project.body_model == self.body_model => return,
+            None => self.project.body_model.clone(),
+        };
+        match want {
+            None => {
+                let default = self.default_body.clone();
+                self.set_body(default, None);
+            }
+            Some(path) => {
+                if self.failed_body_models.contains(&path) || self.body_job.is_some() {
+                    return;
+                }
+                let (tx, rx) = std::sync::mpsc::channel();
+                let p = path.clone();
+                std::thread::spawn(move || {
+                    let r = SmplxBody::load(&p).map_err(|e| e.to_string());
+                    let _ = tx.send((p, r));
+                });
+                self.body_job = Some(rx);
+                self.status = format!("loading the body model {}", path.display());
+            }
+        }
+    }
+
+    /// Makes every body of `body` (loaded from `file`; none for the default body): the worker
+    /// runs the model on it, and the views are posed again.
+    pub fn set_body(&mut self, body: Arc<dyn Body>, file: Option<PathBuf>) {
+        self.body = body.clone();
+        self.body_model = file;
+        // results of jobs for the old body are stale: new tickets drop them
+        let ids: Vec<u64> = self.views.keys().copied().collect();
+        for id in ids {
+            self.worker.tickets.bump(id);
+            self.worker.tickets.bump(id ^ SAMPLE_SALT);
+        }
+        self.views.clear();
+        self.worker.send(Command::SetBody { body: super::worker::BodyModel(body) });
+        self.sync_views();
+        // other bodies stand and sit differently: each settles again from where it is
+        let ids: Vec<u64> = self.project.bodies.iter().map(|b| b.id).collect();
+        for id in ids {
+            self.refine(id);
+        }
+    }
+
+    /// The SMPL-X file the bodies are made of (none: the default body), and whether the
+    /// project's is still loading.
+    pub fn body_model(&self) -> (Option<&std::path::Path>, bool) {
+        (self.body_model.as_deref(), self.body_job.is_some())
+    }
+
+    /// The default body's attribution (its data's licence and source).
+    pub fn default_body_attribution(&self) -> &str {
+        &self.default_body.meta().attribution
+    }
+
+    /// Makes every body of an SMPL-X model file (an undoable edit, made once the file has
+    /// loaded; a file that does not load is reported and changes nothing), or with `None` goes
+    /// back to the default body.
+    pub fn use_body_model(&mut self, path: Option<PathBuf>) {
+        match path {
+            Some(p) => {
+                if self.project.body_model.as_ref() == Some(&p) {
+                    return;
+                }
+                self.failed_body_models.retain(|f| *f != p);
+                self.asked_body_model = Some(p);
+            }
+            None => {
+                self.asked_body_model = None;
+                if self.project.body_model.is_none() {
+                    return;
+                }
+                self.record("use the default body");
+                self.project.body_model = None;
+            }
+        }
+        self.sync_body_model();
     }
 
     /// The motion that takes a scan from the frame of its proxy as bound (the pose-library
@@ -947,6 +1090,13 @@ impl App {
         if let Some(b) = self.project.body_mut(id) {
             b.params = placed.params.clone();
         }
+        if placed.vertices.len() != self.body.vertex_count() {
+            // placed on the body model before a switch: the parameters hold, the view is posed
+            // again on the body of now
+            self.views.remove(&id);
+            self.sync_views();
+            return;
+        }
         if let Some(v) = self.views.get_mut(&id) {
             v.params = placed.params.clone();
             v.vertices = placed.vertices.clone();
@@ -1046,6 +1196,7 @@ impl App {
                     if let Some(v) = self.views.get_mut(&id) {
                         if let Some(m) = maps.iter().find(|m| m.seed == v.map_seed)
                             && v.contact.is_none()
+                            && m.contact.len() == v.vertices.len()
                         {
                             v.contact = Some(m.contact.clone());
                             v.class = Some(m.class.clone());
@@ -1179,6 +1330,7 @@ impl App {
         self.exports
             .retain(|rx| matches!(rx.try_recv(), Err(std::sync::mpsc::TryRecvError::Empty)));
         self.poll_scans();
+        self.sync_body_model();
         for (dialog, path) in self.picker.poll() {
             if let Some(path) = path {
                 self.open_path(dialog, path);
@@ -1194,6 +1346,7 @@ impl App {
             Dialog::SaveProject => self.save_as(path),
             Dialog::Export => self.export(path),
             Dialog::Scan => self.add_scan(path),
+            Dialog::BodyModel => self.use_body_model(Some(path)),
             Dialog::Params => {
                 self.add_params_body(path);
             }

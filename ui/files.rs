@@ -28,6 +28,8 @@ pub enum Dialog {
     Scan,
     /// Body parameters (an SMPL-X fit's `.npz`, a params `.json`).
     Params,
+    /// An SMPL-X model file that every body is made of.
+    BodyModel,
 }
 
 /// Asks the user for paths. Implementations must not block: the answer comes later, through
@@ -70,6 +72,10 @@ impl FilePicker for NativePicker {
                 Dialog::Params => d
                     .set_title("Add a body from parameters (SMPL-X fit .npz or params .json)")
                     .add_filter("Body parameters", &["npz", "json"])
+                    .pick_file(),
+                Dialog::BodyModel => d
+                    .set_title("Use an SMPL-X body model (SMPLX_NEUTRAL.npz, MALE or FEMALE)")
+                    .add_filter("SMPL-X model", &["npz"])
                     .pick_file(),
                 Dialog::Export => d
                     .set_title("Export the populated scene")

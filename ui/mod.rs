@@ -60,6 +60,7 @@ pub fn run(args: EditorArgs) -> anyhow::Result<()> {
                 scene: args.scene.clone(),
                 project: args.project.clone(),
                 offer_recovery: !args.no_recovery && !scripted,
+                body_model: args.smplx.clone(),
                 ..Default::default()
             };
             let app = app::App::new(cc, opts);

@@ -7,7 +7,6 @@ use super::app::{App, BodyState, ColorMode, FieldState};
 use super::files::Dialog;
 use super::viewport::mesh::SceneColors;
 use eframe::egui;
-use posa::body::Body;
 use posa::scene::labels::CLASSES;
 
 /// The shortcuts, as the help window lists them.
@@ -201,6 +200,8 @@ fn library_ui(ui: &mut egui::Ui, app: &mut App) {
         },
     );
     ui.separator();
+    body_model_ui(ui, app);
+    ui.separator();
     if ui
         .button("Add body from parameters...")
         .on_hover_text("an SMPL-X fit (.npz: body_pose, betas, ...) or a params .json: the default body takes its pose and shape")
@@ -217,7 +218,38 @@ fn library_ui(ui: &mut egui::Ui, app: &mut App) {
     }
     ui.separator();
     ui.checkbox(&mut app.optimise_pose, "Refine the pose too (slower)");
-    ui.small(&app.body.meta().attribution);
+    if app.body_model().0.is_none() {
+        ui.small(app.default_body_attribution());
+    }
+}
+
+/// Which body model the people are made of: the default body or the user's SMPL-X model.
+fn body_model_ui(ui: &mut egui::Ui, app: &mut App) {
+    let (file, loading) = app.body_model();
+    let file = file.map(|f| f.file_name().unwrap_or_default().to_string_lossy().into_owned());
+    let vertices = app.body.vertex_count();
+    match &file {
+        None => ui.label(format!("Bodies: the default body ({vertices} vertices)")),
+        Some(f) => ui.label(format!("Bodies: SMPL-X {f} ({vertices} vertices)")),
+    };
+    if loading {
+        ui.horizontal(|ui| {
+            ui.spinner();
+            ui.small("loading the SMPL-X model...");
+        });
+    }
+    ui.horizontal(|ui| {
+        if ui
+            .button("Use SMPL-X model...")
+            .on_hover_text("your own SMPLX_NEUTRAL / MALE / FEMALE .npz: every body is made of it, and the model runs on it through a correspondence with the default body")
+            .clicked()
+        {
+            app.ask(Dialog::BodyModel);
+        }
+        if file.is_some() && ui.button("Default body").clicked() {
+            app.use_body_model(None);
+        }
+    });
 }
 
 fn inspector_ui(ui: &mut egui::Ui, app: &mut App) {

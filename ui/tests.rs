@@ -12,6 +12,10 @@ use glam::Vec3;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
+// the integration tests' helpers: a synthetic SMPL-X file of the real schema
+#[path = "../tests/common/mod.rs"]
+mod common;
+
 fn harness(picker: ScriptedPicker, scene: Option<PathBuf>) -> Harness<'static, App> {
     // the autosave of a test must not land in the user's state folder
     static STATE: std::sync::Once = std::sync::Once::new();
@@ -25,7 +29,13 @@ fn harness(picker: ScriptedPicker, scene: Option<PathBuf>) -> Harness<'static, A
     Harness::builder().with_size(egui::vec2(1280.0, 720.0)).wgpu().build_eframe(move |cc| {
         let mut app = App::new(
             cc,
-            Options { scene, project: None, picker: Box::new(picker), offer_recovery: false },
+            Options {
+                scene,
+                project: None,
+                picker: Box::new(picker),
+                offer_recovery: false,
+                body_model: None,
+            },
         );
         app.show_timings = false;
         app.paint_background = true;
@@ -326,4 +336,68 @@ fn a_body_from_a_parameter_file_is_added_and_a_bad_file_is_reported() {
     assert_eq!(b.params.betas, params.betas);
     assert_eq!(b.params.body_pose, params.body_pose);
     step_until(&mut h, "it to settle", |a| a.settled() && a.refinements >= 1);
+}
+
+/// A user's SMPL-X model (synthetic here: SMPL-X is licensed) replaces the default body: the
+/// body there is posed again on it and settles again, its contact colours are on its own
+/// vertices, the export holds it, undo goes back to the default body, and a file that is not a
+/// model is reported while the bodies stay as they are.
+#[test]
+fn an_smplx_body_model_replaces_the_default_body_and_undo_brings_it_back() {
+    let dir = tempfile::tempdir().unwrap();
+    let smplx = dir.path().join("SMPLX_NEUTRAL.npz");
+    common::smplx_like_default_body(&smplx);
+    let broken = dir.path().join("broken.npz");
+    std::fs::write(&broken, b"not a model").unwrap();
+    let export = dir.path().join("smplx.glb");
+    let picker = ScriptedPicker::new([broken.clone(), smplx.clone(), export.clone()]);
+    let mut h = harness(picker, None);
+    step_until(&mut h, "the field", |a| a.field == FieldState::Ready);
+    let default_count = h.state().body.vertex_count();
+    let seat = sofa_seat(h.state());
+    let pose = h.state().library.poses().iter().position(|p| p.name == "sit_upright").unwrap();
+    let id = h.state_mut().add_body(pose, seat + Vec3::new(0.1, 0.0, 0.05), 0.0).unwrap();
+    step_until(&mut h, "the first refinement", |a| a.settled() && a.refinements >= 1);
+
+    h.state_mut().ask(Dialog::BodyModel);
+    step_until(&mut h, "the error", |a| {
+        a.messages.iter().any(|m| m.error && m.text.contains("broken.npz"))
+    });
+    assert_eq!(h.state().body.vertex_count(), default_count);
+    assert_eq!(h.state().project.body_model, None, "a file that did not load is not an edit");
+
+    h.state_mut().ask(Dialog::BodyModel);
+    step_until(&mut h, "the SMPL-X bodies to settle", |a| {
+        a.body.vertex_count() == 3485 && a.settled() && a.refinements >= 2
+    });
+    {
+        let app = h.state();
+        assert_eq!(app.body_model().0, Some(smplx.as_path()));
+        assert_eq!(app.project.body_model.as_deref(), Some(smplx.as_path()));
+        let v = &app.views[&id];
+        assert_eq!(v.vertices.len(), 3485);
+        assert_eq!(v.state, BodyState::Idle, "{:?}", v.state);
+        let contact = v.contact.as_ref().expect("contact colours");
+        assert_eq!(contact.len(), 3485);
+        assert!(contact.iter().any(|p| *p > 0.5));
+        assert!(
+            v.touches.iter().any(|(c, _)| c == "sofa" || c == "cushion"),
+            "touches {:?}",
+            v.touches
+        );
+    }
+    h.state_mut().ask(Dialog::Export);
+    step_until(&mut h, "the export", |_| export.exists());
+    let exported = posa::export::read_exported(&export).unwrap();
+    let people: Vec<_> = exported.bodies().collect();
+    assert_eq!(people.len(), 1);
+    assert_eq!(people[0].vertex_count, 3485, "the SMPL-X body is exported");
+
+    // one undo step goes back to the default body
+    h.state_mut().undo();
+    step_until(&mut h, "the default body again", |a| {
+        a.body.vertex_count() == default_count && a.views.contains_key(&id)
+    });
+    assert_eq!(h.state().project.body_model, None);
+    assert_eq!(h.state().views[&id].vertices.len(), default_count);
 }

@@ -127,6 +127,12 @@ pub enum Command {
         /// The run's seed.
         seed: u64,
     },
+    /// Make every body of this body model (the model runs on it through its correspondence
+    /// with the default body).
+    SetBody {
+        /// The body model.
+        body: BodyModel,
+    },
     /// Give a scene part a class by hand.
     Relabel {
         /// The part's index.
@@ -137,6 +143,16 @@ pub enum Command {
     /// Panic on purpose (tests that a panic is caught).
     #[cfg(test)]
     Panic,
+}
+
+/// A body model in a [`Command`] (shown by its name).
+#[derive(Clone)]
+pub struct BodyModel(pub Arc<dyn Body>);
+
+impl std::fmt::Debug for BodyModel {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "BodyModel({:?}, {} vertices)", self.0.name(), self.0.vertex_count())
+    }
 }
 
 /// Salt of the sampling slots, so a sample job and a refine job of one body do not cancel
@@ -256,7 +272,13 @@ struct Loaded {
 
 /// The worker's state, on its own thread.
 struct State {
-    body: Arc<DefaultBody>,
+    /// The body model every body is made of.
+    body: Arc<dyn Body>,
+    /// The default body: the model's own.
+    default_body: Arc<DefaultBody>,
+    /// The model as shipped (on the default body).
+    base_model: Option<PosaModel>,
+    /// The model run on `body`.
     model: Option<PosaModel>,
     loaded: Option<Loaded>,
     occupants: HashMap<u64, (BodyParams, Occupant)>,
@@ -309,7 +331,9 @@ impl Worker {
                     }
                 };
                 let mut state = State {
-                    body,
+                    body: body.clone(),
+                    default_body: body,
+                    base_model: model.clone(),
                     model,
                     loaded: None,
                     occupants: HashMap::new(),
@@ -465,6 +489,23 @@ impl State {
 
     fn handle(&mut self, c: Command) -> Result<(), PlaceError> {
         match c {
+            Command::SetBody { body: BodyModel(body) } => {
+                // the obstacles of other bodies were fitted to the old body
+                self.occupants.clear();
+                self.fits.clear();
+                self.body = body;
+                let Some(base) = &self.base_model else { return Ok(()) };
+                match base.retargeted(&*self.default_body, &*self.body) {
+                    Ok(m) => {
+                        self.model = Some(m);
+                        Ok(())
+                    }
+                    Err(e) => {
+                        self.model = None;
+                        Err(PlaceError::Input(format!("the model cannot run on this body: {e}")))
+                    }
+                }
+            }
             Command::LoadScene { path, import, labels, ticket } => {
                 self.load_scene(path, import, labels, ticket)
             }
@@ -623,7 +664,7 @@ impl State {
         };
         let world = self.world()?;
         let model = self.model()?;
-        let request = settle_height(&world, &self.body, model, request, &occupants, map_seed)?;
+        let request = settle_height(&world, &*self.body, model, request, &occupants, map_seed)?;
         let shift = request.params.transl - sent_transl;
         let tickets = self.tickets.clone();
         let events = self.events.clone();
@@ -804,7 +845,7 @@ fn surfaces_below(world: &World, x: f32, z: f32) -> Vec<f32> {
 /// of lowest energy wins; the refinement then settles it from there.
 fn settle_height(
     world: &World,
-    body: &DefaultBody,
+    body: &dyn Body,
     model: &PosaModel,
     request: &Request,
     others: &[Occupant],

@@ -166,6 +166,10 @@ fn run(cli: Cli) -> anyhow::Result<()> {
 pub struct EditorArgs {
     /// An .obj, .gltf, .glb or .ply scene (the demo room if none).
     pub scene: Option<std::path::PathBuf>,
+    /// Make the bodies of your own SMPL-X model file (SMPLX_NEUTRAL.npz, MALE or FEMALE)
+    /// instead of the default body.
+    #[arg(long)]
+    pub smplx: Option<std::path::PathBuf>,
     /// A project to open (.json, see docs/project-format.md).
     #[arg(long)]
     pub project: Option<std::path::PathBuf>,
