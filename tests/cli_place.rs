@@ -303,7 +303,10 @@ fn populate_places_a_users_smplx_body() {
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(o.status.success(), "{}\n{stdout}", String::from_utf8_lossy(&o.stderr));
     eprintln!("{stdout}");
-    assert!(stdout.contains("3485 vertices, paired with the default body"), "{stdout}");
+    assert!(
+        stdout.contains("3485 vertices, paired with the default body's in the T-pose"),
+        "{stdout}"
+    );
     assert!(stdout.contains("2 of 2 placed"), "{stdout}");
     let r: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();

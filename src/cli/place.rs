@@ -72,15 +72,17 @@ impl PlaceCommon {
         };
         let smplx =
             SmplxBody::load(path).with_context(|| format!("loading SMPL-X {}", path.display()))?;
+        let start = Instant::now();
         let model = model
             .retargeted(&default, &smplx)
             .with_context(|| format!("running the model on {}", path.display()))?;
         if let Some(c) = model.correspondence() {
             println!(
-                "{}: {} vertices, paired with the default body's in the T-pose (surface gap \
-                 mean {:.1} mm, largest {:.1} mm)",
+                "{}: {} vertices, paired with the default body's in the T-pose in {:.0} ms \
+                 (surface gap mean {:.1} mm, largest {:.1} mm)",
                 path.display(),
                 c.target_vertices(),
+                start.elapsed().as_secs_f64() * 1e3,
                 c.mean_gap * 1e3,
                 c.max_gap * 1e3
             );
