@@ -418,6 +418,13 @@ fn evaluation_scores_the_model_and_both_baselines() {
     assert!(report.prior.f1 > 0.0 && report.prior.f1 <= 1.0);
     assert_eq!(report.predictive, report.model);
     assert_eq!(report.diversity, posa::model::eval::Diversity::default());
+    // one true class, every truly-touching vertex counted under it
+    assert_eq!(report.classes.len(), 1, "{:?}", report.classes);
+    let floor = &report.classes[0];
+    assert_eq!(floor.class, posa::scene::labels::CLASSES[2]);
+    assert_eq!(floor.vertices, c.iter().map(|&x| u64::from(x)).sum::<u64>());
+    assert_eq!((floor.prior, floor.nearest), (1.0, 1.0));
+    assert_eq!(floor.predictive, report.predictive.semantic_accuracy);
     for s in [report.model, report.prior] {
         for x in [s.precision, s.recall, s.f1, s.semantic_accuracy] {
             assert!((0.0..=1.0).contains(&x), "{s:?}");

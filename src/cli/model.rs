@@ -427,6 +427,26 @@ pub fn eval(args: &EvalArgs) -> anyhow::Result<()> {
             s.precision, s.recall, s.f1, s.semantic_accuracy
         );
     }
+    println!("semantic accuracy by true class (truly-in-contact vertices):");
+    println!("{:28} {:>9} {:>10} {:>9} {:>9}", "", "vertices", "predictive", "prior", "nearest");
+    for c in &report.classes {
+        println!(
+            "  {:26} {:9} {:10.3} {:9.3} {:9.3}",
+            c.class, c.vertices, c.predictive, c.prior, c.nearest
+        );
+    }
+    let n = report.classes.len().max(1) as f32;
+    let mean = |f: fn(&posa::model::eval::ClassScores) -> f32| {
+        report.classes.iter().map(f).sum::<f32>() / n
+    };
+    println!(
+        "  {:26} {:>9} {:10.3} {:9.3} {:9.3}",
+        "mean over the classes",
+        "",
+        mean(|c| c.predictive),
+        mean(|c| c.prior),
+        mean(|c| c.nearest)
+    );
     let d = report.diversity;
     println!(
         "diversity of the model's samples of one body: contact probability std {:.4}, \

@@ -37,13 +37,36 @@ pub struct Scores {
 }
 
 /// Counts that the scores come from.
-#[derive(Debug, Clone, Copy, Default)]
+#[derive(Debug, Clone, Copy)]
 pub struct Counts {
     tp: u64,
     fp: u64,
     fn_: u64,
     class_right: u64,
     class_total: u64,
+    /// Truly-in-contact vertices per true class, and how many of them got their class.
+    per_class: [(u64, u64); 42],
+}
+
+impl Default for Counts {
+    fn default() -> Self {
+        Self { tp: 0, fp: 0, fn_: 0, class_right: 0, class_total: 0, per_class: [(0, 0); 42] }
+    }
+}
+
+/// Semantic accuracy on the truly-in-contact vertices of one true class.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ClassScores {
+    /// The class's MPCAT40 name.
+    pub class: String,
+    /// Truly-in-contact vertices of this class, pooled over the examples.
+    pub vertices: u64,
+    /// Share of them the model's predictive map gives this class.
+    pub predictive: f32,
+    /// The same for the per-vertex prior.
+    pub prior: f32,
+    /// The same for the nearest training pose.
+    pub nearest: f32,
 }
 
 impl Counts {
@@ -58,8 +81,12 @@ impl Counts {
                 _ => {}
             }
             if truth {
+                let right = u64::from(pred_class[i] == class[i]);
                 self.class_total += 1;
-                self.class_right += u64::from(pred_class[i] == class[i]);
+                self.class_right += right;
+                let c = &mut self.per_class[usize::from(class[i]).min(41)];
+                c.0 += 1;
+                c.1 += right;
             }
         }
     }
@@ -71,6 +98,10 @@ impl Counts {
         self.fn_ += other.fn_;
         self.class_right += other.class_right;
         self.class_total += other.class_total;
+        for (a, b) in self.per_class.iter_mut().zip(&other.per_class) {
+            a.0 += b.0;
+            a.1 += b.1;
+        }
     }
 
     /// The scores.
@@ -162,6 +193,9 @@ pub struct EvalReport {
     /// The feature map of the training example whose canonical body is nearest (L2 over all
     /// model-level vertices).
     pub nearest: Scores,
+    /// Semantic accuracy per true class (the classes that occur, most vertices first).
+    #[serde(default)]
+    pub classes: Vec<ClassScores>,
 }
 
 /// The point prediction of a body's sampled maps (at least one, all of one body): contact
@@ -316,7 +350,23 @@ pub fn evaluate(
         let nc: Vec<bool> = train.contact[k * v..(k + 1) * v].iter().map(|c| *c != 0).collect();
         nearest.add(&nc, &train.class[k * v..(k + 1) * v], truth_c, truth_s);
     }
+    let share = |c: &Counts, k: usize| {
+        let (n, right) = c.per_class[k];
+        if n == 0 { 0.0 } else { right as f32 / n as f32 }
+    };
+    let mut classes: Vec<ClassScores> = (0..42)
+        .filter(|&k| predictive_counts.per_class[k].0 > 0)
+        .map(|k| ClassScores {
+            class: crate::scene::labels::CLASSES.get(k).map(|c| c.to_string()).unwrap_or_default(),
+            vertices: predictive_counts.per_class[k].0,
+            predictive: share(&predictive_counts, k),
+            prior: share(&prior, k),
+            nearest: share(&nearest, k),
+        })
+        .collect();
+    classes.sort_by(|a, b| b.vertices.cmp(&a.vertices));
     Ok(EvalReport {
+        classes,
         examples: held.len(),
         samples_per_example: samples,
         model: model_counts.scores(),
