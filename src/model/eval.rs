@@ -364,7 +364,7 @@ pub fn evaluate(
             nearest: share(&nearest, k),
         })
         .collect();
-    classes.sort_by(|a, b| b.vertices.cmp(&a.vertices));
+    classes.sort_by_key(|c| std::cmp::Reverse(c.vertices));
     Ok(EvalReport {
         classes,
         examples: held.len(),
