@@ -9,6 +9,14 @@ fn posa(args: &[&str]) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_posa")).args(args).output().expect("runs")
 }
 
+/// Runs `posa` and checks that it succeeded; its standard output.
+fn posa_ok(args: &[&str]) -> String {
+    let o = posa(args);
+    let stdout = String::from_utf8_lossy(&o.stdout).into_owned();
+    assert!(o.status.success(), "{}\n{stdout}", String::from_utf8_lossy(&o.stderr));
+    stdout
+}
+
 const ROOM: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/scenes/demo_room.glb");
 
 fn validate(files: &[&Path]) {
@@ -35,7 +43,7 @@ fn populate_exports_a_scene_that_reads_back_and_validates() {
     let gltf = dir.path().join("populated.gltf");
     let report = dir.path().join("report.json");
     let png = dir.path().join("populated.png");
-    let o = posa(&[
+    let stdout = posa_ok(&[
         "populate",
         ROOM,
         "--poses",
@@ -49,8 +57,6 @@ fn populate_exports_a_scene_that_reads_back_and_validates() {
         "--preview",
         png.to_str().unwrap(),
     ]);
-    let stdout = String::from_utf8_lossy(&o.stdout);
-    assert!(o.status.success(), "{}\n{stdout}", String::from_utf8_lossy(&o.stderr));
     assert!(stdout.contains("3 of 3 placed"), "{stdout}");
     let r: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
@@ -93,7 +99,7 @@ fn place_refines_a_rough_placement_and_eval_scores() {
     let out = dir.path().join("placed.glb");
     let report = dir.path().join("placed.json");
     // standing 20 cm above the floor: it comes down onto it
-    let o = posa(&[
+    posa_ok(&[
         "place",
         ROOM,
         "--pose",
@@ -107,8 +113,6 @@ fn place_refines_a_rough_placement_and_eval_scores() {
         "--report",
         report.to_str().unwrap(),
     ]);
-    let stdout = String::from_utf8_lossy(&o.stdout);
-    assert!(o.status.success(), "{}\n{stdout}", String::from_utf8_lossy(&o.stderr));
     let r: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
     let b = &r["bodies"][0];
@@ -118,7 +122,7 @@ fn place_refines_a_rough_placement_and_eval_scores() {
     validate(&[&out]);
 
     let eval = dir.path().join("eval.json");
-    let o = posa(&[
+    let stdout = posa_ok(&[
         "eval",
         ROOM,
         "--poses",
@@ -131,8 +135,6 @@ fn place_refines_a_rough_placement_and_eval_scores() {
         "--report",
         eval.to_str().unwrap(),
     ]);
-    let stdout = String::from_utf8_lossy(&o.stdout);
-    assert!(o.status.success(), "{}\n{stdout}", String::from_utf8_lossy(&o.stderr));
     assert!(stdout.contains("non-collision") && stdout.contains("entropy"), "{stdout}");
     let e: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&eval).unwrap()).unwrap();
@@ -286,7 +288,7 @@ fn populate_places_a_users_smplx_body() {
     common::smplx_like_default_body(&npz);
     let out = dir.path().join("smplx.glb");
     let report = dir.path().join("smplx.json");
-    let o = posa(&[
+    let stdout = posa_ok(&[
         "populate",
         ROOM,
         "--poses",
@@ -300,8 +302,6 @@ fn populate_places_a_users_smplx_body() {
         "--report",
         report.to_str().unwrap(),
     ]);
-    let stdout = String::from_utf8_lossy(&o.stdout);
-    assert!(o.status.success(), "{}\n{stdout}", String::from_utf8_lossy(&o.stderr));
     eprintln!("{stdout}");
     assert!(
         stdout.contains("3485 vertices, paired with the default body's in the T-pose"),

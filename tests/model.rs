@@ -28,6 +28,17 @@ fn small_model(seed: u64) -> (Hierarchy, CvaeConfig, Device, posa::model::Cvae) 
     (h, config, device, model)
 }
 
+/// Fresh small weights from `seed` through a weights file, as a `PosaModel` (its maps differ
+/// with the latent).
+fn fresh_posa_model(seed: u64) -> (Hierarchy, CvaeConfig, PosaModel) {
+    let (h, config, _, fresh) = small_model(seed);
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("m.bpk");
+    store::save(&fresh, &header(&h, config.clone()), &path).unwrap();
+    let model = PosaModel::load(&path, h.clone()).unwrap();
+    (h, config, model)
+}
+
 fn header(h: &Hierarchy, config: CvaeConfig) -> ModelHeader {
     ModelHeader {
         format: FORMAT.into(),
@@ -399,11 +410,7 @@ fn the_predictive_map_averages_the_samples_probabilities() {
 #[test]
 fn evaluation_scores_the_model_and_both_baselines() {
     use posa::model::eval::evaluate;
-    let (h, config, _, fresh) = small_model(5);
-    let dir = tempfile::tempdir().unwrap();
-    let path = dir.path().join("m.bpk");
-    store::save(&fresh, &header(&h, config.clone()), &path).unwrap();
-    let mut model = PosaModel::load(&path, h.clone()).unwrap();
+    let (h, config, mut model) = fresh_posa_model(5);
     // four examples of four poses (more would repeat a body with other labels)
     let (v, c, s) = examples(&h, 4);
     let ex = Examples { vertices: &v, contact: &c, class: &s, vertex_count: config.vertices[0] };
@@ -440,11 +447,7 @@ fn evaluation_scores_the_model_and_both_baselines() {
 /// differ (fresh weights use their latent), and a bad value is refused.
 #[test]
 fn the_sampling_temperature_scales_the_spread_of_the_maps() {
-    let (h, config, _, fresh) = small_model(5);
-    let dir = tempfile::tempdir().unwrap();
-    let path = dir.path().join("m.bpk");
-    store::save(&fresh, &header(&h, config.clone()), &path).unwrap();
-    let mut model = PosaModel::load(&path, h).unwrap();
+    let (_, _, mut model) = fresh_posa_model(5);
     assert_eq!(model.temperature(), 1.0);
     let body = DefaultBody::bundled().unwrap();
     let params = PoseLibrary::bundled().unwrap().get("sit_upright").unwrap().to_params();
@@ -474,11 +477,7 @@ fn the_sampling_temperature_scales_the_spread_of_the_maps() {
 /// and `sample`'s maps come back.
 #[test]
 fn the_semantic_filter_swaps_maps_whose_class_the_scene_lacks() {
-    let (h, config, _, fresh) = small_model(5);
-    let dir = tempfile::tempdir().unwrap();
-    let path = dir.path().join("m.bpk");
-    store::save(&fresh, &header(&h, config.clone()), &path).unwrap();
-    let model = PosaModel::load(&path, h).unwrap();
+    let (_, _, model) = fresh_posa_model(5);
     let body = DefaultBody::bundled().unwrap();
     let params = PoseLibrary::bundled().unwrap().get("sit_upright").unwrap().to_params();
     let posed = body.pose(&params).unwrap();
