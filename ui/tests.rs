@@ -400,4 +400,17 @@ fn an_smplx_body_model_replaces_the_default_body_and_undo_brings_it_back() {
     });
     assert_eq!(h.state().project.body_model, None);
     assert_eq!(h.state().views[&id].vertices.len(), default_count);
+    // redo brings the SMPL-X bodies back; "Default body" is an edit of its own
+    h.state_mut().redo();
+    step_until(&mut h, "the SMPL-X body again", |a| {
+        a.body.vertex_count() == 3485 && a.views.get(&id).is_some_and(|v| v.vertices.len() == 3485)
+    });
+    h.state_mut().use_body_model(None);
+    h.step();
+    assert_eq!(h.state().body.vertex_count(), default_count);
+    assert_eq!(h.state().project.body_model, None);
+    h.state_mut().undo();
+    step_until(&mut h, "the SMPL-X body after undoing the switch back", |a| {
+        a.body.vertex_count() == 3485
+    });
 }
