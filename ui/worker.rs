@@ -277,9 +277,10 @@ struct State {
     /// The default body: the model's own.
     default_body: Arc<DefaultBody>,
     /// The model as shipped (on the default body).
-    base_model: Option<PosaModel>,
-    /// The model run on `body`.
     model: Option<PosaModel>,
+    /// The model run on `body` where it is of another topology (none: `model` itself), or why
+    /// it cannot run there.
+    retargeted: Option<Result<PosaModel, String>>,
     loaded: Option<Loaded>,
     occupants: HashMap<u64, (BodyParams, Occupant)>,
     /// Capsule fits by shape (the betas' bits), for the occupants.
@@ -333,8 +334,8 @@ impl Worker {
                 let mut state = State {
                     body: body.clone(),
                     default_body: body,
-                    base_model: model.clone(),
                     model,
+                    retargeted: None,
                     loaded: None,
                     occupants: HashMap::new(),
                     fits: Vec::new(),
@@ -445,7 +446,14 @@ impl State {
     }
 
     fn model(&self) -> Result<&PosaModel, PlaceError> {
-        self.model.as_ref().ok_or_else(|| PlaceError::Input("the model did not load".into()))
+        match &self.retargeted {
+            Some(Ok(m)) => Ok(m),
+            Some(Err(e)) => Err(PlaceError::Input(e.clone())),
+            None => self
+                .model
+                .as_ref()
+                .ok_or_else(|| PlaceError::Input("the model did not load".into())),
+        }
     }
 
     fn world(&self) -> Result<World<'_>, PlaceError> {
@@ -494,16 +502,18 @@ impl State {
                 self.occupants.clear();
                 self.fits.clear();
                 self.body = body;
-                let Some(base) = &self.base_model else { return Ok(()) };
-                match base.retargeted(&*self.default_body, &*self.body) {
-                    Ok(m) => {
-                        self.model = Some(m);
-                        Ok(())
-                    }
-                    Err(e) => {
-                        self.model = None;
-                        Err(PlaceError::Input(format!("the model cannot run on this body: {e}")))
-                    }
+                let Some(base) = &self.model else { return Ok(()) };
+                let r = base
+                    .retargeted(&*self.default_body, &*self.body)
+                    .map_err(|e| format!("the model cannot run on this body: {e}"));
+                // the default body's own topology runs the model as it is
+                self.retargeted = match r {
+                    Ok(m) if m.correspondence().is_none() => None,
+                    r => Some(r),
+                };
+                match &self.retargeted {
+                    Some(Err(e)) => Err(PlaceError::Input(e.clone())),
+                    _ => Ok(()),
                 }
             }
             Command::LoadScene { path, import, labels, ticket } => {
