@@ -432,6 +432,10 @@ fn evaluation_scores_the_model_and_both_baselines() {
     assert_eq!(floor.vertices, c.iter().map(|&x| u64::from(x)).sum::<u64>());
     assert_eq!((floor.prior, floor.nearest), (1.0, 1.0));
     assert_eq!(floor.predictive, report.predictive.semantic_accuracy);
+    // with one class the mean over classes is the pooled figure
+    for s in [report.model, report.predictive, report.prior, report.nearest] {
+        assert_eq!(s.semantic_class_mean, s.semantic_accuracy, "{s:?}");
+    }
     for s in [report.model, report.prior] {
         for x in [s.precision, s.recall, s.f1, s.semantic_accuracy] {
             assert!((0.0..=1.0).contains(&x), "{s:?}");
@@ -684,4 +688,34 @@ fn a_topology_of_smplx_size_builds_trains_and_samples() {
     let top: Vec<usize> = (0..vc).filter(|&i| pts[i].y > low + 0.4).collect();
     let mean = |ix: &[usize]| ix.iter().map(|&i| maps[0].contact[i]).sum::<f32>() / ix.len() as f32;
     assert!(mean(&bottom) > mean(&top), "bottom {} top {}", mean(&bottom), mean(&top));
+}
+
+/// The mean over classes weighs each true class once: a predictor that always answers the most
+/// frequent class wins the pooled figure and loses this one; the verdict compares figure by
+/// figure, strictly.
+#[test]
+fn semantic_accuracy_per_class_weighs_each_class_once() {
+    use posa::model::eval::{Counts, Verdict};
+    // three touching vertices of class 2, one of class 3, one free vertex
+    let contact = [1u8, 1, 1, 1, 0];
+    let class = [2u8, 2, 2, 3, 0];
+    let all = [true, true, true, true, false];
+    let mut majority = Counts::default();
+    majority.add(&all, &[2, 2, 2, 2, 0], &contact, &class);
+    let m = majority.scores();
+    assert_eq!((m.semantic_accuracy, m.semantic_class_mean), (0.75, 0.5));
+    let mut balanced = Counts::default();
+    balanced.add(&all, &[2, 5, 5, 3, 0], &contact, &class);
+    let b = balanced.scores();
+    assert_eq!(b.semantic_accuracy, 0.5);
+    assert!((b.semantic_class_mean - (1.0 / 3.0 + 1.0) / 2.0).abs() < 1e-6);
+    assert_eq!(b.f1, m.f1);
+    let v = Verdict::of(&b, &m, &m);
+    assert_eq!((v.f1, v.semantic_accuracy, v.semantic_class_mean), (false, false, true));
+    let v = Verdict::of(&m, &b, &b);
+    assert_eq!((v.f1, v.semantic_accuracy, v.semantic_class_mean), (false, true, false));
+    // nothing touching: zero, not NaN
+    let mut none = Counts::default();
+    none.add(&[false; 2], &[0; 2], &[0; 2], &[0; 2]);
+    assert_eq!(none.scores().semantic_class_mean, 0.0);
 }

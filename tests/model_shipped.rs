@@ -77,3 +77,36 @@ fn lying_on_the_back_rests_the_back_on_a_bed_a_sofa_or_the_floor() {
     let back = count(&maps, |m| share(&f, m, &[Region::TorsoBack, Region::Buttocks], &under) > 0.2);
     assert!(back >= SAMPLES * 7 / 10, "the back rests on bed, sofa or floor in {back} samples");
 }
+
+/// The latent is in use: a seated body's samples rest on different seat classes (a body alone
+/// cannot tell a chair from a sofa or a bed's edge), as the paper's Fig. 4 shows, rather than
+/// the same map every time (a collapsed KL term).
+#[test]
+fn a_seated_body_samples_more_than_one_seat_class() {
+    let f = fixture();
+    let seats = ids(&["chair", "stool", "sofa", "bed", "toilet", "seating"]);
+    let maps = maps(&f, "sit_upright");
+    let seated: Vec<usize> = (0..f.region.len())
+        .filter(|&i| matches!(f.region[i], Region::Buttocks | Region::Thigh))
+        .collect();
+    let dominant: Vec<u8> = maps
+        .iter()
+        .filter_map(|m| {
+            let mut n = [0usize; 42];
+            for &i in &seated {
+                if m.in_contact(i) && seats.contains(&m.class[i]) {
+                    n[m.class[i] as usize] += 1;
+                }
+            }
+            let (c, k) = n.iter().enumerate().max_by_key(|(_, k)| **k)?;
+            (*k > 0).then_some(c as u8)
+        })
+        .collect();
+    let mut distinct = dominant.clone();
+    distinct.sort_unstable();
+    distinct.dedup();
+    let most = distinct.iter().map(|c| dominant.iter().filter(|d| *d == c).count()).max();
+    eprintln!("seat classes of {} samples: {dominant:?}", maps.len());
+    assert!(distinct.len() >= 3, "seat classes sampled: {dominant:?}");
+    assert!(most.unwrap_or(0) <= SAMPLES * 3 / 4, "one seat class dominates: {dominant:?}");
+}

@@ -337,16 +337,25 @@ fn a_rough_placement_is_refined_onto_the_seat() {
         model(),
         &Request { name: "sit_upright".into(), params: rough.clone() },
         &[],
-        &PopulateSettings::default(),
+        // the feature map the search placed it with (the model's samples differ)
+        &PopulateSettings { seed: 3, ..Default::default() },
         &NearSettings::default(),
         &mut |s| {
-            states.push(s.terms.smooth());
+            states.push(s.terms);
             true
         },
     )
     .unwrap();
     assert!(states.len() >= 2, "{states:?}");
-    assert!(states.windows(2).all(|w| w[1] <= w[0]), "an uphill state was streamed: {states:?}");
+    // the refinement from the drop streams its smooth terms, each state no higher than the
+    // one before; a better candidate found around it is streamed with its full energy, which
+    // is lower than any streamed before it
+    let (first, better): (Vec<Terms>, Vec<Terms>) = states.iter().partition(|t| t.semantic == 0.0);
+    assert!(
+        first.windows(2).all(|w| w[1].smooth() <= w[0].smooth()),
+        "an uphill state was streamed: {states:?}"
+    );
+    assert!(better.windows(2).all(|w| w[1].total() < w[0].total()), "{states:?}");
     let moved = (p.params.transl - good.transl).length();
     assert!(moved < 0.12, "ended {moved} m from the search's placement");
     assert!(p.check.non_collision >= 0.9 && p.check.contact == 1.0, "{:?}", p.check);

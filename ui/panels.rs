@@ -369,7 +369,8 @@ fn inspector_ui(ui: &mut egui::Ui, app: &mut App) {
         ui.horizontal_wrapped(|ui| {
             for (seed, tex) in strip_seeds {
                 let chosen = seed == b.map_seed;
-                let img = egui::Image::new((tex.id(), egui::vec2(72.0, 72.0)));
+                // contact | class, each view square
+                let img = egui::Image::new((tex.id(), egui::vec2(120.0, 60.0)));
                 let r = ui
                     .add(egui::Button::image(img).selected(chosen))
                     .on_hover_text(format!("map seed {seed}"));

@@ -102,6 +102,21 @@ fn place_a_body_let_it_settle_undo_redo_export_and_snapshot() {
             v.touches
         );
         assert!(v.contact.as_ref().is_some_and(|c| c.iter().any(|p| *p > 0.5)), "contact colours");
+        // on the sofa it was dropped on, not on the stool in front of it: the seat part
+        // nearest the pelvis is a sofa seat, and the sofa holds many vertices
+        let pelvis = v.pivot + v.live.translation;
+        let nearest = ["sofa_seat_1", "sofa_seat_2", "stool_top"]
+            .into_iter()
+            .min_by(|a, b| {
+                let d = |p: &str| {
+                    let t = app.part_top(p).expect(p);
+                    Vec3::new(t.x - pelvis.x, 0.0, t.z - pelvis.z).length()
+                };
+                d(a).total_cmp(&d(b))
+            })
+            .unwrap();
+        assert!(nearest.starts_with("sofa_seat"), "pelvis {pelvis} nearest {nearest}");
+        assert!(v.touches.iter().any(|(c, n)| c == "sofa" && *n >= 100), "{:?}", v.touches);
         assert!(app.dirty());
     }
     let placed = h.state().project.body(id).unwrap().params.clone();
@@ -149,6 +164,76 @@ fn place_a_body_let_it_settle_undo_redo_export_and_snapshot() {
     h.step();
     h.step();
     h.snapshot("sitter_on_sofa");
+}
+
+/// The strip of sampled maps: K thumbnails (contact | class), different maps for one pose (the
+/// model's latent is in use), and choosing one makes it the body's map, as one undo step.
+#[test]
+fn the_strip_shows_different_maps_and_one_can_be_chosen() {
+    let mut h = harness(ScriptedPicker::new([]), None);
+    step_until(&mut h, "the demo room and its field", |a| {
+        a.field == FieldState::Ready && a.scene.is_some()
+    });
+    let pose = h.state().library.poses().iter().position(|p| p.name == "sit_upright").unwrap();
+    let at = sofa_seat(h.state());
+    let id = h.state_mut().add_body(pose, at, std::f32::consts::PI).expect("added");
+    step_until(&mut h, "the refinement", |a| a.settled() && a.refinements >= 1);
+    h.state_mut().strip_size = 6;
+    h.state_mut().sample_strip(id);
+    step_until(&mut h, "the strip", |a| a.views[&id].strip.len() == 6);
+    let first = h.state().project.body(id).unwrap().map_seed;
+    let (seeds, classes, halves) = {
+        let strip = &h.state().views[&id].strip;
+        let seeds: Vec<u64> = strip.iter().map(|(m, _)| m.seed).collect();
+        let n = h.state().views[&id].vertices.len();
+        for (m, _) in strip {
+            assert_eq!((m.thumbnail.width(), m.thumbnail.height()), (240, 120));
+            assert_eq!((m.contact.len(), m.class.len()), (n, n));
+        }
+        // the class of the vertices in contact, per map
+        let classes: Vec<Vec<u8>> = strip
+            .iter()
+            .map(|(m, _)| {
+                m.contact.iter().zip(&m.class).map(|(&p, &c)| if p > 0.5 { c } else { 0 }).collect()
+            })
+            .collect();
+        let halves: Vec<Vec<u8>> = strip
+            .iter()
+            .map(|(m, _)| {
+                image::GenericImageView::view(&m.thumbnail, 120, 0, 120, 120).to_image().into_raw()
+            })
+            .collect();
+        (seeds, classes, halves)
+    };
+    assert_eq!(seeds[0], first, "the strip starts with the body's own map");
+    let mut distinct = seeds.clone();
+    distinct.sort_unstable();
+    distinct.dedup();
+    assert_eq!(distinct.len(), 6, "{seeds:?}");
+    // the share of the vertices in contact in either map whose class is not the same
+    let apart = |a: &[u8], b: &[u8]| {
+        let touching = a.iter().zip(b).filter(|(x, y)| **x != 0 || **y != 0).count();
+        let other = a.iter().zip(b).filter(|(x, y)| x != y).count();
+        other as f32 / touching.max(1) as f32
+    };
+    let shares: Vec<f32> = (1..6).map(|k| apart(&classes[k], &classes[0])).collect();
+    // (a collapsed latent gives a few per cent; another seat class, a fifth to a third)
+    let differ = shares.iter().filter(|s| **s > 0.15).count();
+    assert!(differ >= 3, "maps whose classes differ from the first's: {shares:?}");
+    let pictured = (1..6).filter(|&k| halves[k] != halves[0]).count();
+    assert!(pictured >= 3, "only {pictured} class thumbnails differ");
+
+    // choosing another map: the body uses it and settles again; undo goes back
+    let other = seeds[1 + (0..5).find(|&k| shares[k] > 0.15).unwrap()];
+    let refinements = h.state().refinements;
+    h.state_mut().choose_map(id, other);
+    assert_eq!(h.state().project.body(id).unwrap().map_seed, other);
+    step_until(&mut h, "the refinement with the chosen map", |a| {
+        a.settled() && a.refinements > refinements
+    });
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
+    h.step();
+    assert_eq!(h.state().project.body(id).unwrap().map_seed, first);
 }
 
 #[test]

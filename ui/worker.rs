@@ -8,7 +8,7 @@
 use glam::Vec3;
 use posa::body::{Body, BodyParams, DefaultBody};
 use posa::bvh::TriangleBvh;
-use posa::features::{self, FeatureMap, contact_probability_color};
+use posa::features::{self, FeatureMap, class_color, contact_probability_color};
 use posa::model::PosaModel;
 use posa::place::energy::{Rigid, Terms};
 use posa::place::populate::{Occupant, Outcome, Placed, PopulateSettings, Request, World};
@@ -168,8 +168,34 @@ pub struct MapSample {
     pub contact: Vec<f32>,
     /// Most likely class per full-body vertex.
     pub class: Vec<u8>,
-    /// A front view with contact colours (RGB, `size` x `size`).
+    /// The body from the side twice, [`THUMBNAIL`] pixels square each: contact probability
+    /// on the left, the generated class of the contact vertices on the right (the paper's
+    /// Fig. 4 rows side by side; samples of one pose differ mostly in the class).
     pub thumbnail: image::RgbImage,
+}
+
+/// The side of one view of a strip thumbnail (pixels).
+pub const THUMBNAIL: u32 = 120;
+
+/// A strip thumbnail (see [`MapSample::thumbnail`]).
+fn map_thumbnail(
+    vertices: &[Vec3],
+    faces: &[[u32; 3]],
+    contact: &[f32],
+    class: &[u8],
+) -> image::RgbImage {
+    let contact_rgb: Vec<[u8; 3]> = contact.iter().map(|&p| contact_probability_color(p)).collect();
+    let class_rgb: Vec<[u8; 3]> = contact
+        .iter()
+        .zip(class)
+        .map(|(&p, &k)| if p > 0.5 { class_color(k) } else { class_color(0) })
+        .collect();
+    let mut out = image::RgbImage::new(2 * THUMBNAIL, THUMBNAIL);
+    for (k, colors) in [contact_rgb, class_rgb].iter().enumerate() {
+        let view = render_views(vertices, faces, Some(colors), &[ViewDir::Left], THUMBNAIL);
+        image::imageops::replace(&mut out, &view, i64::from(k as u32 * THUMBNAIL), 0);
+    }
+    out
 }
 
 /// What the worker reports.
@@ -605,15 +631,8 @@ impl State {
                     }
                     .map_err(|e| PlaceError::Input(e.to_string()))?;
                     let (contact, class) = model.on_full_body(&m[0]);
-                    let colors: Vec<[u8; 3]> =
-                        contact.iter().map(|&p| contact_probability_color(p)).collect();
-                    let thumbnail = render_views(
-                        &posed.vertices,
-                        self.body.faces(),
-                        Some(&colors),
-                        &[ViewDir::Front],
-                        120,
-                    );
+                    let thumbnail =
+                        map_thumbnail(&posed.vertices, self.body.faces(), &contact, &class);
                     maps.push(MapSample { seed, contact, class, thumbnail });
                 }
                 self.emit(Event::Sampled { id, ticket, maps });

@@ -415,7 +415,10 @@ pub fn eval(args: &EvalArgs) -> anyhow::Result<()> {
         split.train().len(),
         start.elapsed().as_secs_f32()
     );
-    println!("{:28} {:>9} {:>9} {:>9} {:>9}", "", "precision", "recall", "F1", "semantic");
+    println!(
+        "{:28} {:>9} {:>9} {:>9} {:>9} {:>11}",
+        "", "precision", "recall", "F1", "semantic", "sem./class"
+    );
     for (name, s) in [
         ("model (each sampled map)", report.model),
         ("model (predictive, mean)", report.predictive),
@@ -423,8 +426,22 @@ pub fn eval(args: &EvalArgs) -> anyhow::Result<()> {
         ("baseline: nearest pose", report.nearest),
     ] {
         println!(
-            "{name:28} {:9.3} {:9.3} {:9.3} {:9.3}",
-            s.precision, s.recall, s.f1, s.semantic_accuracy
+            "{name:28} {:9.3} {:9.3} {:9.3} {:9.3} {:11.3}",
+            s.precision, s.recall, s.f1, s.semantic_accuracy, s.semantic_class_mean
+        );
+    }
+    println!(
+        "(semantic: pooled over truly-in-contact vertices; sem./class: its mean over the true classes)"
+    );
+    for (name, v) in
+        [("predictive map", report.verdict()), ("each sampled map", report.verdict_per_map())]
+    {
+        let mark = |b: bool| if b { "beats both" } else { "does NOT beat both" };
+        println!(
+            "the model's {name}: F1 {}, semantic pooled {}, semantic per class {}",
+            mark(v.f1),
+            mark(v.semantic_accuracy),
+            mark(v.semantic_class_mean)
         );
     }
     println!("semantic accuracy by true class (truly-in-contact vertices):");
@@ -435,17 +452,13 @@ pub fn eval(args: &EvalArgs) -> anyhow::Result<()> {
             c.class, c.vertices, c.predictive, c.prior, c.nearest
         );
     }
-    let n = report.classes.len().max(1) as f32;
-    let mean = |f: fn(&posa::model::eval::ClassScores) -> f32| {
-        report.classes.iter().map(f).sum::<f32>() / n
-    };
     println!(
         "  {:26} {:>9} {:10.3} {:9.3} {:9.3}",
         "mean over the classes",
         "",
-        mean(|c| c.predictive),
-        mean(|c| c.prior),
-        mean(|c| c.nearest)
+        report.predictive.semantic_class_mean,
+        report.prior.semantic_class_mean,
+        report.nearest.semantic_class_mean
     );
     let d = report.diversity;
     println!(

@@ -34,6 +34,12 @@ pub struct Scores {
     pub f1: f32,
     /// Share of truly-in-contact vertices whose predicted class is the true one.
     pub semantic_accuracy: f32,
+    /// The same share per true class, averaged over the classes that occur (the mean class
+    /// accuracy of semantic segmentation): each class counts once however many vertices it
+    /// has, so a held-out split whose touching vertices are mostly one class does not reward a
+    /// predictor that always answers that class.
+    #[serde(default)]
+    pub semantic_class_mean: f32,
 }
 
 /// Counts that the scores come from.
@@ -114,11 +120,19 @@ impl Counts {
         } else {
             0.0
         };
+        let present: Vec<(u64, u64)> =
+            self.per_class.iter().copied().filter(|(n, _)| *n > 0).collect();
+        let semantic_class_mean = if present.is_empty() {
+            0.0
+        } else {
+            present.iter().map(|&(n, right)| ratio(right, n)).sum::<f32>() / present.len() as f32
+        };
         Scores {
             precision,
             recall,
             f1,
             semantic_accuracy: ratio(self.class_right, self.class_total),
+            semantic_class_mean,
         }
     }
 }
@@ -196,6 +210,42 @@ pub struct EvalReport {
     /// Semantic accuracy per true class (the classes that occur, most vertices first).
     #[serde(default)]
     pub classes: Vec<ClassScores>,
+}
+
+/// Whether a model's figure is above both baselines', figure by figure.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Verdict {
+    /// Contact F1.
+    pub f1: bool,
+    /// Semantic accuracy pooled over the truly-in-contact vertices.
+    pub semantic_accuracy: bool,
+    /// Semantic accuracy as a mean over the true classes.
+    pub semantic_class_mean: bool,
+}
+
+impl Verdict {
+    /// `model`'s figures against both baselines (strictly above each).
+    pub fn of(model: &Scores, prior: &Scores, nearest: &Scores) -> Self {
+        let above = |f: fn(&Scores) -> f32| f(model) > f(prior) && f(model) > f(nearest);
+        Self {
+            f1: above(|s| s.f1),
+            semantic_accuracy: above(|s| s.semantic_accuracy),
+            semantic_class_mean: above(|s| s.semantic_class_mean),
+        }
+    }
+}
+
+impl EvalReport {
+    /// The model's predictive map (its point prediction, as the baselines' are) against the
+    /// baselines.
+    pub fn verdict(&self) -> Verdict {
+        Verdict::of(&self.predictive, &self.prior, &self.nearest)
+    }
+
+    /// Each sampled map on its own against the baselines.
+    pub fn verdict_per_map(&self) -> Verdict {
+        Verdict::of(&self.model, &self.prior, &self.nearest)
+    }
 }
 
 /// The point prediction of a body's sampled maps (at least one, all of one body): contact

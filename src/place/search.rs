@@ -392,7 +392,8 @@ impl Default for NearSettings {
 /// Refines a rough start robustly: the energy is not convex (a seat 30 cm away is past a
 /// ridge for a purely local optimiser), so candidates around the start (a disc of `radius`,
 /// turns within `turn`, a few heights) are scored once like the search's, and the optimiser
-/// runs from the start and the best few of them; the lowest energy wins. `on_step` sees the
+/// runs from the start and the best few of them; the lowest full energy (the semantic term
+/// included, as in the search's ranking) wins. `on_step` sees the
 /// accepted states of the refinement from the start first (the editor draws them), then of
 /// any that ends lower; returning `false` cancels.
 pub fn refine_near(
@@ -441,16 +442,20 @@ pub fn refine_near(
         best.evaluations = evaluations;
         return best;
     }
+    // the refined candidates are ranked by the full energy, as the search ranks its own: the
+    // semantic term has no gradient, but it tells a seat from the armrest beside it
+    let total = |r: &super::Refined| r.terms.smooth() + energy.terms(&r.rigid).semantic;
+    let mut best_total = total(&best);
     for (_, r) in picked {
         let cand = refine(energy, r, &settings.refine, &mut |_| true);
         evaluations += cand.evaluations;
-        if cand.terms.smooth() < best.terms.smooth() {
+        let cand_total = total(&cand);
+        if cand_total < best_total {
             best = cand;
-            if !on_step(&super::Step {
-                iteration: best.iterations,
-                rigid: best.rigid,
-                terms: best.terms,
-            }) {
+            best_total = cand_total;
+            let mut terms = best.terms;
+            terms.semantic = cand_total - terms.smooth();
+            if !on_step(&super::Step { iteration: best.iterations, rigid: best.rigid, terms }) {
                 best.cancelled = true;
                 break;
             }
