@@ -489,25 +489,27 @@ fn the_semantic_filter_swaps_maps_whose_class_the_scene_lacks() {
     let plain = model.sample(&posed, &params, n, 7).unwrap();
     let everything = vec![true; 42];
     assert_eq!(model.sample_in_scene(&posed, &params, n, 7, &everything).unwrap(), plain);
+    // nothing passes in a scene with no classes: every map stays its own
     let nothing = vec![false; 42];
-    let kept = model.sample_in_scene(&posed, &params, n, 7, &nothing).unwrap();
-    for (k, m) in kept.iter().enumerate() {
-        assert!(*m == plain[k] || m.dominant_contact_class() == 0, "map {k}");
-    }
+    assert_eq!(model.sample_in_scene(&posed, &params, n, 7, &nothing).unwrap(), plain);
+    let passes = |m: &posa::model::SampledMap, present: &[bool]| {
+        let touching = m.contact.iter().filter(|p| **p > 0.5).count() as f32;
+        touching >= posa::model::sample::MIN_CONTACT_SHARE * m.contact.len() as f32
+            && present[m.dominant_contact_class() as usize]
+    };
     // a scene without the classes that the plain maps touch most
     let mut lacking = vec![true; 42];
     for m in &plain {
         lacking[m.dominant_contact_class() as usize] = false;
     }
-    lacking[0] = true;
+    lacking[0] = false;
     let filtered = model.sample_in_scene(&posed, &params, n, 7, &lacking).unwrap();
     let mut swapped = 0;
     for (k, (m, p)) in filtered.iter().zip(&plain).enumerate() {
-        let c = m.dominant_contact_class() as usize;
-        if p.dominant_contact_class() == 0 {
-            assert_eq!(m, p, "map {k} touches nothing and passes");
+        if passes(p, &lacking) {
+            assert_eq!(m, p, "map {k} passes and stays");
         } else if m != p {
-            assert!(lacking[c], "map {k} swapped for one of class {c}, which the scene lacks");
+            assert!(passes(m, &lacking), "map {k} swapped for one that does not pass");
             swapped += 1;
         }
     }

@@ -110,3 +110,24 @@ fn a_seated_body_samples_more_than_one_seat_class() {
     assert!(distinct.len() >= 3, "seat classes sampled: {dominant:?}");
     assert!(most.unwrap_or(0) <= SAMPLES * 3 / 4, "one seat class dominates: {dominant:?}");
 }
+
+/// Placement's maps touch something: a latent far out in the prior's tail can decode to a map
+/// with no contact (a body floating anywhere would minimise the energy), and the filter swaps it.
+#[test]
+fn the_scene_filter_never_hands_placement_a_map_without_contact() {
+    let f = fixture();
+    let body = DefaultBody::bundled().unwrap();
+    let params = PoseLibrary::bundled().unwrap().get("stand_arms_down").unwrap().to_params();
+    let posed = body.pose(&params).unwrap();
+    let touching = |m: &SampledMap| m.contact.iter().filter(|p| **p > 0.5).count();
+    let min = (posa::model::sample::MIN_CONTACT_SHARE * f.region.len() as f32).ceil() as usize;
+    // the seed of the first body of `posa populate --seed 0`, whose plain map touches nothing
+    let seed = posa::place::populate::body_seed(0, 0);
+    let plain = f.model.sample(&posed, &params, 1, seed).unwrap();
+    assert!(touching(&plain[0]) < min, "the plain map has {} contacts", touching(&plain[0]));
+    let present = vec![true; 42];
+    let maps = f.model.sample_in_scene(&posed, &params, 8, seed, &present).unwrap();
+    for (k, m) in maps.iter().enumerate() {
+        assert!(touching(m) >= min, "map {k} has {} contact vertices", touching(m));
+    }
+}

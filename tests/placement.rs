@@ -203,6 +203,24 @@ fn poses_find_the_furniture_they_need() {
     }
 }
 
+/// Standers stand on the floor. With the map of `posa populate --seed 0`'s second body the best
+/// starts by score all stood on furniture (the sofa's seat, the armchair), where the legs then
+/// settle against the seat; the search refines the best start of every support height too, so
+/// the floor is tried and wins.
+#[test]
+fn a_stander_is_not_put_on_the_furniture() {
+    for (pose, index) in [("stand_hands_on_hips", 1), ("stand_arms_down", 0)] {
+        let seed = posa::place::populate::body_seed(0, index);
+        let p = place_alone(pose, seed);
+        let (class, n) = p.touches.first().cloned().unwrap_or_default();
+        assert_eq!(class, "floor", "{pose} touches {:?}", p.touches);
+        assert!(n > 1000, "{pose} touches {:?}", p.touches);
+        let posed = body().pose(&p.params).unwrap();
+        let feet = posed.vertices.iter().map(|v| v.y).fold(f32::INFINITY, f32::min);
+        assert!(feet.abs() < 0.03, "{pose}: the lowest point at {feet} m");
+    }
+}
+
 /// Bodies already placed are obstacles: a population never overlaps (checked exactly against
 /// each body's closed mesh, not the capsules the energy uses).
 #[test]
@@ -474,4 +492,34 @@ fn the_pose_stage_lowers_the_energy_and_stays_near_the_pose() {
     let s = PopulateSettings { pose: Some(PoseSettings::default()), ..Default::default() };
     let q = placed(place_one(&w, body(), model(), &r, &[], &s, 2, &|_| true).unwrap());
     assert!(q.check.non_collision >= 0.9);
+}
+
+/// The check's rules one by one: a placement must touch the scene, rest on it, leave enough
+/// of the body free, sink little and be inside nobody.
+#[test]
+fn the_check_refuses_each_kind_of_bad_placement() {
+    let s = PopulateSettings::default();
+    let good = Check {
+        non_collision: 0.97,
+        contact: 1.0,
+        overlapping_vertices: 0,
+        deep: 0.0,
+        supported: true,
+    };
+    assert!(good.passes(&s));
+    for bad in [
+        Check { contact: 0.0, ..good },
+        Check { supported: false, ..good },
+        Check { non_collision: s.min_non_collision - 0.01, ..good },
+        Check { deep: s.max_deep + 0.01, ..good },
+        Check { overlapping_vertices: 1, ..good },
+    ] {
+        assert!(!bad.passes(&s), "{bad:?}");
+    }
+    // a report written before `supported` existed reads as supported
+    let old: Check = serde_json::from_str(
+        r#"{"non_collision": 0.97, "contact": 1.0, "overlapping_vertices": 0, "deep": 0.0}"#,
+    )
+    .unwrap();
+    assert_eq!(old, good);
 }

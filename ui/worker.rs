@@ -579,11 +579,7 @@ impl State {
                 if !self.tickets.is_current(id, ticket) {
                     return Err(PlaceError::Cancelled);
                 }
-                let acceptable = |p: &Placed| {
-                    p.check.non_collision >= settings.min_non_collision
-                        && p.check.deep <= settings.max_deep
-                        && p.check.overlapping_vertices == 0
-                };
+                let acceptable = |p: &Placed| p.check.passes(&settings);
                 let found = match searched {
                     Ok(Outcome::Placed(p)) => Some(p),
                     Ok(Outcome::Unplaced { .. }) | Err(PlaceError::NoPlace(_)) => None,

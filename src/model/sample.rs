@@ -28,6 +28,11 @@ use std::sync::Arc;
 /// How many latents the reference's semantic filter tries for one map (REFERENCE.md §2).
 pub const FILTER_CANDIDATES: usize = 50;
 
+/// The share of a map's vertices that must be in contact for placement to use it. Every
+/// interaction rests on something, and a map with no contact makes the energy's minimum a
+/// body floating anywhere; a latent far out in the prior's tail can decode to one.
+pub const MIN_CONTACT_SHARE: f32 = 0.01;
+
 /// The level of the hierarchy the model runs on (~858 vertices on the default body).
 pub const MODEL_LEVEL: usize = 2;
 
@@ -293,11 +298,12 @@ impl PosaModel {
     }
 
     /// `n` feature maps for a posed body in a scene that has the classes `present` (indexed
-    /// by class id): the reference's semantic filter. Map `k` is [`PosaModel::sample`]'s map
-    /// `k` when its dominant contact class ([`SampledMap::dominant_contact_class`]) is in the
-    /// scene or it touches nothing; otherwise the first of up to [`FILTER_CANDIDATES`] - 1
-    /// further latents (seeded by `seed` and `k`) whose map passes, and the first map when
-    /// none does. The further latents are decoded a few at a time, stopping at the first that
+    /// by class id): the reference's semantic filter, and ours for contact. Map `k` is
+    /// [`PosaModel::sample`]'s map `k` when its dominant contact class
+    /// ([`SampledMap::dominant_contact_class`]) is in the scene and at least
+    /// [`MIN_CONTACT_SHARE`] of its vertices are in contact; otherwise the first of up to
+    /// [`FILTER_CANDIDATES`] - 1 further latents (seeded by `seed` and `k`) whose map passes,
+    /// and the first map when none does. The further latents are decoded a few at a time, stopping at the first that
     /// passes, so that a scene that has what the body touches costs what `sample` costs.
     pub fn sample_in_scene(
         &self,
@@ -308,8 +314,11 @@ impl PosaModel {
         present: &[bool],
     ) -> Result<Vec<SampledMap>, ModelError> {
         let passes = |m: &SampledMap| {
+            let touching = m.contact.iter().filter(|p| **p > 0.5).count();
             let c = m.dominant_contact_class() as usize;
-            c == 0 || present.get(c).copied().unwrap_or(false)
+            touching as f32 >= MIN_CONTACT_SHARE * m.contact.len() as f32
+                && c != 0
+                && present.get(c).copied().unwrap_or(false)
         };
         let mut maps = self.sample(posed, params, n, seed)?;
         // the body's input, made only when a map is swapped (the usual case needs none)

@@ -207,6 +207,32 @@ pub struct Check {
     /// The share of full-body vertices deeper than [`DEEP`] inside the scene: a body sunk into
     /// a cushion has almost none, one through a wall has many.
     pub deep: f32,
+    /// Whether the body rests on something: a vertex within [`SUPPORT_BAND`] of its lowest
+    /// point is in contact with the scene (feet on the floor, buttocks on a seat, a back on a
+    /// bed). A body held up by a hand on a cabinet's side, with its feet in the air, is not.
+    #[serde(default = "yes")]
+    pub supported: bool,
+}
+
+fn yes() -> bool {
+    true
+}
+
+/// Vertices this close above a body's lowest point (metres) count as its underside for
+/// [`Check::supported`].
+pub const SUPPORT_BAND: f32 = 0.03;
+
+impl Check {
+    /// Whether a placement with this check is accepted: it touches the scene (a body resting on
+    /// nothing is no interaction, whatever its energy) and rests on it, leaves enough of the body free of it,
+    /// sinks no more than allowed and is inside nobody.
+    pub fn passes(&self, settings: &PopulateSettings) -> bool {
+        self.contact > 0.0
+            && self.supported
+            && self.non_collision >= settings.min_non_collision
+            && self.deep <= settings.max_deep
+            && self.overlapping_vertices == 0
+    }
 }
 
 /// The depth (metres) below which a vertex counts as deep inside the scene.
@@ -330,6 +356,13 @@ fn check(
         overlapping_vertices: overlapping,
         deep: map.distance.iter().filter(|d| **d < -DEEP).count() as f32
             / map.distance.len().max(1) as f32,
+        supported: {
+            let bottom = lo.y + SUPPORT_BAND;
+            vertices
+                .iter()
+                .zip(&map.distance)
+                .any(|(v, d)| v.y <= bottom && *d < features::CONTACT_DISTANCE)
+        },
     };
     (c, map)
 }
@@ -416,10 +449,7 @@ pub fn place_one(
             }
         };
         let (c, map) = check(world, body.faces(), &vertices, others, settings.body_tolerance);
-        if c.non_collision >= settings.min_non_collision
-            && c.deep <= settings.max_deep
-            && c.overlapping_vertices == 0
-        {
+        if c.passes(settings) {
             chosen = Some((i, params, terms, vertices, c, map));
             break;
         }
@@ -434,10 +464,15 @@ pub fn place_one(
         return Ok(Outcome::Unplaced {
             name: request.name.clone(),
             reason: format!(
-                "no placement passed the check: the best of {} found (energy {e:.4}) leaves {:.1}% \
-                 of the body free of the scene (at least {:.1}% needed), has {:.1}% deeper than \
-                 {} cm inside it (at most {:.1}%) and {} vertices inside other people",
+                "no placement passed the check: the best of {} found (energy {e:.4}) {}, leaves \
+                 {:.1}% of the body free of the scene (at least {:.1}% needed), has {:.1}% deeper \
+                 than {} cm inside it (at most {:.1}%) and {} vertices inside other people",
                 found.placements.len(),
+                match (c.contact > 0.0, c.supported) {
+                    (false, _) => "touches nothing",
+                    (true, false) => "does not rest on anything",
+                    (true, true) => "rests on the scene",
+                },
                 100.0 * c.non_collision,
                 100.0 * settings.min_non_collision,
                 100.0 * c.deep,

@@ -1,6 +1,6 @@
 //! The placement search (REFERENCE.md §4, "population search"): candidates on the scene's
-//! support surfaces, every one scored once without gradients, the best few refined, the best
-//! by final energy kept (the reference kept the last one refined: a known bug), and the next
+//! support surfaces, every one scored once without gradients, the best few refined (and the
+//! best of every support height not among them), the best by final energy kept (the reference kept the last one refined: a known bug), and the next
 //! best distinct placements kept as alternatives the artist can flip through.
 //!
 //! Candidates: the pelvis over a grid of columns (step 0.2 m like the reference, inset from the
@@ -36,7 +36,8 @@ pub struct SearchSettings {
     pub yaws: usize,
     /// Support heights tried, the largest surfaces first.
     pub heights: usize,
-    /// Candidates refined.
+    /// Candidates refined (by their start's score; the best start of each support height not
+    /// among them is refined too).
     pub refined: usize,
     /// Distinct placements kept (the best and its alternatives).
     pub keep: usize,
@@ -322,7 +323,23 @@ pub fn search(
         return Err(PlaceError::Cancelled);
     }
     scored.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let picked = distinct(scored, |s| s.1, settings.refined);
+    let mut picked = distinct(scored.clone(), |s| s.1, settings.refined);
+    // Every support height also gets its best start refined. A start is scored before the
+    // body settles, and the best few by that score can all stand on one piece of furniture
+    // where settling then costs more (legs against the seat: the semantic term) than the
+    // floor would have; without this the floor was never refined at all.
+    for h in &heights {
+        let y = h.height - lowest - pivot.y;
+        let on = |r: &Rigid| (r.translation.y - y).abs() < 1e-4;
+        if picked.iter().any(|p| on(&p.1)) {
+            continue;
+        }
+        if let Some(best) =
+            scored.iter().find(|s| on(&s.1) && picked.iter().all(|p| !same_place(&p.1, &s.1)))
+        {
+            picked.push(*best);
+        }
+    }
     if picked.is_empty() {
         return Err(PlaceError::NoPlace("no candidate has a finite energy".into()));
     }
