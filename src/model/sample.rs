@@ -303,8 +303,9 @@ impl PosaModel {
     /// ([`SampledMap::dominant_contact_class`]) is in the scene and at least
     /// [`MIN_CONTACT_SHARE`] of its vertices are in contact; otherwise the first of up to
     /// [`FILTER_CANDIDATES`] - 1 further latents (seeded by `seed` and `k`) whose map passes,
-    /// and the first map when none does. The further latents are decoded a few at a time, stopping at the first that
-    /// passes, so that a scene that has what the body touches costs what `sample` costs.
+    /// and the first map when none does. The further latents are decoded a few at a time,
+    /// stopping at the first that passes, so that a scene that has what the body touches costs
+    /// what `sample` costs.
     pub fn sample_in_scene(
         &self,
         posed: &PosedBody,

@@ -207,9 +207,10 @@ pub struct Check {
     /// The share of full-body vertices deeper than [`DEEP`] inside the scene: a body sunk into
     /// a cushion has almost none, one through a wall has many.
     pub deep: f32,
-    /// Whether the body rests on something: a vertex within [`SUPPORT_BAND`] of its lowest
-    /// point is in contact with the scene (feet on the floor, buttocks on a seat, a back on a
-    /// bed). A body held up by a hand on a cabinet's side, with its feet in the air, is not.
+    /// Whether the body rests on something: a vertex in the lowest [`SUPPORT_SHARE`] of the
+    /// body's height is in contact with an upward-facing surface (the field's gradient within
+    /// 45 degrees of +Y): feet on the floor, buttocks on a seat with the feet hanging, a back on
+    /// a bed. A body held up by a hand against a cabinet's side is not.
     #[serde(default = "yes")]
     pub supported: bool,
 }
@@ -218,14 +219,14 @@ fn yes() -> bool {
     true
 }
 
-/// Vertices this close above a body's lowest point (metres) count as its underside for
-/// [`Check::supported`].
-pub const SUPPORT_BAND: f32 = 0.03;
+/// The share of a body's height, from its lowest point, whose contacts can hold it up
+/// ([`Check::supported`]).
+pub const SUPPORT_SHARE: f32 = 1.0 / 3.0;
 
 impl Check {
     /// Whether a placement with this check is accepted: it touches the scene (a body resting on
-    /// nothing is no interaction, whatever its energy) and rests on it, leaves enough of the body free of it,
-    /// sinks no more than allowed and is inside nobody.
+    /// nothing is no interaction, whatever its energy) and rests on it, leaves enough of the
+    /// body free of it, sinks no more than allowed and is inside nobody.
     pub fn passes(&self, settings: &PopulateSettings) -> bool {
         self.contact > 0.0
             && self.supported
@@ -357,11 +358,15 @@ fn check(
         deep: map.distance.iter().filter(|d| **d < -DEEP).count() as f32
             / map.distance.len().max(1) as f32,
         supported: {
-            let bottom = lo.y + SUPPORT_BAND;
-            vertices
+            let bottom = lo.y + SUPPORT_SHARE * (hi.y - lo.y);
+            let low: Vec<Vec3> = vertices
                 .iter()
                 .zip(&map.distance)
-                .any(|(v, d)| v.y <= bottom && *d < features::CONTACT_DISTANCE)
+                .filter(|(v, d)| v.y <= bottom && d.abs() < features::CONTACT_DISTANCE)
+                .map(|(v, _)| *v)
+                .collect();
+            let cos45 = std::f32::consts::FRAC_1_SQRT_2;
+            world.sdf.values_and_gradients(&low).iter().any(|(_, g)| g.y > cos45 * g.length())
         },
     };
     (c, map)

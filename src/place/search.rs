@@ -1,7 +1,8 @@
 //! The placement search (REFERENCE.md §4, "population search"): candidates on the scene's
 //! support surfaces, every one scored once without gradients, the best few refined (and the
-//! best of every support height not among them), the best by final energy kept (the reference kept the last one refined: a known bug), and the next
-//! best distinct placements kept as alternatives the artist can flip through.
+//! best of every support height not among them), the best by final energy kept (the reference
+//! kept the last one refined: a known bug), and the next best distinct placements kept as
+//! alternatives the artist can flip through.
 //!
 //! Candidates: the pelvis over a grid of columns (step 0.2 m like the reference, inset from the
 //! scene's box), the body turned to many yaws, and its lowest point set on each support height
@@ -410,9 +411,9 @@ impl Default for NearSettings {
 /// ridge for a purely local optimiser), so candidates around the start (a disc of `radius`,
 /// turns within `turn`, a few heights) are scored once like the search's, and the optimiser
 /// runs from the start and the best few of them; the lowest full energy (the semantic term
-/// included, as in the search's ranking) wins. `on_step` sees the
-/// accepted states of the refinement from the start first (the editor draws them), then of
-/// any that ends lower; returning `false` cancels.
+/// included, as in the search's ranking) wins. `on_step` sees the accepted states of the
+/// refinement from the start first (the editor draws them, smooth terms only), then any
+/// candidate that ends lower (with its semantic term); returning `false` cancels.
 pub fn refine_near(
     energy: &Energy,
     start: Rigid,
