@@ -274,7 +274,7 @@ fn inspector_ui(ui: &mut egui::Ui, app: &mut App) {
             v.touches.clone(),
             v.alternatives.len(),
             v.alternative,
-            v.strip.iter().map(|(m, t)| (m.seed, t.clone())).collect::<Vec<_>>(),
+            v.strip.iter().map(|(m, t)| (m.seed, t.clone(), m.summary.clone())).collect::<Vec<_>>(),
         ),
         None => return,
     };
@@ -367,13 +367,13 @@ fn inspector_ui(ui: &mut egui::Ui, app: &mut App) {
     });
     if !strip_seeds.is_empty() {
         ui.horizontal_wrapped(|ui| {
-            for (seed, tex) in strip_seeds {
+            for (seed, tex, summary) in strip_seeds {
                 let chosen = seed == b.map_seed;
                 // contact | class, each view square
                 let img = egui::Image::new((tex.id(), egui::vec2(120.0, 60.0)));
                 let r = ui
                     .add(egui::Button::image(img).selected(chosen))
-                    .on_hover_text(format!("map seed {seed}"));
+                    .on_hover_text(format!("map seed {seed}: touches {summary}"));
                 if r.clicked() && !chosen {
                     app.choose_map(id, seed);
                 }

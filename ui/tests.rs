@@ -206,6 +206,13 @@ fn the_strip_shows_different_maps_and_one_can_be_chosen() {
         (seeds, classes, halves)
     };
     assert_eq!(seeds[0], first, "the strip starts with the body's own map");
+    // each map says what it touches (the thumbnails' hover text)
+    for (m, _) in &h.state().views[&id].strip {
+        assert!(m.summary.contains("floor"), "{}", m.summary);
+    }
+    use super::worker::contact_summary;
+    assert_eq!(contact_summary(&[0.9, 0.9, 0.9, 0.1], &[10, 10, 2, 0]), "sofa 67%, floor 33%");
+    assert_eq!(contact_summary(&[0.1, 0.2], &[10, 2]), "no contact");
     let mut distinct = seeds.clone();
     distinct.sort_unstable();
     distinct.dedup();

@@ -172,6 +172,35 @@ pub struct MapSample {
     /// on the left, the generated class of the contact vertices on the right (the paper's
     /// Fig. 4 rows side by side; samples of one pose differ mostly in the class).
     pub thumbnail: image::RgbImage,
+    /// The classes its contact vertices get, the most frequent first with their shares
+    /// ("sofa 52%, floor 41%"), or "no contact".
+    pub summary: String,
+}
+
+/// What a map's contact vertices touch, in words (see [`MapSample::summary`]).
+pub fn contact_summary(contact: &[f32], class: &[u8]) -> String {
+    let mut counts = [0usize; 256];
+    let mut total = 0usize;
+    for (&p, &c) in contact.iter().zip(class) {
+        if p > 0.5 {
+            counts[c as usize] += 1;
+            total += 1;
+        }
+    }
+    if total == 0 {
+        return "no contact".into();
+    }
+    let mut by: Vec<(usize, usize)> =
+        counts.iter().copied().enumerate().filter(|(_, n)| *n > 0).collect();
+    by.sort_by(|a, b| b.1.cmp(&a.1).then(a.0.cmp(&b.0)));
+    by.iter()
+        .take(3)
+        .map(|&(c, n)| {
+            let name = posa::scene::labels::CLASSES.get(c).copied().unwrap_or("?");
+            format!("{name} {:.0}%", 100.0 * n as f32 / total as f32)
+        })
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 /// The side of one view of a strip thumbnail (pixels).
@@ -629,7 +658,8 @@ impl State {
                     let (contact, class) = model.on_full_body(&m[0]);
                     let thumbnail =
                         map_thumbnail(&posed.vertices, self.body.faces(), &contact, &class);
-                    maps.push(MapSample { seed, contact, class, thumbnail });
+                    let summary = contact_summary(&contact, &class);
+                    maps.push(MapSample { seed, contact, class, thumbnail, summary });
                 }
                 self.emit(Event::Sampled { id, ticket, maps });
                 Ok(())
