@@ -6,7 +6,7 @@
 
 use crate::bvh::TriangleBvh;
 use crate::scene::Scene;
-use crate::scene::labels::VOID;
+use crate::scene::labels::{CLASSES, VOID};
 use crate::sdf::Sdf;
 use glam::Vec3;
 use rayon::prelude::*;
@@ -81,6 +81,29 @@ pub fn contact_probability_color(p: f32) -> [u8; 3] {
     let lo = [150.0, 190.0, 235.0];
     let hi = [235.0, 40.0, 150.0];
     std::array::from_fn(|i| (lo[i] + (hi[i] - lo[i]) * t).round() as u8)
+}
+
+/// The colour of a generated map's vertex for pictures of its classes: the class's colour
+/// where the vertex is in contact (probability above one half), void's grey elsewhere.
+pub fn generated_class_color(probability: f32, class: u8) -> [u8; 3] {
+    if probability > 0.5 { class_color(class) } else { class_color(VOID) }
+}
+
+/// How many of `classes` fall in each non-void class, by MPCAT40 name, the most first (equal
+/// counts by name).
+pub fn class_counts(classes: impl IntoIterator<Item = u8>) -> Vec<(String, usize)> {
+    let mut counts = [0usize; 256];
+    for c in classes.into_iter().filter(|c| *c != VOID) {
+        counts[c as usize] += 1;
+    }
+    let mut out: Vec<(String, usize)> = counts
+        .iter()
+        .enumerate()
+        .filter(|(_, n)| **n > 0)
+        .map(|(c, n)| (CLASSES.get(c).copied().unwrap_or("?").to_string(), *n))
+        .collect();
+    out.sort_by(|a, b| b.1.cmp(&a.1).then(a.0.cmp(&b.0)));
+    out
 }
 
 /// A colour per class for pictures (class 0, void, is light grey).

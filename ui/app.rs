@@ -15,7 +15,9 @@ use eframe::egui;
 use glam::{Mat4, Quat, Vec3};
 use posa::body::{Body, BodyParams, DefaultBody, SmplxBody};
 use posa::bvh::TriangleBvh;
-use posa::features::{FeatureMap, class_color, contact_color, contact_probability_color};
+use posa::features::{
+    FeatureMap, class_color, contact_color, contact_probability_color, generated_class_color,
+};
 use posa::place::populate::{Outcome, Placed, Request};
 use posa::place::{Check, Rigid, Scan, Terms};
 use posa::pose::PoseLibrary;
@@ -1470,11 +1472,9 @@ impl App {
                 None => vec![plain; n],
             },
             ColorMode::GeneratedClass => match (&v.contact, &v.class) {
-                (Some(c), Some(k)) => c
-                    .iter()
-                    .zip(k)
-                    .map(|(&p, &k)| if p > 0.5 { class_color(k) } else { class_color(0) })
-                    .collect(),
+                (Some(c), Some(k)) => {
+                    c.iter().zip(k).map(|(&p, &k)| generated_class_color(p, k)).collect()
+                }
                 _ => vec![plain; n],
             },
             ColorMode::ObservedContact => match &v.observed {

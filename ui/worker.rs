@@ -8,7 +8,7 @@
 use glam::Vec3;
 use posa::body::{Body, BodyParams, DefaultBody};
 use posa::bvh::TriangleBvh;
-use posa::features::{self, FeatureMap, class_color, contact_probability_color};
+use posa::features::{self, FeatureMap, contact_probability_color, generated_class_color};
 use posa::model::PosaModel;
 use posa::place::energy::{Rigid, Terms};
 use posa::place::populate::{Occupant, Outcome, Placed, PopulateSettings, Request, World};
@@ -179,26 +179,17 @@ pub struct MapSample {
 
 /// What a map's contact vertices touch, in words (see [`MapSample::summary`]).
 pub fn contact_summary(contact: &[f32], class: &[u8]) -> String {
-    let mut counts = [0usize; 256];
-    let mut total = 0usize;
-    for (&p, &c) in contact.iter().zip(class) {
-        if p > 0.5 {
-            counts[c as usize] += 1;
-            total += 1;
-        }
-    }
+    let counts = features::class_counts(
+        contact.iter().zip(class).filter(|(p, _)| **p > 0.5).map(|(_, c)| *c),
+    );
+    let total: usize = counts.iter().map(|(_, n)| n).sum();
     if total == 0 {
         return "no contact".into();
     }
-    let mut by: Vec<(usize, usize)> =
-        counts.iter().copied().enumerate().filter(|(_, n)| *n > 0).collect();
-    by.sort_by(|a, b| b.1.cmp(&a.1).then(a.0.cmp(&b.0)));
-    by.iter()
+    counts
+        .iter()
         .take(3)
-        .map(|&(c, n)| {
-            let name = posa::scene::labels::CLASSES.get(c).copied().unwrap_or("?");
-            format!("{name} {:.0}%", 100.0 * n as f32 / total as f32)
-        })
+        .map(|(name, n)| format!("{name} {:.0}%", 100.0 * *n as f32 / total as f32))
         .collect::<Vec<_>>()
         .join(", ")
 }
@@ -214,11 +205,8 @@ fn map_thumbnail(
     class: &[u8],
 ) -> image::RgbImage {
     let contact_rgb: Vec<[u8; 3]> = contact.iter().map(|&p| contact_probability_color(p)).collect();
-    let class_rgb: Vec<[u8; 3]> = contact
-        .iter()
-        .zip(class)
-        .map(|(&p, &k)| if p > 0.5 { class_color(k) } else { class_color(0) })
-        .collect();
+    let class_rgb: Vec<[u8; 3]> =
+        contact.iter().zip(class).map(|(&p, &k)| generated_class_color(p, k)).collect();
     let mut out = image::RgbImage::new(2 * THUMBNAIL, THUMBNAIL);
     for (k, colors) in [contact_rgb, class_rgb].iter().enumerate() {
         let view = render_views(vertices, faces, Some(colors), &[ViewDir::Left], THUMBNAIL);

@@ -4,7 +4,7 @@ use anyhow::{Context, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use posa::body::{Body, DefaultBody};
 use posa::export::{MeshExport, write_meshes};
-use posa::features::{class_color, contact_probability_color};
+use posa::features::{contact_probability_color, generated_class_color};
 use posa::mesh::Hierarchy;
 use posa::model::sample::{MODEL_LEVEL, mesh_levels, topology_name};
 use posa::model::store::{FORMAT, ModelHeader, VERSION};
@@ -325,11 +325,8 @@ pub fn sample(args: &SampleArgs) -> anyhow::Result<()> {
         let (contact, class) = model.on_full_body(map);
         let contact_rgb: Vec<[u8; 3]> =
             contact.iter().map(|p| contact_probability_color(*p)).collect();
-        let class_rgb: Vec<[u8; 3]> = class
-            .iter()
-            .zip(&contact)
-            .map(|(c, p)| if *p > 0.5 { class_color(*c) } else { class_color(0) })
-            .collect();
+        let class_rgb: Vec<[u8; 3]> =
+            class.iter().zip(&contact).map(|(c, p)| generated_class_color(*p, *c)).collect();
         let extras = serde_json::json!({ "posa": {
             "pose": pose.name, "params": params, "sample": k, "seed": args.seed,
             "contact_vertices": map.contact.iter().filter(|p| **p > 0.5).count(),

@@ -343,8 +343,8 @@ impl<'a> Energy<'a> {
         d
     }
 
-    /// The semantic term at the moved vertices.
-    fn semantic(&self, rigid: &Rigid) -> f32 {
+    /// The semantic term alone at a state (what [`Energy::terms`] adds to the smooth ones).
+    pub fn semantic(&self, rigid: &Rigid) -> f32 {
         if self.weights.semantic == 0.0 {
             return 0.0;
         }

@@ -16,7 +16,6 @@ use crate::bvh::TriangleBvh;
 use crate::features;
 use crate::model::{PosaModel, SampledMap};
 use crate::scene::Scene;
-use crate::scene::labels::CLASSES;
 use crate::sdf::Sdf;
 use glam::Vec3;
 use serde::{Deserialize, Serialize};
@@ -373,18 +372,7 @@ fn check(
 }
 
 fn touches(map: &features::FeatureMap) -> Vec<(String, usize)> {
-    let mut counts = [0usize; 256];
-    for &c in map.class.iter().filter(|c| **c != 0) {
-        counts[c as usize] += 1;
-    }
-    let mut out: Vec<(String, usize)> = counts
-        .iter()
-        .enumerate()
-        .filter(|(_, n)| **n > 0)
-        .map(|(c, n)| (CLASSES.get(c).copied().unwrap_or("?").to_string(), *n))
-        .collect();
-    out.sort_by(|a, b| b.1.cmp(&a.1).then(a.0.cmp(&b.0)));
-    out
+    features::class_counts(map.class.iter().copied())
 }
 
 /// The seed of the feature map of the `index`-th body of a population run with `seed`
@@ -600,7 +588,7 @@ pub fn refine_one(
     }
     let mut params = r.rigid.apply_to_params(&request.params);
     let mut terms = r.terms;
-    terms.semantic = energy.terms(&r.rigid).semantic;
+    terms.semantic = energy.semantic(&r.rigid);
     let mut vertices = moved(&prep, &r.rigid);
     if let Some(ps) = &settings.pose {
         let pr = refine_pose(&energy, body, &params, model.level_vertices(), ps)?;

@@ -353,7 +353,7 @@ pub fn search(
             let d = refined_done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
             let _ = progress(0.6 + 0.4 * d as f32 / n_picked as f32);
             let mut terms = r.terms;
-            terms.semantic = energy.terms(&r.rigid).semantic;
+            terms.semantic = energy.semantic(&r.rigid);
             Placement {
                 rigid: r.rigid,
                 terms,
@@ -462,7 +462,7 @@ pub fn refine_near(
     }
     // the refined candidates are ranked by the full energy, as the search ranks its own: the
     // semantic term has no gradient, but it tells a seat from the armrest beside it
-    let total = |r: &super::Refined| r.terms.smooth() + energy.terms(&r.rigid).semantic;
+    let total = |r: &super::Refined| r.terms.smooth() + energy.semantic(&r.rigid);
     let mut best_total = total(&best);
     for (_, r) in picked {
         let cand = refine(energy, r, &settings.refine, &mut |_| true);
