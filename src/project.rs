@@ -209,6 +209,12 @@ pub struct ScanBinding {
     pub path: PathBuf,
     /// Added to the scan's vertices to put it into the proxy's frame (metres).
     pub offset: Vec3,
+    /// The proxy's pelvis in that frame when the scan was bound (metres): the scan keeps this
+    /// point on the proxy's pelvis, so it stays on its proxy when the bodies are made of
+    /// another body model (whose own frame puts the pelvis elsewhere) or of another shape.
+    /// Absent (a binding written by hand): the pelvis of the proxy as it is posed now.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub anchor: Option<Vec3>,
 }
 
 /// A person placed in the project.

@@ -644,12 +644,13 @@ impl App {
                             .surface_under(self.view_rect.center())
                             .unwrap_or(self.camera.target);
                         let yaw = self.camera.yaw;
-                        if let Some(id) = self.add_body(pose, at, yaw)
-                            && let Some(b) = self.project.body_mut(id)
-                        {
+                        let Some(id) = self.add_body(pose, at, yaw) else { continue };
+                        let anchor = self.project.body(id).and_then(|b| self.bind_pelvis(b));
+                        if let Some(b) = self.project.body_mut(id) {
                             b.scan = Some(posa::project::ScanBinding {
                                 path: path.clone(),
                                 offset: Vec3::ZERO,
+                                anchor,
                             });
                             b.name = format!(
                                 "{} ({})",
@@ -804,22 +805,30 @@ impl App {
 
     /// The motion that takes a scan from the frame of its proxy as bound (the pose-library
     /// pose with the body's shape, at the library's place) to the body as it is drawn.
-    fn scan_transform(&self, id: u64) -> Option<(Arc<Scan>, Mat4)> {
+    pub(crate) fn scan_transform(&self, id: u64) -> Option<(Arc<Scan>, Mat4)> {
         let b = self.project.body(id)?;
         let binding = b.scan.as_ref()?;
         let scan = self.scans.get(&binding.path)?.clone();
         let v = self.views.get(&id)?;
-        let pose = self.library.resolve(&b.pose).ok()?;
-        let mut bound = pose.to_params();
-        bound.betas = b.params.betas.clone();
-        let at_bind = self.body.pose(&bound).ok()?.body_joints[0];
-        let r_bind = Quat::from_scaled_axis(bound.global_orient);
+        let at_bind = match binding.anchor {
+            Some(a) => a,
+            None => self.bind_pelvis(b)?,
+        };
+        let r_bind = Quat::from_scaled_axis(self.library.resolve(&b.pose).ok()?.global_orient);
         let r_now = Quat::from_scaled_axis(v.params.global_orient);
         let placed = Mat4::from_translation(v.pivot)
             * Mat4::from_quat(r_now * r_bind.inverse())
             * Mat4::from_translation(-at_bind)
             * Mat4::from_translation(binding.offset);
         Some((scan, Self::body_transform(v) * placed))
+    }
+
+    /// The pelvis of a body's proxy in the frame a scan is bound in: its pose-library pose with
+    /// its shape, made of the current body model, at the model's origin.
+    fn bind_pelvis(&self, b: &posa::project::ProjectBody) -> Option<Vec3> {
+        let mut bound = self.library.resolve(&b.pose).ok()?.to_params();
+        bound.betas = b.params.betas.clone();
+        Some(self.body.pose(&bound).ok()?.body_joints[0])
     }
 
     /// Deletes the selected body.

@@ -347,7 +347,7 @@ fn a_pose_dragged_from_the_library_lands_in_the_view_and_keys_edit_it() {
 }
 
 #[test]
-fn a_clothed_scan_follows_its_proxy_and_is_exported_instead_of_it() {
+fn a_clothed_scan_follows_its_proxy_is_exported_instead_of_it_and_survives_a_model_switch() {
     let dir = tempfile::tempdir().unwrap();
     // a "scan": a box around the standing proxy as the library poses it
     let lib = posa::pose::PoseLibrary::bundled().unwrap();
@@ -380,7 +380,11 @@ fn a_clothed_scan_follows_its_proxy_and_is_exported_instead_of_it() {
     let scan_path = dir.path().join("coat.obj");
     std::fs::write(&scan_path, obj).unwrap();
     let export = dir.path().join("with_scan.glb");
-    let mut h = harness(ScriptedPicker::new([scan_path.clone(), export.clone()]), None);
+    // a body model whose own frame has its pelvis 0.4 m lower than the default body's
+    let smplx = dir.path().join("SMPLX_NEUTRAL.npz");
+    common::smplx_like_default_body_at(&smplx, Vec3::new(0.0, -0.4, 0.0));
+    let picker = ScriptedPicker::new([scan_path.clone(), export.clone(), smplx.clone()]);
+    let mut h = harness(picker, None);
     step_until(&mut h, "the field", |a| a.field == FieldState::Ready);
     h.state_mut().pose = lib.poses().iter().position(|p| p.name == "stand_arms_down").unwrap();
     h.state_mut().ask(Dialog::Scan);
@@ -403,6 +407,34 @@ fn a_clothed_scan_follows_its_proxy_and_is_exported_instead_of_it() {
         v.pivot
     );
     assert!(slo.y.abs() < 0.06, "the scan stands on the floor: {}", slo.y);
+
+    // where the proxy's pelvis is inside the scan as drawn, as a share of the scan's box
+    let pelvis_in_scan = |app: &App| {
+        let id = app.project.bodies[0].id;
+        let (scan, m) = app.scan_transform(id).expect("the scan is drawn");
+        let v = &app.views[&id];
+        let pelvis = App::body_transform(v).transform_point3(v.pivot);
+        let (lo, hi) = scan
+            .vertices
+            .iter()
+            .map(|p| m.transform_point3(*p))
+            .fold((Vec3::MAX, Vec3::MIN), |(l, h), p| (l.min(p), h.max(p)));
+        ((pelvis - lo) / (hi - lo), lo.y)
+    };
+    let (before, _) = pelvis_in_scan(h.state());
+    assert!(h.state().project.bodies[0].scan.as_ref().unwrap().anchor.is_some());
+    // made of another body model, the proxy settles again and its scan stays on it
+    let refinements = h.state().refinements;
+    h.state_mut().ask(Dialog::BodyModel);
+    step_until(&mut h, "the proxy of the other body model to settle", |a| {
+        a.body.vertex_count() == 3485 && a.settled() && a.refinements > refinements
+    });
+    let (after, floor) = pelvis_in_scan(h.state());
+    assert!(
+        (after - before).abs().max_element() < 0.05,
+        "the pelvis moved inside the scan from {before} to {after}"
+    );
+    assert!(floor.abs() < 0.06, "the scan stands on the floor: {floor}");
 }
 
 #[test]

@@ -128,6 +128,12 @@ impl Synthetic {
 /// rigidly to the joint whose bone (joint to child) passes nearest, on the default body's
 /// skeleton. Another topology, another vertex count, the same parameters.
 pub fn smplx_like_default_body(path: &Path) {
+    smplx_like_default_body_at(path, Vec3::ZERO);
+}
+
+/// [`smplx_like_default_body`] with its rest frame moved by `shift` (a real SMPL-X model's
+/// origin is near its pelvis, the default body's at its feet).
+pub fn smplx_like_default_body_at(path: &Path, shift: Vec3) {
     use posa::body::{Body, BodyParams, DefaultBody};
     let body = DefaultBody::bundled().unwrap();
     let h = posa::mesh::Hierarchy::bundled().unwrap();
@@ -135,7 +141,7 @@ pub fn smplx_like_default_body(path: &Path) {
     let parents = smplx_parents();
     let mut joints = chain_joints();
     for (j, p) in rest.body_joints.iter().enumerate() {
-        joints[j] = p.to_array();
+        joints[j] = (*p + shift).to_array();
     }
     // the hand and face joints sit at their parents (they do not move in a body pose)
     for j in 22..55 {
@@ -148,7 +154,7 @@ pub fn smplx_like_default_body(path: &Path) {
     let extra = idx
         .iter()
         .map(|&i| {
-            let v = rest.vertices[i as usize];
+            let v = rest.vertices[i as usize] + shift;
             let mut best = (f32::INFINITY, 0usize);
             for &(p, c) in &bones {
                 let (a, b) = (joint(p), joint(c));
