@@ -245,21 +245,30 @@ pub fn demo_room() -> Vec<MeshExport> {
         0.02,
     ));
 
-    // sofa along the south wall: base, two seat cushions, two back cushions, arms
+    // sofa along the south wall: base on legs (set back under the seat, room for the heels),
+    // two seat cushions, two back cushions, arms
     let sofa = Vec3::new(3.6, 0.0, 4.0);
     p.push(PartMesh::new("sofa_base", FABRIC).rounded_box(
-        sofa + Vec3::new(0.0, 0.22, 0.0),
-        Vec3::new(1.0, 0.12, 0.42),
-        0.05,
+        sofa + Vec3::new(0.0, 0.21, 0.06),
+        Vec3::new(1.0, 0.09, 0.36),
+        0.04,
     ));
+    legs(
+        &mut p,
+        "sofa_base",
+        DARK_WOOD,
+        sofa + Vec3::new(0.0, 0.0, 0.06),
+        Vec3::new(1.0, 0.0, 0.36),
+        Legs { inset: 0.06, radius: 0.025, height: 0.12 },
+    );
     for (k, x) in [-0.45f32, 0.45].into_iter().enumerate() {
         p.push(PartMesh::new(&format!("sofa_seat_{}", k + 1), FABRIC).rounded_box(
-            sofa + Vec3::new(x, 0.41, -0.06),
-            Vec3::new(0.44, 0.07, 0.34),
-            0.06,
+            sofa + Vec3::new(x, 0.365, -0.04),
+            Vec3::new(0.44, 0.065, 0.31),
+            0.05,
         ));
         p.push(PartMesh::new(&format!("sofa_back_cushion_{}", k + 1), FABRIC).rounded_box(
-            sofa + Vec3::new(x, 0.66, 0.3),
+            sofa + Vec3::new(x, 0.63, 0.3),
             Vec3::new(0.44, 0.22, 0.1),
             0.08,
         ));
@@ -274,22 +283,31 @@ pub fn demo_room() -> Vec<MeshExport> {
 
     // armchair in the south-east corner, turned towards the room
     let arm = Vec3::new(5.35, 0.0, 3.2);
+    // (the base is set back under the seat on legs, as the sofa's)
     p.push(PartMesh::new("armchair_base", LEATHER).rounded_box(
-        arm + Vec3::new(0.0, 0.2, 0.0),
-        Vec3::new(0.38, 0.12, 0.38),
-        0.05,
+        arm + Vec3::new(0.08, 0.215, 0.0),
+        Vec3::new(0.3, 0.095, 0.4),
+        0.04,
     ));
+    legs(
+        &mut p,
+        "armchair_base",
+        DARK_WOOD,
+        arm + Vec3::new(0.08, 0.0, 0.0),
+        Vec3::new(0.3, 0.0, 0.4),
+        Legs { inset: 0.05, radius: 0.022, height: 0.12 },
+    );
     p.push(PartMesh::new("armchair_seat", LEATHER).rounded_box(
-        arm + Vec3::new(-0.05, 0.38, 0.0),
-        Vec3::new(0.3, 0.06, 0.3),
+        arm + Vec3::new(-0.03, 0.37, 0.0),
+        Vec3::new(0.27, 0.06, 0.33),
         0.05,
     ));
     p.push(PartMesh::new("armchair_back", LEATHER).rounded_box(
         arm + Vec3::new(0.32, 0.62, 0.0),
-        Vec3::new(0.08, 0.3, 0.38),
+        Vec3::new(0.08, 0.3, 0.44),
         0.06,
     ));
-    for (k, z) in [-0.34f32, 0.34].into_iter().enumerate() {
+    for (k, z) in [-0.4f32, 0.4].into_iter().enumerate() {
         p.push(PartMesh::new(&format!("armchair_arm_{}", k + 1), LEATHER).rounded_box(
             arm + Vec3::new(0.0, 0.42, z),
             Vec3::new(0.38, 0.12, 0.07),

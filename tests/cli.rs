@@ -108,7 +108,7 @@ fn scene_commands_on_the_demo_room() {
     let o = posa(&["scene", "info", room]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let text = String::from_utf8_lossy(&o.stdout);
-    assert!(text.contains("62") && text.contains("mattress") && text.contains("sofa"), "{text}");
+    assert!(text.contains("70") && text.contains("mattress") && text.contains("sofa"), "{text}");
 
     let dir = tempfile::tempdir().unwrap();
     let copy = dir.path().join("room.glb");

@@ -84,7 +84,7 @@ fn populate_exports_a_scene_that_reads_back_and_validates() {
         [0, 1, 2].map(|i| { bodies[0]["params"]["transl"][i].as_f64().unwrap() as f32 as f64 })
     );
     assert_eq!(people[0].vertex_count, 13718);
-    assert_eq!(back.scene_parts().count(), 62);
+    assert_eq!(back.scene_parts().count(), 70);
 
     // the same as .gltf + .bin, and both pass the Khronos validator
     let o = posa(&["populate", ROOM, "--poses", "kneel", "--out", gltf.to_str().unwrap()]);
@@ -314,6 +314,9 @@ fn populate_places_a_users_smplx_body() {
     for b in r["bodies"].as_array().unwrap() {
         assert_eq!(b["placed"], true, "{b}");
         assert!(b["body"].as_str().unwrap().contains("smplx"), "{b}");
+        // the map it was placed with (with seed 2 the sitter's first map only found placements
+        // sunk too deep into the sofa for this rigidly skinned body, and a retry's map served)
+        assert!(b["map_seed"].is_u64(), "{b}");
         assert!(b["check"]["non_collision"].as_f64().unwrap() >= 0.9, "{b}");
         let touched: Vec<&str> =
             b["touches"].as_array().unwrap().iter().map(|t| t[0].as_str().unwrap()).collect();

@@ -110,8 +110,9 @@ fn the_jacobian_matches_finite_differences() {
     assert!((n.terms.smooth() - energy.smooth_terms(&at).smooth()).abs() < 1e-4);
 }
 
-/// From starts within 0.3 m and 30 degrees of a good placement, every optimiser gets back to
-/// about its energy; Levenberg-Marquardt with fewer evaluations than L-BFGS and Adam.
+/// From starts within 0.3 m and 30 degrees of a good placement, Levenberg-Marquardt gets back to
+/// about its energy from every start, and no other optimiser is as reliable for fewer
+/// evaluations (L-BFGS's line search can stop early, above it).
 #[test]
 fn the_optimisers_converge_and_lm_is_cheapest() {
     let w = world();
@@ -140,10 +141,14 @@ fn the_optimisers_converge_and_lm_is_cheapest() {
             assert!(e.is_finite() && r.rigid.translation.is_finite());
             assert!(streamed > 0, "{method:?} streamed no state");
             assert!(e <= energy.smooth_terms(&start).smooth(), "{method:?} start {k}: went uphill");
+            // as close as refine_near is asked to get, below
+            let converged = e <= good_e * 1.1 + 0.01;
             if method == Method::LevenbergMarquardt {
-                assert!(e < good_e * 1.5 + 0.02, "LM start {k}: {e} vs the good {good_e}");
+                assert!(converged, "LM start {k}: {e} vs the good {good_e}");
             }
-            *evals.entry(format!("{method:?}")).or_insert(0usize) += r.evaluations;
+            let (n, cost) = evals.entry(format!("{method:?}")).or_insert((0usize, 0usize));
+            *n += usize::from(converged);
+            *cost += r.evaluations;
         }
         // local candidates + LM get back to the good placement's energy from every start
         let r = refine_near(&energy, start, &NearSettings::default(), &mut |_| true);
@@ -153,8 +158,13 @@ fn the_optimisers_converge_and_lm_is_cheapest() {
             r.terms.smooth()
         );
     }
-    let lm = evals["LevenbergMarquardt"];
-    assert!(lm < evals["Lbfgs"] && lm < evals["Adam"], "{evals:?}");
+    // LM gets there from as many starts as any other (from all), and if another does too, LM
+    // spends fewer evaluations: (starts converged, evaluations) per method
+    let (lm_n, lm_cost) = evals["LevenbergMarquardt"];
+    for other in ["Lbfgs", "Adam"] {
+        let (n, cost) = evals[other];
+        assert!(n < lm_n || lm_cost < cost, "{evals:?}");
+    }
 }
 
 #[test]
@@ -522,4 +532,38 @@ fn the_check_refuses_each_kind_of_bad_placement() {
     )
     .unwrap();
     assert_eq!(old, good);
+}
+
+/// A body whose first map's placements all fail the check is tried with other maps before it
+/// is refused, and a placement says which map it ended with.
+#[test]
+fn a_refused_body_is_tried_with_other_maps_and_a_placement_names_its_map() {
+    let s = PopulateSettings::default();
+    let p = placed(
+        place_one(&world(), body(), model(), &request("stand_arms_down"), &[], &s, 7, &|_| true)
+            .unwrap(),
+    );
+    assert_eq!(p.map_seed, 7, "the first map served");
+    assert!(p.alternatives.iter().all(|(_, e)| *e >= p.terms.total() - 1e-6));
+    // nothing can pass: every map is tried, and the refusal says so
+    let strict = PopulateSettings { min_non_collision: 1.01, ..Default::default() };
+    let tried = std::sync::atomic::AtomicUsize::new(0);
+    let o =
+        place_one(&world(), body(), model(), &request("stand_arms_down"), &[], &strict, 7, &|f| {
+            if f == 1.0 {
+                tried.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            }
+            true
+        })
+        .unwrap();
+    match o {
+        Outcome::Unplaced { reason, .. } => {
+            assert!(
+                reason.contains(&format!("{} other feature maps", MAP_ATTEMPTS - 1)),
+                "{reason}"
+            )
+        }
+        Outcome::Placed(p) => panic!("placed with non-collision {}", p.check.non_collision),
+    }
+    assert_eq!(tried.into_inner(), MAP_ATTEMPTS, "searches finished");
 }

@@ -259,8 +259,6 @@ pub struct App {
     pub populate_seed: u64,
     /// A running population: (ticket, done, of).
     pub populating: Option<(u64, usize, usize)>,
-    /// The seed of the population run last started.
-    populate_run_seed: u64,
     /// The worker.
     pub worker: Worker,
     /// What the worker is doing.
@@ -395,7 +393,6 @@ impl App {
             populate_poses: (0..n_poses).map(|i| i == pose).collect(),
             populate_seed: 0,
             populating: None,
-            populate_run_seed: 0,
             worker,
             status: String::new(),
             messages,
@@ -989,7 +986,6 @@ impl App {
             })
             .collect::<Vec<_>>();
         self.populating = Some((ticket, 0, requests.len()));
-        self.populate_run_seed = self.populate_seed;
         self.worker.send(Command::Populate {
             ticket,
             requests,
@@ -1251,13 +1247,12 @@ impl App {
                         self.record("populate");
                     }
                     let mut failures = Vec::new();
-                    let run_seed = self.populate_run_seed;
-                    for (k, (_, o, observed)) in outcomes.into_iter().enumerate() {
+                    for (_, o, observed) in outcomes {
                         match o {
                             Outcome::Placed(p) => {
-                                // the map the run sampled for it, so that a later refinement
+                                // the map the run placed it with, so that a later refinement
                                 // uses the same one
-                                let seed = posa::place::body_seed(run_seed, k);
+                                let seed = p.map_seed;
                                 let id = self.project.add_body(
                                     p.name.clone(),
                                     p.name.clone(),

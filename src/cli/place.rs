@@ -310,6 +310,7 @@ fn report_entry(body: &dyn Body, o: &Outcome) -> serde_json::Value {
             v["placed"] = json!(true);
             v["touches"] = json!(p.touches);
             v["candidates"] = json!(p.candidates);
+            v["map_seed"] = json!(p.map_seed);
             v["evaluations"] = json!(p.evaluations);
             v["timing_ms"] = json!(p.timing);
             v["alternatives"] = json!(

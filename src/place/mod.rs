@@ -16,8 +16,8 @@ pub mod search;
 pub use energy::{Dof, Energy, EnergyWeights, Obstacle, Rigid, Terms};
 pub use optimise::{Method, RefineSettings, Refined, Step, refine};
 pub use populate::{
-    Check, DEEP, Occupant, Outcome, Placed, PopulateSettings, Request, Timing, World, body_seed,
-    place_one, populate, populate_with, refine_one,
+    Check, DEEP, MAP_ATTEMPTS, Occupant, Outcome, Placed, PopulateSettings, Request, Timing, World,
+    body_seed, place_one, populate, populate_with, refine_one,
 };
 pub use pose_refine::{PoseRefined, PoseSettings, refine_pose};
 pub use scan::Scan;

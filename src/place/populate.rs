@@ -247,6 +247,9 @@ pub struct Placed {
     pub params: BodyParams,
     /// The motion from the request's pose.
     pub rigid: Rigid,
+    /// The seed of the feature map it was placed with (`sample_in_scene(.., 1, map_seed, ..)`
+    /// draws it, with `maps` = 1): the one asked for, or a retry's ([`MAP_ATTEMPTS`]).
+    pub map_seed: u64,
     /// The point the motion turns about: the pelvis joint of the body as the request posed it.
     pub pivot: Vec3,
     /// Its energy (model-level vertices).
@@ -260,7 +263,8 @@ pub struct Placed {
     pub vertices: Vec<Vec3>,
     /// The generated contact probability on every full-body vertex (for colours).
     pub contact_probability: Vec<f32>,
-    /// The other distinct placements found, best first, with their energies.
+    /// The other distinct placements found that pass the check too, best first, with their
+    /// energies (ranked after the chosen one).
     pub alternatives: Vec<(BodyParams, f32)>,
     /// Candidates scored.
     pub candidates: usize,
@@ -375,9 +379,10 @@ fn touches(map: &features::FeatureMap) -> Vec<(String, usize)> {
     features::class_counts(map.class.iter().copied())
 }
 
-/// The seed of the feature map of the `index`-th body of a population run with `seed`
-/// (SplitMix64's mixer): `PosaModel::sample(.., 1, body_seed(seed, i))` draws the map the run
-/// used for it (with `maps` = 1), so a caller can keep it (the editor does).
+/// The seed of the first feature map tried for the `index`-th body of a population run with
+/// `seed` (SplitMix64's mixer). The map a placement ended with is [`Placed::map_seed`] (another
+/// one where the first map's placements all failed the check), which a caller keeps (the
+/// editor does).
 pub fn body_seed(seed: u64, index: usize) -> u64 {
     let mut z = seed.wrapping_add((index as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15));
     z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
@@ -398,6 +403,47 @@ pub fn place_one(
     seed: u64,
     progress: &(dyn Fn(f32) -> bool + Sync),
 ) -> Result<Outcome, PlaceError> {
+    let t0 = Instant::now();
+    let mut refusal = None;
+    for attempt in 0..MAP_ATTEMPTS {
+        let map_seed = if attempt == 0 { seed } else { body_seed(seed, RETRY_SALT + attempt) };
+        match place_with_maps(world, body, model, request, others, settings, map_seed, progress)? {
+            Ok(mut placed) => {
+                placed.timing.total_ms = t0.elapsed().as_secs_f64() * 1e3;
+                return Ok(Outcome::Placed(placed));
+            }
+            Err(reason) => {
+                refusal.get_or_insert(reason);
+            }
+        }
+    }
+    let reason = refusal.unwrap_or_default();
+    Ok(Outcome::Unplaced {
+        name: request.name.clone(),
+        reason: format!("{reason} (and with {} other feature maps)", MAP_ATTEMPTS - 1),
+    })
+}
+
+/// Feature maps [`place_one`] tries, one after another, before it gives up on a body: when no
+/// placement found with a map passes the check (a map can ask for contacts this scene only
+/// affords with too deep a penetration), another map may fit.
+pub const MAP_ATTEMPTS: usize = 3;
+
+/// Mixed into the seed of a retry's map (so that it is no other body's [`body_seed`]).
+const RETRY_SALT: usize = 0x5EED_0000;
+
+/// [`place_one`] with the maps of one seed: the placement, or why none passed the check.
+#[allow(clippy::too_many_arguments)]
+fn place_with_maps(
+    world: &World,
+    body: &dyn Body,
+    model: &PosaModel,
+    request: &Request,
+    others: &[Occupant],
+    settings: &PopulateSettings,
+    seed: u64,
+    progress: &(dyn Fn(f32) -> bool + Sync),
+) -> Result<Result<Box<Placed>, String>, PlaceError> {
     let t0 = Instant::now();
     let prep = prepare(world, body, model, &request.params, settings.maps, seed)?;
     let sample_ms = t0.elapsed().as_secs_f64() * 1e3;
@@ -450,44 +496,50 @@ pub fn place_one(
             first_failure = Some((c, p.terms.total()));
         }
     }
+    // the other placements the artist may flip to: those after the chosen one that pass the
+    // check too (the ones before it failed it)
+    let alternatives = match &chosen {
+        Some((i, ..)) => found.placements[i + 1..]
+            .iter()
+            .filter(|a| {
+                let vertices = moved(&prep, &a.rigid);
+                check(world, body.faces(), &vertices, others, settings.body_tolerance)
+                    .0
+                    .passes(settings)
+            })
+            .map(|a| (a.rigid.apply_to_params(&request.params), a.terms.total()))
+            .collect(),
+        None => Vec::new(),
+    };
     let check_ms = t1.elapsed().as_secs_f64() * 1e3;
     let _ = progress(1.0);
     let Some((i, params, terms, vertices, c, map)) = chosen else {
         let (c, e) = first_failure.unwrap_or_default();
-        return Ok(Outcome::Unplaced {
-            name: request.name.clone(),
-            reason: format!(
-                "no placement passed the check: the best of {} found (energy {e:.4}) {}, leaves \
+        return Ok(Err(format!(
+            "no placement passed the check: the best of {} found (energy {e:.4}) {}, leaves \
                  {:.1}% of the body free of the scene (at least {:.1}% needed), has {:.1}% deeper \
                  than {} cm inside it (at most {:.1}%) and {} vertices inside other people",
-                found.placements.len(),
-                match (c.contact > 0.0, c.supported) {
-                    (false, _) => "touches nothing",
-                    (true, false) => "does not rest on anything",
-                    (true, true) => "rests on the scene",
-                },
-                100.0 * c.non_collision,
-                100.0 * settings.min_non_collision,
-                100.0 * c.deep,
-                DEEP * 100.0,
-                100.0 * settings.max_deep,
-                c.overlapping_vertices
-            ),
-        });
+            found.placements.len(),
+            match (c.contact > 0.0, c.supported) {
+                (false, _) => "touches nothing",
+                (true, false) => "does not rest on anything",
+                (true, true) => "rests on the scene",
+            },
+            100.0 * c.non_collision,
+            100.0 * settings.min_non_collision,
+            100.0 * c.deep,
+            DEEP * 100.0,
+            100.0 * settings.max_deep,
+            c.overlapping_vertices
+        )));
     };
     let p = found.placements[i];
-    let alternatives = found
-        .placements
-        .iter()
-        .enumerate()
-        .filter(|(j, _)| *j != i)
-        .map(|(_, a)| (a.rigid.apply_to_params(&request.params), a.terms.total()))
-        .collect();
     let (contact_probability, _) = model.on_full_body(&prep.maps[k]);
-    Ok(Outcome::Placed(Box::new(Placed {
+    Ok(Ok(Box::new(Placed {
         name: request.name.clone(),
         params,
         rigid: p.rigid,
+        map_seed: seed,
         pivot: prep.pivot,
         terms,
         check: c,
@@ -604,6 +656,7 @@ pub fn refine_one(
         name: request.name.clone(),
         params,
         rigid: r.rigid,
+        map_seed: settings.seed,
         pivot: prep.pivot,
         terms,
         check: c,
