@@ -1,6 +1,6 @@
 //! The bundled demo room, made by code: a furnished 6 x 4.5 m room (floor, walls, a bed with a
-//! mattress on a frame and pillows, a sofa on legs with seat and back cushions, an armchair, a dining
-//! table with four chairs, a stool, a cabinet), every part named so that it labels itself.
+//! mattress on a frame and pillows, a sofa on legs with seat and back cushions, an armchair, a
+//! dining table with four chairs, a stool, a cabinet), every part named so that it labels itself.
 //! `posa demo-room --out assets/scenes/demo_room.glb` rebuilds the asset.
 //!
 //! Shapes are rounded boxes (cushions, mattress, upholstery) and cylinders (legs), so that the
