@@ -1,6 +1,6 @@
 //! The real editor window under a display: `posa editor` is run on the demo room with a
-//! scripted population, waits for the worker to settle and saves a screenshot taken with
-//! egui's own `ViewportCommand::Screenshot`. On a machine without a display the test starts
+//! scripted population, measures a few frames while the worker refines, waits for it to settle
+//! and saves a screenshot taken with egui's own `ViewportCommand::Screenshot`. On a machine without a display the test starts
 //! Xvfb (CI installs `xvfb` and `mesa-vulkan-drivers`, which gives wgpu Mesa's lavapipe).
 
 use std::process::{Command, Stdio};
@@ -43,8 +43,11 @@ fn the_editor_window_populates_the_demo_room_and_takes_a_screenshot() {
     let d = display();
     let dir = tempfile::tempdir().unwrap();
     let shot = dir.path().join("window.png");
+    let frames = dir.path().join("frames.json");
     let out = Command::new(env!("CARGO_BIN_EXE_posa"))
-        .args(["editor", "--populate", "3", "--screenshot"])
+        .args(["editor", "--populate", "3", "--frames", "40", "--frame-times"])
+        .arg(&frames)
+        .arg("--screenshot")
         .arg(&shot)
         .env("DISPLAY", &d.name)
         .env("POSA_STATE_DIR", dir.path())
@@ -53,6 +56,15 @@ fn the_editor_window_populates_the_demo_room_and_takes_a_screenshot() {
         .unwrap();
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "the editor failed: {stderr}");
+    // the frame times of the 40 frames measured while the worker refined nudged bodies
+    let f: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&frames).unwrap()).unwrap();
+    assert_eq!(f["frames"], 40, "{f}");
+    assert_eq!(f["bodies"], 3, "{f}");
+    assert_eq!(f["per_frame"]["interval_ms"].as_array().unwrap().len(), 40);
+    assert!(f["interval_ms"]["p95"].as_f64().unwrap() >= f["interval_ms"]["p50"].as_f64().unwrap());
+    let settled = f["settle_ms"]["count"].as_u64().unwrap();
+    assert!(settled <= 5, "at most one settle per nudge (every 8 frames): {f}");
     let img = image::open(&shot).expect("a screenshot was written").to_rgb8();
     assert_eq!((img.width(), img.height()), (1280, 720));
     // the 3D view (the middle of the window) shows a lit room, not one flat colour

@@ -3,7 +3,7 @@
 //! measure frame times while bodies keep being refined and/or take a screenshot with egui's own
 //! `ViewportCommand::Screenshot`, and close.
 
-use super::app::App;
+use super::app::{App, BodyState};
 use crate::cli::EditorArgs;
 use eframe::egui;
 use std::path::PathBuf;
@@ -37,11 +37,23 @@ pub struct Scripted {
     kinds: Vec<&'static str>,
     counts: [u64; 5],
     last_frame: Option<Instant>,
+    /// Bodies nudged while measuring whose refinement has not settled yet, since when.
+    nudged: std::collections::HashMap<u64, Instant>,
+    /// From a nudge to its body at rest again (ms), per settled refinement.
+    settle_ms: Vec<f32>,
     screenshot_asked: bool,
     shot: std::sync::Arc<std::sync::Mutex<Option<std::sync::Arc<egui::ColorImage>>>>,
 }
 
 const TIMEOUT: Duration = Duration::from_secs(240);
+
+/// The `p` quantile of sorted values (NaN when there are none).
+fn quantile(sorted: &[f32], p: f32) -> f32 {
+    sorted
+        .get(((sorted.len() as f32 * p) as usize).min(sorted.len().saturating_sub(1)))
+        .copied()
+        .unwrap_or(f32::NAN)
+}
 
 impl Scripted {
     /// Wraps an app with the script the arguments ask for.
@@ -72,6 +84,8 @@ impl Scripted {
             kinds: Vec::new(),
             counts: [0; 5],
             last_frame: None,
+            nudged: std::collections::HashMap::new(),
+            settle_ms: Vec::new(),
             screenshot_asked: false,
             shot: Default::default(),
         }
@@ -115,10 +129,10 @@ impl Scripted {
                 .filter(|x| x.is_finite())
                 .collect();
             v.sort_by(f32::total_cmp);
-            v.get(((v.len() as f32 * p) as usize).min(v.len().saturating_sub(1)))
-                .copied()
-                .unwrap_or(f32::NAN)
+            quantile(&v, p)
         };
+        let mut settle = self.settle_ms.clone();
+        settle.sort_by(f32::total_cmp);
         let json = serde_json::json!({
             "frames": self.measured.len(),
             "bodies": self.app.project.bodies.len(),
@@ -127,12 +141,18 @@ impl Scripted {
             "ui_ms": {"p50": pct(0, 0.5), "p95": pct(0, 0.95), "max": pct(0, 1.0)},
             "cpu_usage_ms": {"p50": pct(1, 0.5), "p95": pct(1, 0.95), "max": pct(1, 1.0)},
             "interval_ms": {"p50": pct(2, 0.5), "p95": pct(2, 0.95), "max": pct(2, 1.0)},
+            "settle_ms": {
+                "count": settle.len(),
+                "p50": quantile(&settle, 0.5),
+                "p95": quantile(&settle, 0.95),
+                "max": quantile(&settle, 1.0),
+            },
             "per_frame": {
                 "interval_ms": self.measured.iter().map(|m| m.2).collect::<Vec<_>>(),
                 "cpu_usage_ms": self.measured.iter().map(|m| m.1).collect::<Vec<_>>(),
                 "view": self.kinds,
             },
-            "note": "ui_ms: App::ui on the UI thread; cpu_usage_ms: eframe's whole frame on the UI thread (egui, tessellation, wgpu submission) as frame.info().cpu_usage reports it; interval_ms: between frames (includes present and vsync); per_frame.view: what the 3D view's render in the interval was (skipped, whole, moving over the static layer, over a redrawn layer, over a redrawn layer and base)",
+            "note": "ui_ms: App::ui on the UI thread; cpu_usage_ms: eframe's whole frame on the UI thread (egui, tessellation, wgpu submission) as frame.info().cpu_usage reports it; interval_ms: between frames (includes present and vsync); settle_ms: from a nudge of a body to the body at rest again (its refinement from the nudge and the search around it), for the nudges that settled while measuring; per_frame.view: what the 3D view's render in the interval was (skipped, whole, moving over the static layer, over a redrawn layer, over a redrawn layer and base)",
         });
         let text = serde_json::to_string_pretty(&json).unwrap_or_default();
         if let Err(e) = posa::atomic::write_atomic(path, text.as_bytes()) {
@@ -249,6 +269,20 @@ impl eframe::App for Scripted {
                 self.measured.push((ui_ms, cpu, interval));
                 let kind = self.render_kind();
                 self.kinds.push(kind);
+                // how long the nudged bodies took to come to rest again (a nudge of a body
+                // still refining restarts it, and its time counts from the later nudge)
+                let app = &self.app;
+                let settled: Vec<u64> = self
+                    .nudged
+                    .keys()
+                    .copied()
+                    .filter(|id| app.views.get(id).is_some_and(|v| v.state == BodyState::Idle))
+                    .collect();
+                for id in settled {
+                    if let Some(t) = self.nudged.remove(&id) {
+                        self.settle_ms.push((now - t).as_secs_f32() * 1e3);
+                    }
+                }
                 // keep the worker busy: nudge a body every few frames, as a drag would
                 let ids: Vec<u64> = self.app.project.bodies.iter().map(|b| b.id).collect();
                 let k = self.measured.len();
@@ -260,6 +294,7 @@ impl eframe::App for Scripted {
                     }
                     self.app.sync_views();
                     self.app.refine(id);
+                    self.nudged.insert(id, now);
                 }
                 if self.measured.len() >= self.frames {
                     let size = ctx.content_rect().size();
