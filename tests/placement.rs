@@ -114,7 +114,7 @@ fn the_jacobian_matches_finite_differences() {
 /// about its energy from every start, and no other optimiser is as reliable for fewer
 /// evaluations (L-BFGS's line search can stop early, above it).
 #[test]
-fn the_optimisers_converge_and_lm_is_cheapest() {
+fn lm_converges_from_every_start_and_no_optimiser_is_as_reliable_for_less() {
     let w = world();
     let found = place_alone("sit_upright", 3);
     let p = prepare("sit_upright");
