@@ -152,7 +152,7 @@ impl Scripted {
                 "cpu_usage_ms": self.measured.iter().map(|m| m.1).collect::<Vec<_>>(),
                 "view": self.kinds,
             },
-            "note": "ui_ms: App::ui on the UI thread; cpu_usage_ms: eframe's whole frame on the UI thread (egui, tessellation, wgpu submission) as frame.info().cpu_usage reports it; interval_ms: between frames (includes present and vsync); settle_ms: from a nudge of a body to the body at rest again (its refinement from the nudge and the search around it), for the nudges that settled while measuring; per_frame.view: what the 3D view's render in the interval was (skipped, whole, moving over the static layer, over a redrawn layer, over a redrawn layer and base)",
+            "note": "ui_ms: App::ui on the UI thread; cpu_usage_ms: eframe's whole frame on the UI thread (egui, tessellation, wgpu submission) as frame.info().cpu_usage reports it; interval_ms: between frames (includes present and vsync); settle_ms: from a nudge of a body to the body at rest again (the worker's refinement: the start height, then refine_near's local candidates and Levenberg-Marquardt, the check and the observed features, after any refinement queued before it), for the nudges that settled while measuring; per_frame.view: what the 3D view's render in the interval was (skipped, whole, moving over the static layer, over a redrawn layer, over a redrawn layer and base)",
         });
         let text = serde_json::to_string_pretty(&json).unwrap_or_default();
         if let Err(e) = posa::atomic::write_atomic(path, text.as_bytes()) {

@@ -885,7 +885,8 @@ fn surfaces_below(world: &World, x: f32, z: f32) -> Vec<f32> {
 /// for a sitter dropped on a seat (feet on the cushion). So the start is moved so that one of
 /// its generated contact regions (feet, buttocks, back: the contact vertices binned by height)
 /// rests on one of the surfaces below it, and of those starts, and the start as sent, the one
-/// of lowest energy wins; the refinement then settles it from there.
+/// of lowest score ([`posa::place::Energy::score_bounded`]) wins; the refinement then settles
+/// it from there.
 fn settle_height(
     world: &World,
     body: &dyn Body,
@@ -932,13 +933,15 @@ fn settle_height(
             }
         }
     }
-    let mut best = (energy.terms(&Rigid::IDENTITY).total(), Vec3::ZERO);
+    // scored as the search scores its candidates (a subset of the vertices, dropped as soon as
+    // it cannot win): a third of the full energy's cost, and most starts stop early
+    let mut best = (energy.score_bounded(&Rigid::IDENTITY, f32::INFINITY), Vec3::ZERO);
     for &h in &surfaces {
         for &d in &regions {
             let dy = h - (lowest + d);
             for o in &offsets {
                 let t = *o + Vec3::Y * dy;
-                let e = energy.terms(&Rigid { translation: t, ..Rigid::IDENTITY }).total();
+                let e = energy.score_bounded(&Rigid { translation: t, ..Rigid::IDENTITY }, best.0);
                 if e < best.0 {
                     best = (e, t);
                 }
