@@ -558,10 +558,7 @@ fn a_refused_body_is_tried_with_other_maps_and_a_placement_names_its_map() {
         .unwrap();
     match o {
         Outcome::Unplaced { reason, .. } => {
-            assert!(
-                reason.contains(&format!("{} other feature maps", MAP_ATTEMPTS - 1)),
-                "{reason}"
-            )
+            assert!(reason.contains(&format!("tried with {MAP_ATTEMPTS} feature maps")), "{reason}")
         }
         Outcome::Placed(p) => panic!("placed with non-collision {}", p.check.non_collision),
     }

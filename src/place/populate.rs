@@ -420,7 +420,9 @@ pub fn place_one(
     let reason = refusal.unwrap_or_default();
     Ok(Outcome::Unplaced {
         name: request.name.clone(),
-        reason: format!("{reason} (and with {} other feature maps)", MAP_ATTEMPTS - 1),
+        reason: format!(
+            "{reason} (tried with {MAP_ATTEMPTS} feature maps; the figures are the first's)"
+        ),
     })
 }
 
