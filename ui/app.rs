@@ -1096,6 +1096,8 @@ impl App {
     fn apply_placed(&mut self, id: u64, placed: &Placed, observed: FeatureMap) {
         if let Some(b) = self.project.body_mut(id) {
             b.params = placed.params.clone();
+            // a search whose first map found nothing acceptable placed it with another one
+            b.map_seed = placed.map_seed;
         }
         if placed.vertices.len() != self.body.vertex_count() {
             // placed on the body model before a switch: the parameters hold, the view is posed
@@ -1122,6 +1124,13 @@ impl App {
             }
             v.state = BodyState::Idle;
             v.mesh = None;
+            if v.map_seed != placed.map_seed {
+                // its classes come with the new map's sample (`sync_views` asks for it)
+                v.map_seed = placed.map_seed;
+                v.contact = None;
+                v.class = None;
+                self.sync_views();
+            }
         }
     }
 
