@@ -423,14 +423,32 @@ impl Sdf {
         // appended chunk by chunk: a buffer filled with zeros first would be written twice
         out.clear();
         out.reserve(points.len());
+        self.batched(points, &mut |chunk| out.extend_from_slice(chunk));
+    }
+
+    /// [`Sdf::value`] at every point of `points`, in order, into `out` (as long as `points`):
+    /// the batched query, for callers that keep a small buffer of their own (a candidate's
+    /// score, a few dozen points at a time). Panics if `out` is shorter than `points`.
+    pub fn values_into(&self, points: &[Vec3], out: &mut [f32]) {
+        let mut k = 0;
+        self.batched(points, &mut |chunk| {
+            for &(v, _) in chunk {
+                out[k] = v;
+                k += 1;
+            }
+        });
+    }
+
+    /// The batched query, its results handed to `sink` in order, a chunk at a time.
+    fn batched(&self, points: &[Vec3], sink: &mut Sink<'_>) {
         let q = Query::new(self);
         #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU has AVX2 (checked just above)
-            unsafe { batch_avx2(&q, points, out) };
+            unsafe { batch_avx2(&q, points, sink) };
             return;
         }
-        batch(&q, points, out);
+        batch(&q, points, sink);
     }
 
     /// [`Sdf::value_and_gradient`] at every point of `points`, in order.
@@ -487,15 +505,15 @@ impl Sdf {
 /// numbers, with 8-wide arithmetic where the baseline build has 4-wide.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn batch_avx2(q: &Query<'_>, points: &[Vec3], out: &mut Vec<(f32, Vec3)>) {
-    batch(q, points, out)
+unsafe fn batch_avx2(q: &Query<'_>, points: &[Vec3], sink: &mut Sink<'_>) {
+    batch(q, points, sink)
 }
 
 /// [`LANES`] points at a time, each step over all lanes in plain arrays: the compiler
 /// vectorises the arithmetic, and the lanes' cell loads are independent, so their cache misses
 /// overlap.
 #[inline(always)]
-fn batch(q: &Query<'_>, points: &[Vec3], out: &mut Vec<(f32, Vec3)>) {
+fn batch(q: &Query<'_>, points: &[Vec3], sink: &mut Sink<'_>) {
     // Pipelined by AHEAD chunks: a chunk's cells are located and their cache lines
     // prefetched AHEAD chunks before its corners are loaded, so that far-apart points (a field
     // much larger than the cache) have several chunks' misses in flight.
@@ -513,9 +531,11 @@ fn batch(q: &Query<'_>, points: &[Vec3], out: &mut Vec<(f32, Vec3)>) {
             *slot = Lanes::locate(q, chunk(i + AHEAD));
             slot.prefetch(q);
         }
-        out.extend_from_slice(&ring[i % (AHEAD + 1)].finish(q));
+        sink(&ring[i % (AHEAD + 1)].finish(q));
     }
-    out.extend(points[n * LANES..].iter().map(|p| q.one(*p)));
+    for p in &points[n * LANES..] {
+        sink(&[q.one(*p)]);
+    }
 }
 
 /// Points per step of the batched query. With [`AHEAD`], measured on scattered points
@@ -609,6 +629,10 @@ impl Lanes {
         out
     }
 }
+
+/// Where the batched query hands its results, in order, a chunk at a time: each point's value
+/// and gradient.
+type Sink<'a> = dyn FnMut(&[(f32, Vec3)]) + 'a;
 
 /// What a trilinear query needs from a field, computed once per call (or per batch). The
 /// one-point and the batched query share these steps, so that they agree bit for bit.

@@ -93,6 +93,49 @@ fn populate_exports_a_scene_that_reads_back_and_validates() {
     validate(&[&out, &gltf]);
 }
 
+/// `--settle`: a sitter given standing on the sofa's seat (its lowest point on the cushion's
+/// top, 0.43 m) sits down on it, feet on the floor; without it, the local refinement leaves it
+/// up on the sofa.
+#[test]
+fn place_settle_sits_down_a_sitter_given_standing_on_the_seat() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("placed.glb");
+    let place = |settle: bool| {
+        let report = dir.path().join(format!("placed_{settle}.json"));
+        let mut args = vec![
+            "place",
+            ROOM,
+            "--pose",
+            "sit_upright",
+            "--at",
+            "3.15,0.43,3.85,3.14159",
+            "--out",
+            out.to_str().unwrap(),
+            "--report",
+            report.to_str().unwrap(),
+        ];
+        if settle {
+            args.push("--settle");
+        }
+        posa_ok(&args);
+        let r: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+        r["bodies"][0].clone()
+    };
+    let touched = |b: &serde_json::Value| -> Vec<String> {
+        b["touches"].as_array().unwrap().iter().map(|t| t[0].as_str().unwrap().into()).collect()
+    };
+    let settled = place(true);
+    let t = touched(&settled);
+    assert!(t.contains(&"floor".into()) && t.contains(&"sofa".into()), "{settled}");
+    let height = |b: &serde_json::Value| b["params"]["transl"][1].as_f64().unwrap();
+    assert!(height(&settled) < 0.6, "{settled}");
+    let plain = place(false);
+    assert!(!touched(&plain).contains(&"floor".into()), "{plain}");
+    assert!(height(&plain) > height(&settled) + 0.2, "{plain}");
+    validate(&[&out]);
+}
+
 #[test]
 fn place_refines_a_rough_placement_and_eval_scores() {
     let dir = tempfile::tempdir().unwrap();

@@ -75,6 +75,58 @@ fn a_moved_body_is_posed_by_the_moved_parameters() {
 /// has kinks where the nearest surface changes, e.g. deep inside a cushion, where a central
 /// difference straddling one is not the gradient: the state is a seated placement sunk 1 cm,
 /// so that penetrations are shallow, and the step is small.)
+/// A candidate's bounded score: the whole subset's sum when the bound is not passed (the same
+/// bits whatever the bound), and something above the bound as soon as it is.
+#[test]
+fn a_bounded_score_is_exact_under_its_bound_and_above_it_otherwise() {
+    let w = world();
+    let p = prepare("sit_upright");
+    let energy = Energy::new(w.sdf, &p.level, p.pivot, &p.map, EnergyWeights::default()).unwrap();
+    let mut checked = 0;
+    for k in 0..60 {
+        let f = k as f32;
+        // standing over the whole room, sunk into the floor and furniture, turned
+        let r = Rigid {
+            translation: Vec3::new(
+                (f * 0.37) % 5.0 - 1.0,
+                (f * 0.13) % 0.9 - 0.4,
+                (f * 0.29) % 4.0 - 1.0,
+            ),
+            rotation: Quat::from_rotation_y(f * 0.7),
+        };
+        let full = energy.score_bounded(&r, f32::INFINITY);
+        assert!(full.is_finite() && full >= 0.0, "{full} at {r:?}");
+        for b in [full, full * 1.5 + 0.1] {
+            assert_eq!(energy.score_bounded(&r, b).to_bits(), full.to_bits(), "bound {b}");
+        }
+        if full > 1e-3 {
+            let b = full * 0.5;
+            assert!(energy.score_bounded(&r, b) > b, "bound {b}, full {full}");
+            checked += 1;
+        }
+    }
+    assert!(checked > 40, "only {checked} states scored above zero");
+
+    // with every vertex in contact the subset is the whole body: the score is the full energy
+    // (summed in another order, so within rounding)
+    let mut all = p.map.clone();
+    all.contact.iter_mut().for_each(|c| *c = 1.0);
+    let energy = Energy::new(w.sdf, &p.level, p.pivot, &all, EnergyWeights::default()).unwrap();
+    for k in 0..20 {
+        let f = k as f32;
+        let r = Rigid {
+            translation: Vec3::new(
+                (f * 0.41) % 5.0 - 1.0,
+                (f * 0.17) % 0.6 - 0.3,
+                (f * 0.23) % 4.0,
+            ),
+            rotation: Quat::from_rotation_y(f * 1.3),
+        };
+        let (score, full) = (energy.score_bounded(&r, f32::INFINITY), energy.terms(&r).total());
+        assert!((score - full).abs() <= 1e-4 * full.abs().max(1.0), "{score} against {full}");
+    }
+}
+
 #[test]
 fn the_jacobian_matches_finite_differences() {
     let w = world();
@@ -387,6 +439,62 @@ fn a_rough_placement_is_refined_onto_the_seat() {
     let moved = (p.params.transl - good.transl).length();
     assert!(moved < 0.12, "ended {moved} m from the search's placement");
     assert!(p.check.non_collision >= 0.9 && p.check.contact == 1.0, "{:?}", p.check);
+}
+
+/// A sitter put down by hand standing on a seat (its feet on the cushion, where the cursor put
+/// its lowest point) settles down onto the seat when `settle` asks for the start height first:
+/// its buttocks rest on the cushion and its feet on the floor, where the search put it. The
+/// observed feature map comes with the placement.
+#[test]
+fn a_sitter_put_down_standing_on_the_seat_settles_onto_it() {
+    let w = world();
+    let found = place_alone("sit_upright", 3);
+    let good = found.params.clone();
+    let seat = found
+        .vertices
+        .iter()
+        .zip(&found.observed.distance)
+        .filter(|(_, d)| d.abs() < 0.02)
+        .map(|(v, _)| v.y)
+        .fold(0.0f32, f32::max);
+    assert!(seat > 0.3, "the search's sitter touches nothing above {seat} m");
+    let lowest = found.vertices.iter().map(|v| v.y).fold(f32::INFINITY, f32::min);
+    // its feet on the seat's top, 10 cm to the side
+    let mut rough = good.clone();
+    rough.transl += Vec3::new(0.1, seat - lowest, 0.0);
+    let refine = |settle: bool| {
+        refine_one(
+            &w,
+            body(),
+            model(),
+            &Request { name: "sit_upright".into(), params: rough.clone() },
+            &[],
+            &PopulateSettings { seed: 3, ..Default::default() },
+            &NearSettings { settle, ..Default::default() },
+            &mut |_| true,
+        )
+        .unwrap()
+    };
+    let p = refine(true);
+    let moved = (p.params.transl - good.transl).length();
+    assert!(moved < 0.12, "ended {moved} m from the search's placement");
+    assert!(p.check.passes(&PopulateSettings::default()), "{:?}", p.check);
+    // the motion is from the request as given, and it poses the placed body
+    let posed = body().pose(&rough).unwrap();
+    assert!(p.rigid.translation.y < -0.2, "{:?}", p.rigid);
+    let first = p.rigid.apply(posed.vertices[0] - p.pivot, p.pivot);
+    assert!((first - p.vertices[0]).length() < 1e-3, "{first} against {}", p.vertices[0]);
+    // the observed map is the exact map of the placed vertices
+    let exact = posa::features::exact(&p.vertices, w.scene, w.bvh, w.sdf);
+    assert_eq!(p.observed.distance, exact.distance);
+    assert_eq!(p.observed.class, exact.class);
+    // without the start height the local search cannot reach down a seat's height
+    let stays = refine(false);
+    assert!(
+        (stays.params.transl - good.transl).length() > 0.2,
+        "the plain refinement reached the seat too: the test does not test the start height"
+    );
+    assert!(p.evaluations > stays.evaluations, "the start height's scores are counted");
 }
 
 /// A clothed scan moves rigidly with its proxy: a scan that is the proxy's own surface ends

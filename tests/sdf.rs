@@ -214,6 +214,15 @@ fn the_batched_query_equals_the_one_point_query_bit_for_bit() {
     let mut out = vec![(9.0, Vec3::ONE); 3];
     sdf.values_and_gradients_into(&points[..5], &mut out);
     assert_eq!(out, batched[..5]);
+    // the values alone into a caller's buffer (a candidate's score): the same bits, and what
+    // lies beyond the points is left alone
+    let mut values = vec![7.0f32; points.len() + 1];
+    sdf.values_into(&points, &mut values[..points.len()]);
+    for (p, (v, (v1, _))) in points.iter().zip(values.iter().zip(&batched)) {
+        assert_eq!(v.to_bits(), v1.to_bits(), "at {p}");
+        assert_eq!(v.to_bits(), sdf.value(*p).to_bits(), "at {p}");
+    }
+    assert_eq!(values[points.len()], 7.0);
 }
 
 #[test]

@@ -1093,7 +1093,7 @@ impl App {
         }
     }
 
-    fn apply_placed(&mut self, id: u64, placed: &Placed, observed: FeatureMap) {
+    fn apply_placed(&mut self, id: u64, placed: &Placed) {
         if let Some(b) = self.project.body_mut(id) {
             b.params = placed.params.clone();
             // a search whose first map found nothing acceptable placed it with another one
@@ -1112,7 +1112,7 @@ impl App {
             v.pivot = self.body.pose(&placed.params).map(|p| p.body_joints[0]).unwrap_or(v.pivot);
             v.live = Rigid::IDENTITY;
             v.contact = Some(placed.contact_probability.clone());
-            v.observed = Some(observed);
+            v.observed = Some(placed.observed.clone());
             v.terms = Some(placed.terms);
             v.check = Some(placed.check);
             v.touches = placed.touches.clone();
@@ -1193,10 +1193,10 @@ impl App {
                         v.terms = Some(terms);
                     }
                 }
-                Event::Refined { id, ticket, placed, observed, last } => {
+                Event::Refined { id, ticket, placed, last } => {
                     if self.views.get(&id).is_some_and(|v| v.ticket == ticket) {
                         // the result belongs to the edit that started it: one undo step
-                        self.apply_placed(id, &placed, observed);
+                        self.apply_placed(id, &placed);
                         if last {
                             self.refinements += 1;
                         } else if let Some(v) = self.views.get_mut(&id) {
@@ -1256,7 +1256,7 @@ impl App {
                         self.record("populate");
                     }
                     let mut failures = Vec::new();
-                    for (_, o, observed) in outcomes {
+                    for (_, o) in outcomes {
                         match o {
                             Outcome::Placed(p) => {
                                 // the map the run placed it with, so that a later refinement
@@ -1273,15 +1273,7 @@ impl App {
                                     // the population sampled its own map: show that one
                                     v.map_seed = seed;
                                 }
-                                self.apply_placed(
-                                    id,
-                                    &p,
-                                    observed.unwrap_or(FeatureMap {
-                                        distance: vec![],
-                                        contact: vec![],
-                                        class: vec![],
-                                    }),
-                                );
+                                self.apply_placed(id, &p);
                             }
                             Outcome::Unplaced { name, reason } => {
                                 failures.push(format!("{name}: {reason}"))

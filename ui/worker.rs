@@ -8,7 +8,7 @@
 use glam::Vec3;
 use posa::body::{Body, BodyParams, DefaultBody};
 use posa::bvh::TriangleBvh;
-use posa::features::{self, FeatureMap, contact_probability_color, generated_class_color};
+use posa::features::{self, contact_probability_color, generated_class_color};
 use posa::model::PosaModel;
 use posa::place::energy::{Rigid, Terms};
 use posa::place::populate::{Occupant, Outcome, Placed, PopulateSettings, Request, World};
@@ -260,10 +260,8 @@ pub enum Event {
         id: u64,
         /// The job's ticket.
         ticket: u64,
-        /// The result.
+        /// The result (its observed feature map with it).
         placed: Box<Placed>,
-        /// The observed feature map of the result (exact, full body).
-        observed: FeatureMap,
         /// Whether this is the job's final result (a drop sends the quick refinement first,
         /// then the better of it and the local search).
         last: bool,
@@ -289,7 +287,7 @@ pub enum Event {
         /// The job's ticket.
         ticket: u64,
         /// (id, outcome) per request handled.
-        outcomes: Vec<(u64, Outcome, Option<FeatureMap>)>,
+        outcomes: Vec<(u64, Outcome)>,
         /// Whether it was cancelled.
         cancelled: bool,
     },
@@ -563,9 +561,9 @@ impl State {
                 self.load_scene(path, import, labels, ticket)
             }
             Command::Refine { id, ticket, request, others, map_seed, optimise_pose } => {
-                let (placed, observed) =
+                let placed =
                     self.refine_streaming(id, ticket, &request, &others, map_seed, optimise_pose)?;
-                self.emit_refined(id, ticket, placed, observed, true);
+                self.emit_refined(id, ticket, placed, true);
                 Ok(())
             }
             Command::SearchNear { id, ticket, request, others, map_seed, region } => {
@@ -573,8 +571,8 @@ impl State {
                 // disc around the drop point (every support surface and orientation there);
                 // the better of the two that passes the check stays
                 let near = self.refine_streaming(id, ticket, &request, &others, map_seed, false);
-                if let Ok((placed, observed)) = &near {
-                    self.emit_refined(id, ticket, placed.clone(), observed.clone(), false);
+                if let Ok(placed) = &near {
+                    self.emit_refined(id, ticket, placed.clone(), false);
                 }
                 self.emit(Event::Status(format!("searching around {}", request.name)));
                 let occupants = self.occupants(&others)?;
@@ -602,28 +600,24 @@ impl State {
                     Ok(Outcome::Unplaced { .. }) | Err(PlaceError::NoPlace(_)) => None,
                     Err(e) => return Err(e),
                 };
-                let (placed, observed) = match (near, found) {
-                    (Ok((n, obs)), Some(f)) => {
+                let placed = match (near, found) {
+                    (Ok(n), Some(f)) => {
                         let search_wins = !acceptable(&n) || f.terms.total() < n.terms.total();
                         if search_wins {
-                            let o = features::exact(&f.vertices, world.scene, world.bvh, world.sdf);
-                            (*f, o)
+                            *f
                         } else {
                             let mut n = n;
                             n.alternatives = std::iter::once((f.params.clone(), f.terms.total()))
                                 .chain(f.alternatives.iter().cloned())
                                 .collect();
-                            (n, obs)
+                            n
                         }
                     }
                     (Ok(n), None) => n,
-                    (Err(_), Some(f)) => {
-                        let o = features::exact(&f.vertices, world.scene, world.bvh, world.sdf);
-                        (*f, o)
-                    }
+                    (Err(_), Some(f)) => *f,
                     (Err(e), None) => return Err(e),
                 };
-                self.emit_refined(id, ticket, placed, observed, true);
+                self.emit_refined(id, ticket, placed, true);
                 Ok(())
             }
             Command::Sample { id, ticket, params, seeds } => {
@@ -682,12 +676,12 @@ impl State {
         }
     }
 
-    fn emit_refined(&self, id: u64, ticket: u64, placed: Placed, observed: FeatureMap, last: bool) {
-        self.emit(Event::Refined { id, ticket, placed: Box::new(placed), observed, last });
+    fn emit_refined(&self, id: u64, ticket: u64, placed: Placed, last: bool) {
+        self.emit(Event::Refined { id, ticket, placed: Box::new(placed), last });
     }
 
     /// Samples the body's map and refines it from where it stands (after choosing its start
-    /// height), sending the intermediate states to the UI.
+    /// height: [`posa::place::settle_start`]), sending the intermediate states to the UI.
     fn refine_streaming(
         &mut self,
         id: u64,
@@ -696,9 +690,8 @@ impl State {
         others: &[Other],
         map_seed: u64,
         optimise_pose: bool,
-    ) -> Result<(Placed, FeatureMap), PlaceError> {
+    ) -> Result<Placed, PlaceError> {
         self.emit(Event::Status(format!("refining {}", request.name)));
-        let sent_transl = request.params.transl;
         let occupants = self.occupants(others)?;
         let settings = PopulateSettings {
             seed: map_seed,
@@ -707,20 +700,18 @@ impl State {
         };
         let world = self.world()?;
         let model = self.model()?;
-        let request = settle_height(&world, &*self.body, model, request, &occupants, map_seed)?;
-        let shift = request.params.transl - sent_transl;
         let tickets = self.tickets.clone();
         let events = self.events.clone();
         let wake = self.wake.clone();
         let mut last = Instant::now();
-        let mut placed = refine_one(
+        let placed = refine_one(
             &world,
             &*self.body,
             model,
-            &request,
+            request,
             &occupants,
             &settings,
-            &NearSettings::default(),
+            &NearSettings { settle: true, ..Default::default() },
             &mut |s| {
                 if !tickets.is_current(id, ticket) {
                     return false;
@@ -728,8 +719,7 @@ impl State {
                 // at most one state per 8 ms: the UI draws at most that often
                 if last.elapsed().as_secs_f32() > 0.008 {
                     last = Instant::now();
-                    let rigid = Rigid { translation: s.rigid.translation + shift, ..s.rigid };
-                    let _ = events.send(Event::Step { id, ticket, rigid, terms: s.terms });
+                    let _ = events.send(Event::Step { id, ticket, rigid: s.rigid, terms: s.terms });
                     wake();
                 }
                 true
@@ -738,10 +728,7 @@ impl State {
         if !self.tickets.is_current(id, ticket) {
             return Err(PlaceError::Cancelled);
         }
-        let observed = features::exact(&placed.vertices, world.scene, world.bvh, world.sdf);
-        // the motion is from the request as the UI sent it, which the height choice moved
-        placed.rigid = Rigid { translation: placed.rigid.translation + shift, ..placed.rigid };
-        Ok((placed, observed))
+        Ok(placed)
     }
 
     fn tickets_current_scene(&self) -> u64 {
@@ -849,108 +836,10 @@ impl State {
             Err((PlaceError::Cancelled, partial)) => (partial, true),
             Err((e, _)) => return Err(e),
         };
-        let outcomes = outcomes
-            .into_iter()
-            .zip(&requests)
-            .map(|(o, (id, _))| {
-                let observed = o
-                    .placed()
-                    .map(|p| features::exact(&p.vertices, world.scene, world.bvh, world.sdf));
-                (*id, o, observed)
-            })
-            .collect();
+        let outcomes = outcomes.into_iter().zip(&requests).map(|(o, (id, _))| (*id, o)).collect();
         self.emit(Event::Populated { ticket, outcomes, cancelled });
         Ok(())
     }
-}
-
-/// Heights of the surfaces below a point: every hit of a ray cast straight down from above the
-/// scene (a seat, the floor under it), highest first, 3 cm apart at least.
-fn surfaces_below(world: &World, x: f32, z: f32) -> Vec<f32> {
-    let (_, hi) = world.scene.bounds();
-    let mut out: Vec<f32> = Vec::new();
-    let mut origin = Vec3::new(x, hi.y + 0.5, z);
-    for _ in 0..8 {
-        let Some(hit) = world.bvh.ray_cast(origin, Vec3::NEG_Y, 1e3) else { break };
-        if out.iter().all(|h| (h - hit.point.y).abs() > 0.03) {
-            out.push(hit.point.y);
-        }
-        origin = hit.point - Vec3::Y * 0.01;
-    }
-    out
-}
-
-/// Chooses the height a dropped body starts its refinement from. Where the cursor put it, its
-/// lowest point rests on the surface under the cursor, which is right for a stander and wrong
-/// for a sitter dropped on a seat (feet on the cushion). So the start is moved so that one of
-/// its generated contact regions (feet, buttocks, back: the contact vertices binned by height)
-/// rests on one of the surfaces below it, and of those starts, and the start as sent, the one
-/// of lowest score ([`posa::place::Energy::score_bounded`]) wins; the refinement then settles
-/// it from there.
-fn settle_height(
-    world: &World,
-    body: &dyn Body,
-    model: &PosaModel,
-    request: &Request,
-    others: &[Occupant],
-    map_seed: u64,
-) -> Result<Request, PlaceError> {
-    use posa::place::{Energy, EnergyWeights, Obstacle};
-    let posed = body.pose(&request.params).map_err(|e| PlaceError::Input(e.to_string()))?;
-    // the map the refinement will use (the placement's semantic filter included)
-    let maps = model
-        .sample_in_scene(&posed, &request.params, 1, map_seed, &world.scene.classes_present())
-        .map_err(|e| PlaceError::Input(e.to_string()))?;
-    let level: Vec<Vec3> =
-        model.level_vertices().iter().map(|&i| posed.vertices[i as usize]).collect();
-    let pivot = posed.body_joints[0];
-    let obstacles: Vec<&dyn Obstacle> =
-        others.iter().map(|o| &o.obstacle as &dyn Obstacle).collect();
-    let energy = Energy::new(world.sdf, &level, pivot, &maps[0], EnergyWeights::default())?
-        .with_obstacles(obstacles);
-    let lowest = posed.vertices.iter().map(|v| v.y).fold(f32::INFINITY, f32::min);
-    let mut regions: Vec<f32> = Vec::new();
-    for (i, v) in level.iter().enumerate() {
-        if maps[0].in_contact(i) {
-            let d = ((v.y - lowest) / 0.05).round() * 0.05;
-            if !regions.contains(&d) {
-                regions.push(d);
-            }
-        }
-    }
-    regions.sort_by(f32::total_cmp);
-    regions.truncate(12);
-    // a 0.5 m square around the drop point: a sitter dropped on a sofa's middle may need to
-    // slide forward onto the seat
-    let offsets: Vec<Vec3> = (-2..=2)
-        .flat_map(|i| (-2..=2).map(move |k| Vec3::new(i as f32 * 0.1, 0.0, k as f32 * 0.1)))
-        .collect();
-    let mut surfaces = Vec::new();
-    for o in [Vec3::ZERO, Vec3::X * 0.2, Vec3::X * -0.2, Vec3::Z * 0.2, Vec3::Z * -0.2] {
-        for h in surfaces_below(world, pivot.x + o.x, pivot.z + o.z) {
-            if surfaces.iter().all(|s: &f32| (s - h).abs() > 0.03) {
-                surfaces.push(h);
-            }
-        }
-    }
-    // scored as the search scores its candidates (a subset of the vertices, dropped as soon as
-    // it cannot win): a third of the full energy's cost, and most starts stop early
-    let mut best = (energy.score_bounded(&Rigid::IDENTITY, f32::INFINITY), Vec3::ZERO);
-    for &h in &surfaces {
-        for &d in &regions {
-            let dy = h - (lowest + d);
-            for o in &offsets {
-                let t = *o + Vec3::Y * dy;
-                let e = energy.score_bounded(&Rigid { translation: t, ..Rigid::IDENTITY }, best.0);
-                if e < best.0 {
-                    best = (e, t);
-                }
-            }
-        }
-    }
-    let mut out = request.clone();
-    out.params.transl += best.1;
-    Ok(out)
 }
 
 #[cfg(all(test, target_os = "linux"))]

@@ -146,6 +146,11 @@ pub struct PlaceArgs {
     /// +Y (radians).
     #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
     at: Vec<f32>,
+    /// First rest one of the body's contact regions (feet, buttocks, back) on a surface below
+    /// it, as the editor does with a body put down by hand: a sitter given standing on a seat
+    /// sits down on it.
+    #[arg(long)]
+    settle: bool,
     /// Where to write the scene with the body (.glb or .gltf).
     #[arg(long)]
     out: PathBuf,
@@ -387,7 +392,11 @@ pub fn place(args: &PlaceArgs) -> anyhow::Result<()> {
         &request,
         &[],
         &args.common.settings(),
-        &posa::place::NearSettings { refine: args.common.refine(), ..Default::default() },
+        &posa::place::NearSettings {
+            refine: args.common.refine(),
+            settle: args.settle,
+            ..Default::default()
+        },
         &mut |_| {
             steps += 1;
             true

@@ -277,6 +277,11 @@ impl<'a> Energy<'a> {
         self.offsets.is_empty()
     }
 
+    /// Whether vertex `i`'s generated contact probability is above one half (false out of range).
+    pub fn in_contact(&self, i: usize) -> bool {
+        self.contact.get(i).copied().unwrap_or(false)
+    }
+
     /// The number of generated-contact vertices.
     pub fn contact_count(&self) -> usize {
         self.contact.iter().filter(|c| **c).count()
@@ -384,20 +389,30 @@ impl<'a> Energy<'a> {
     /// term is non-negative, so candidates that cannot make the cut are dropped after a few
     /// vertices.
     pub fn score_bounded(&self, rigid: &Rigid, bound: f32) -> f32 {
+        // the field is queried a chunk of vertices at a time (the batched query: its cache
+        // misses overlap), the sum checked against the bound every 16 vertices as before
+        const CHUNK: usize = 32;
         let obstacles = self.near_obstacles(rigid);
         let mut t = Terms::default();
         let w_sem = self.weights.semantic;
-        for (k, &i) in self.order.iter().enumerate() {
-            let i = i as usize;
-            let p = rigid.apply(self.offsets[i], self.pivot);
-            let d = self.vertex_terms(i, p, &obstacles, &mut t);
-            if w_sem > 0.0 {
-                let class = if d < CONTACT_DISTANCE { self.sdf.label(p) } else { VOID };
-                let class = if (class as usize) < self.map.classes { class } else { VOID };
-                t.semantic -= w_sem * self.map.log_prob(i, class);
+        let mut points = [Vec3::ZERO; CHUNK];
+        let mut field = [0.0f32; CHUNK];
+        for (c, chunk) in self.order.chunks(CHUNK).enumerate() {
+            for (p, &i) in points.iter_mut().zip(chunk) {
+                *p = rigid.apply(self.offsets[i as usize], self.pivot);
             }
-            if k % 16 == 15 && t.total() > bound {
-                return t.total();
+            self.sdf.values_into(&points[..chunk.len()], &mut field[..chunk.len()]);
+            for (j, &i) in chunk.iter().enumerate() {
+                let (i, p) = (i as usize, points[j]);
+                let d = self.vertex_terms_with(i, p, field[j], &obstacles, &mut t);
+                if w_sem > 0.0 {
+                    let class = if d < CONTACT_DISTANCE { self.sdf.label(p) } else { VOID };
+                    let class = if (class as usize) < self.map.classes { class } else { VOID };
+                    t.semantic -= w_sem * self.map.log_prob(i, class);
+                }
+                if (c * CHUNK + j) % 16 == 15 && t.total() > bound {
+                    return t.total();
+                }
             }
         }
         t.total()

@@ -12,6 +12,7 @@ pub mod populate;
 pub mod pose_refine;
 pub mod scan;
 pub mod search;
+pub mod settle;
 
 pub use energy::{Dof, Energy, EnergyWeights, Obstacle, Rigid, Terms};
 pub use optimise::{Method, RefineSettings, Refined, Step, refine};
@@ -25,6 +26,7 @@ pub use search::{
     Found, NearSettings, Placement, SearchSettings, SupportHeight, refine_near, search,
     support_heights,
 };
+pub use settle::{settle_start, surfaces_below};
 
 /// An error placing a body.
 #[derive(Debug, thiserror::Error)]

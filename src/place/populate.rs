@@ -261,6 +261,9 @@ pub struct Placed {
     pub touches: Vec<(String, usize)>,
     /// The placed body's full-resolution vertices.
     pub vertices: Vec<Vec3>,
+    /// The observed features of those vertices (the check's exact map: each vertex's distance
+    /// to the scene and the class it touches), for colours and figures.
+    pub observed: features::FeatureMap,
     /// The generated contact probability on every full-body vertex (for colours).
     pub contact_probability: Vec<f32>,
     /// The other distinct placements found that pass the check too, best first, with their
@@ -547,6 +550,7 @@ fn place_with_maps(
         check: c,
         touches: touches(&map),
         vertices,
+        observed: map,
         contact_probability,
         alternatives,
         candidates: found.candidates,
@@ -616,8 +620,10 @@ pub fn populate_with(
 
 /// Refines a rough placement (the body posed by `request.params`, already about where it
 /// should be, within about 0.3 m and 30 degrees) without the scene-wide search: sample a map,
-/// [`refine_near`] from there, check the result.
-/// `on_step` sees every accepted state (the editor draws them) and returns `false` to cancel.
+/// choose the start's height if `near.settle` asks ([`super::settle_start`]: a body put down by
+/// hand), [`refine_near`] from there, check the result. The placement's motion is from the
+/// request as given. `on_step` sees every accepted state (the editor draws them) and returns
+/// `false` to cancel.
 #[allow(clippy::too_many_arguments)]
 pub fn refine_one(
     world: &World,
@@ -636,7 +642,12 @@ pub fn refine_one(
         others.iter().map(|o| &o.obstacle as &dyn Obstacle).collect();
     let energy = Energy::new(world.sdf, &prep.level, prep.pivot, &prep.maps[0], settings.weights)?
         .with_obstacles(obstacles);
-    let r = refine_near(&energy, Rigid::IDENTITY, near, on_step);
+    let (start, settled) = if near.settle {
+        super::settle::settle_start(world, &energy, prep.lowest + prep.pivot.y)
+    } else {
+        (Rigid::IDENTITY, 0)
+    };
+    let r = refine_near(&energy, start, near, on_step);
     if r.cancelled {
         return Err(PlaceError::Cancelled);
     }
@@ -664,10 +675,11 @@ pub fn refine_one(
         check: c,
         touches: touches(&map),
         vertices,
+        observed: map,
         contact_probability,
         alternatives: Vec::new(),
         candidates: 1,
-        evaluations: r.evaluations,
+        evaluations: r.evaluations + settled,
         timing: Timing {
             sample_ms,
             search_ms,

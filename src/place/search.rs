@@ -391,6 +391,10 @@ pub struct NearSettings {
     pub refined: usize,
     /// The refinement.
     pub refine: RefineSettings,
+    /// Whether [`super::refine_one`] first chooses the start's height among the surfaces
+    /// below it ([`super::settle::settle_start`]): for a body put down by hand, which may stand
+    /// on a seat it should sit on.
+    pub settle: bool,
 }
 
 impl Default for NearSettings {
@@ -403,6 +407,7 @@ impl Default for NearSettings {
             heights: [-0.1, -0.05, 0.0, 0.05, 0.1],
             refined: 3,
             refine: RefineSettings::default(),
+            settle: false,
         }
     }
 }
