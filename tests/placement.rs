@@ -82,18 +82,15 @@ fn a_bounded_score_is_exact_under_its_bound_and_above_it_otherwise() {
     let w = world();
     let p = prepare("sit_upright");
     let energy = Energy::new(w.sdf, &p.level, p.pivot, &p.map, EnergyWeights::default()).unwrap();
+    // states over the whole room, up to 0.4 m sunk into the floor and furniture, turned
+    let state = |k: usize, steps: [f32; 3], turn: f32| {
+        let f = k as f32;
+        let t = Vec3::new(f * steps[0] % 5.0 - 1.0, f * steps[1] % 0.9 - 0.4, f * steps[2] % 4.0);
+        Rigid { translation: t, rotation: Quat::from_rotation_y(f * turn) }
+    };
     let mut checked = 0;
     for k in 0..60 {
-        let f = k as f32;
-        // standing over the whole room, sunk into the floor and furniture, turned
-        let r = Rigid {
-            translation: Vec3::new(
-                (f * 0.37) % 5.0 - 1.0,
-                (f * 0.13) % 0.9 - 0.4,
-                (f * 0.29) % 4.0 - 1.0,
-            ),
-            rotation: Quat::from_rotation_y(f * 0.7),
-        };
+        let r = state(k, [0.37, 0.13, 0.29], 0.7);
         let full = energy.score_bounded(&r, f32::INFINITY);
         assert!(full.is_finite() && full >= 0.0, "{full} at {r:?}");
         for b in [full, full * 1.5 + 0.1] {
@@ -113,15 +110,7 @@ fn a_bounded_score_is_exact_under_its_bound_and_above_it_otherwise() {
     all.contact.iter_mut().for_each(|c| *c = 1.0);
     let energy = Energy::new(w.sdf, &p.level, p.pivot, &all, EnergyWeights::default()).unwrap();
     for k in 0..20 {
-        let f = k as f32;
-        let r = Rigid {
-            translation: Vec3::new(
-                (f * 0.41) % 5.0 - 1.0,
-                (f * 0.17) % 0.6 - 0.3,
-                (f * 0.23) % 4.0,
-            ),
-            rotation: Quat::from_rotation_y(f * 1.3),
-        };
+        let r = state(k, [0.41, 0.17, 0.23], 1.3);
         let (score, full) = (energy.score_bounded(&r, f32::INFINITY), energy.terms(&r).total());
         assert!((score - full).abs() <= 1e-4 * full.abs().max(1.0), "{score} against {full}");
     }
@@ -399,10 +388,21 @@ fn nowhere_to_go_is_said_not_panicked() {
     assert!(matches!(e, PlaceError::Cancelled), "{e}");
 }
 
+/// `refine_one` of a `sit_upright` posed by `params`, with the feature map the search placed it
+/// with (`place_alone("sit_upright", 3)`: the model's samples differ by seed).
+fn refine_sitter(
+    params: &posa::body::BodyParams,
+    near: &NearSettings,
+    on_step: &mut dyn FnMut(&Step) -> bool,
+) -> Placed {
+    let request = Request { name: "sit_upright".into(), params: params.clone() };
+    let settings = PopulateSettings { seed: 3, ..Default::default() };
+    refine_one(&world(), body(), model(), &request, &[], &settings, near, on_step).unwrap()
+}
+
 #[test]
 fn a_rough_placement_is_refined_onto_the_seat() {
     // dropped 15 cm above and 20 cm off the armchair's seat, turned 25 degrees
-    let w = world();
     let found = place_alone("sit_upright", 3);
     let good = found.params.clone();
     let mut rough = good.clone();
@@ -411,21 +411,10 @@ fn a_rough_placement_is_refined_onto_the_seat() {
         * Quat::from_scaled_axis(good.global_orient))
     .to_scaled_axis();
     let mut states = Vec::new();
-    let p = refine_one(
-        &w,
-        body(),
-        model(),
-        &Request { name: "sit_upright".into(), params: rough.clone() },
-        &[],
-        // the feature map the search placed it with (the model's samples differ)
-        &PopulateSettings { seed: 3, ..Default::default() },
-        &NearSettings::default(),
-        &mut |s| {
-            states.push(s.terms);
-            true
-        },
-    )
-    .unwrap();
+    let p = refine_sitter(&rough, &NearSettings::default(), &mut |s| {
+        states.push(s.terms);
+        true
+    });
     assert!(states.len() >= 2, "{states:?}");
     // the refinement from the drop streams its smooth terms, each state no higher than the
     // one before; a better candidate found around it is streamed with its full energy, which
@@ -450,30 +439,22 @@ fn a_sitter_put_down_standing_on_the_seat_settles_onto_it() {
     let w = world();
     let found = place_alone("sit_upright", 3);
     let good = found.params.clone();
+    let lowest = found.vertices.iter().map(|v| v.y).fold(f32::INFINITY, f32::min);
+    let highest = found.vertices.iter().map(|v| v.y).fold(f32::NEG_INFINITY, f32::max);
+    // the seat's top: the highest contact of the body's lower half (the thighs on the cushion)
     let seat = found
         .vertices
         .iter()
         .zip(&found.observed.distance)
-        .filter(|(_, d)| d.abs() < 0.02)
+        .filter(|(v, d)| d.abs() < 0.02 && v.y < (lowest + highest) / 2.0)
         .map(|(v, _)| v.y)
         .fold(0.0f32, f32::max);
     assert!(seat > 0.3, "the search's sitter touches nothing above {seat} m");
-    let lowest = found.vertices.iter().map(|v| v.y).fold(f32::INFINITY, f32::min);
     // its feet on the seat's top, 10 cm to the side
     let mut rough = good.clone();
     rough.transl += Vec3::new(0.1, seat - lowest, 0.0);
     let refine = |settle: bool| {
-        refine_one(
-            &w,
-            body(),
-            model(),
-            &Request { name: "sit_upright".into(), params: rough.clone() },
-            &[],
-            &PopulateSettings { seed: 3, ..Default::default() },
-            &NearSettings { settle, ..Default::default() },
-            &mut |_| true,
-        )
-        .unwrap()
+        refine_sitter(&rough, &NearSettings { settle, ..Default::default() }, &mut |_| true)
     };
     let p = refine(true);
     let moved = (p.params.transl - good.transl).length();
