@@ -84,6 +84,11 @@ fn model_benches(c: &mut Criterion) {
             });
         }
         g.throughput(Throughput::Elements(1));
+        // a map carried onto the full body (colours, the placement's contact probabilities)
+        let map = shipped.sample(&posed, &params, 1, 7).expect("maps").remove(0);
+        g.bench_function("PosaModel::on_full_body 1 map, 13718 vertices", |b| {
+            b.iter(|| shipped.on_full_body(std::hint::black_box(&map)))
+        });
         for (name, present) in [("every class", true), ("no class", false)] {
             let classes = vec![present; 42];
             g.bench_function(format!("sample_in_scene 1 map, {name} in the scene"), |b| {

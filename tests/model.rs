@@ -248,6 +248,13 @@ fn the_shipped_model_samples_maps_for_a_posed_body() {
     let (full, class) = model.on_full_body(&maps[0]);
     assert_eq!(full.len(), body.vertex_count());
     assert_eq!(class.len(), body.vertex_count());
+    // each full-body vertex takes the class of the model-level vertex that weighs most in it,
+    // and the probabilities are the hierarchy's up-sampling
+    let h = Hierarchy::bundled().unwrap();
+    let nearest = h.nearest_to_full(MODEL_LEVEL);
+    let carried: Vec<u8> = nearest.iter().map(|&i| maps[0].class[i as usize]).collect();
+    assert_eq!(class, carried);
+    assert_eq!(full, h.up_to_full(MODEL_LEVEL, &maps[0].contact));
     let mut wrong = posed.clone();
     wrong.vertices.pop();
     assert!(model.sample(&wrong, &params, 1, 0).is_err());

@@ -99,6 +99,9 @@ pub struct PosaModel {
     mesh: MeshLevels,
     hierarchy: Arc<Hierarchy>,
     full_indices: Vec<u32>,
+    /// For each full-body vertex, the model-level vertex whose class it takes
+    /// ([`Hierarchy::nearest_to_full`], a few milliseconds to compose, so kept).
+    full_nearest: Arc<Vec<u32>>,
     device: Device,
     temperature: f32,
     /// Where the model runs on a body of another topology: its vertex correspondence.
@@ -149,6 +152,7 @@ impl PosaModel {
         let model = store::load_bytes(&header, bytes, path, &device)?;
         let mesh = mesh_levels(&hierarchy, level, &device);
         let full_indices = hierarchy.full_indices(level);
+        let full_nearest = Arc::new(hierarchy.nearest_to_full(level));
         let decoder = Decoder::new(&model, &mesh);
         Ok(Self {
             model,
@@ -157,6 +161,7 @@ impl PosaModel {
             mesh,
             hierarchy: Arc::new(hierarchy),
             full_indices,
+            full_nearest,
             device,
             temperature: 1.0,
             target: None,
@@ -431,8 +436,7 @@ impl PosaModel {
     pub fn on_full_body(&self, map: &SampledMap) -> (Vec<f32>, Vec<u8>) {
         let level = self.header.level;
         let contact = self.hierarchy.up_to_full(level, &map.contact);
-        let class: Vec<u8> =
-            self.hierarchy.nearest_to_full(level).iter().map(|&i| map.class[i as usize]).collect();
+        let class: Vec<u8> = self.full_nearest.iter().map(|&i| map.class[i as usize]).collect();
         match &self.target {
             Some(t) => (t.carry_f32(&contact), t.carry_labels(&class)),
             None => (contact, class),
