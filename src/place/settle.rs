@@ -37,7 +37,7 @@ pub fn surfaces_below(world: &World, x: f32, z: f32) -> Vec<f32> {
 
 /// The start a refinement of a body put down by hand begins from: the translation (no turn)
 /// that rests one of its contact regions on a surface below it (under the pelvis and 0.2 m to
-/// each side), within a 0.5 m square around where it was put (a sitter dropped on a sofa's
+/// each side), within 0.2 m of where it was put along x and z (a sitter dropped on a sofa's
 /// middle may need to slide forward onto the seat), scored as the search scores its candidates
 /// ([`Energy::score_bounded`]); the start as given competes too. `lowest` is the height (world
 /// y) of the body's lowest full-resolution vertex as given. Returns the start and the number of
