@@ -20,7 +20,7 @@ fn bench(c: &mut Criterion) {
     let scene = Scene::import(path.as_ref(), &ImportOptions::default()).unwrap();
     let bvh = TriangleBvh::build(&scene.vertices, &scene.triangles);
     let (sdf, _) =
-        posa::sdf_cache::build_cached(&scene, &bvh, SdfSettings::default(), &|_| true).unwrap();
+        posa::sdf::cache::build_cached(&scene, &bvh, SdfSettings::default(), &|_| true).unwrap();
     let world = World { scene: &scene, bvh: &bvh, sdf: &sdf };
     let body = DefaultBody::bundled().unwrap();
     let model = PosaModel::bundled().unwrap();

@@ -20,7 +20,7 @@ use std::hint::black_box;
 mod rooms;
 
 #[path = "../tests/common/room.rs"]
-#[allow(dead_code)]
+#[allow(dead_code, reason = "the benches use only some of the test room's helpers")]
 mod room;
 use room::Room;
 
@@ -57,11 +57,18 @@ fn bench(c: &mut Criterion) {
     let settings = PopulateSettings::default();
 
     // a good placement, and starts 0.3 m and 30 degrees away from it
-    let good =
-        match place_one(&world, &body, &model, &request, &[], &settings, 3, &|_| true).unwrap() {
-            Outcome::Placed(p) => p.rigid,
-            Outcome::Unplaced { reason, .. } => panic!("{reason}"),
-        };
+    let good = match place_one(
+        &Placer { world, body: &body, model: &model, settings: &settings },
+        &request,
+        &[],
+        3,
+        &|_| true,
+    )
+    .unwrap()
+    {
+        Outcome::Placed(p) => p.rigid,
+        Outcome::Unplaced { reason, .. } => panic!("{reason}"),
+    };
     let posed = body.pose(&params).unwrap();
     let map = model.sample(&posed, &params, 1, 3).unwrap().remove(0);
     let level: Vec<Vec3> =
@@ -144,14 +151,26 @@ fn bench(c: &mut Criterion) {
     });
     g.bench_function("one body end to end (demo room)", |b| {
         b.iter(|| {
-            black_box(place_one(&world, &body, &model, &request, &[], &settings, 3, &|_| true))
+            black_box(place_one(
+                &Placer { world, body: &body, model: &model, settings: &settings },
+                &request,
+                &[],
+                3,
+                &|_| true,
+            ))
         })
     });
     let double = double_room(&room.scene);
     let world2 = World { scene: &double.scene, bvh: &double.bvh, sdf: &double.sdf };
     g.bench_function("one body end to end (twice the area and triangles)", |b| {
         b.iter(|| {
-            black_box(place_one(&world2, &body, &model, &request, &[], &settings, 3, &|_| true))
+            black_box(place_one(
+                &Placer { world: world2, body: &body, model: &model, settings: &settings },
+                &request,
+                &[],
+                3,
+                &|_| true,
+            ))
         })
     });
     // the same room with every triangle split four ways twice: 16x the triangles, same area
@@ -162,7 +181,13 @@ fn bench(c: &mut Criterion) {
     let world3 = World { scene: &dense, bvh: &dense_bvh, sdf: &dense_sdf };
     g.bench_function("one body end to end (16x the triangles, same area)", |b| {
         b.iter(|| {
-            black_box(place_one(&world3, &body, &model, &request, &[], &settings, 3, &|_| true))
+            black_box(place_one(
+                &Placer { world: world3, body: &body, model: &model, settings: &settings },
+                &request,
+                &[],
+                3,
+                &|_| true,
+            ))
         })
     });
     g.finish();

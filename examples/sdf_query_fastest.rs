@@ -1,5 +1,5 @@
 //! The batched SDF query's throughput as the fastest of 25 repetitions, for machines whose
-//! noise moves criterion's medians (BENCHMARKS.md, "Scenes, sixth session"): the demo room's
+//! noise moves criterion's medians (BENCHMARKS.md, "Scene and SDF"): the demo room's
 //! field at 2 cm, 1 M scattered points, a body's vertices on the sofa and one point repeated,
 //! one thread.
 //!
@@ -20,7 +20,7 @@ fn main() -> anyhow::Result<()> {
     let t = Instant::now();
     let sdf = Sdf::build(&scene, &bvh, SdfSettings::default(), &|_| true)?;
     let build = t.elapsed().as_secs_f64();
-    // what laying the distances out for queries costs of that (`posa::sdf_grid`)
+    // what laying the distances out for queries costs of that (`posa::sdf::grid`)
     let (flat, labels) = (sdf.values(), sdf.labels.clone());
     let t = Instant::now();
     let again = Sdf::new(sdf.origin, sdf.voxel, sdf.dims, &flat, labels, sdf.settings)?;

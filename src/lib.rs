@@ -24,7 +24,9 @@ pub mod fit;
 pub mod frame;
 #[doc(hidden)]
 pub mod fuzzing;
+pub mod math;
 pub mod mesh;
+pub mod meshes;
 pub mod model;
 pub mod npz;
 pub mod place;
@@ -33,6 +35,5 @@ pub mod project;
 pub mod render;
 pub mod scene;
 pub mod sdf;
-pub mod sdf_cache;
-pub mod sdf_grid;
+pub mod seed;
 pub mod synth;

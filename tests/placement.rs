@@ -33,7 +33,16 @@ fn placed(o: Outcome) -> Box<Placed> {
 /// A pose placed alone in the demo room with the default settings.
 fn place_alone(pose: &str, seed: u64) -> Box<Placed> {
     let s = PopulateSettings::default();
-    placed(place_one(&world(), body(), model(), &request(pose), &[], &s, seed, &|_| true).unwrap())
+    placed(
+        place_one(
+            &Placer { world: world(), body: body(), model: model(), settings: &s },
+            &request(pose),
+            &[],
+            seed,
+            &|_| true,
+        )
+        .unwrap(),
+    )
 }
 
 /// The model-level vertices, pivot and a sampled map of a pose (as the library prepares them).
@@ -283,7 +292,12 @@ fn a_population_never_overlaps() {
             .map(|p| request(p))
             .collect();
     let settings = PopulateSettings { seed: 11, ..Default::default() };
-    let out = populate(&w, body(), model(), &requests, &settings, &|_, _| true).unwrap();
+    let out = populate(
+        &Placer { world: w, body: body(), model: model(), settings: &settings },
+        &requests,
+        &|_, _| true,
+    )
+    .unwrap();
     let placed: Vec<&Placed> = out.iter().filter_map(|o| o.placed()).collect();
     assert!(placed.len() >= 5, "{} of 6 placed", placed.len());
     let volumes: Vec<MeshVolume> =
@@ -301,7 +315,12 @@ fn a_population_never_overlaps() {
         }
     }
     // the same seed gives the same population
-    let again = populate(&w, body(), model(), &requests[..2], &settings, &|_, _| true).unwrap();
+    let again = populate(
+        &Placer { world: w, body: body(), model: model(), settings: &settings },
+        &requests[..2],
+        &|_, _| true,
+    )
+    .unwrap();
     for (a, b) in again.iter().zip(&out) {
         assert_eq!(a.placed().map(|p| p.params.clone()), b.placed().map(|p| p.params.clone()));
     }
@@ -358,8 +377,14 @@ fn nowhere_to_go_is_said_not_panicked() {
         scene_of(&[(Vec3::new(0.0, 0.0, 0.0), Vec3::new(3.0, 2.5, 0.1), "wall")]);
     let w = World { scene: &scene, bvh: &bvh, sdf: &sdf };
     let s = PopulateSettings::default();
-    let err = place_one(&w, body(), model(), &request("sit_upright"), &[], &s, 1, &|_| true)
-        .expect_err("no place");
+    let err = place_one(
+        &Placer { world: w, body: body(), model: model(), settings: &s },
+        &request("sit_upright"),
+        &[],
+        1,
+        &|_| true,
+    )
+    .expect_err("no place");
     assert!(matches!(err, PlaceError::NoPlace(_)) && err.to_string().contains("level"), "{err}");
 
     // a floor too small for a lying body, walled in: said in the outcome, nothing placed
@@ -371,8 +396,16 @@ fn nowhere_to_go_is_said_not_panicked() {
         (Vec3::new(0.8, 0.0, 0.0), Vec3::new(0.9, 2.5, 0.8), "wall"),
     ]);
     let w = World { scene: &scene, bvh: &bvh, sdf: &sdf };
-    match place_one(&w, body(), model(), &request("lie_back"), &[], &s, 1, &|_| true) {
-        Ok(Outcome::Unplaced { reason, .. }) => assert!(reason.contains("free"), "{reason}"),
+    match place_one(
+        &Placer { world: w, body: body(), model: model(), settings: &s },
+        &request("lie_back"),
+        &[],
+        1,
+        &|_| true,
+    ) {
+        Ok(Outcome::Unplaced { reason, .. }) => {
+            assert!(reason.to_string().contains("free"), "{reason}")
+        }
         Ok(Outcome::Placed(p)) => panic!("a lying body fit in 0.8 m: {:?}", p.check),
         Err(e) => assert!(matches!(e, PlaceError::NoPlace(_)), "{e}"),
     }
@@ -380,11 +413,26 @@ fn nowhere_to_go_is_said_not_panicked() {
     // NaN parameters: an error, not a panic
     let mut r = request("stand_arms_down");
     r.params.transl.x = f32::NAN;
-    assert!(place_one(&world(), body(), model(), &r, &[], &s, 1, &|_| true).is_err());
+    assert!(
+        place_one(
+            &Placer { world: world(), body: body(), model: model(), settings: &s },
+            &r,
+            &[],
+            1,
+            &|_| true
+        )
+        .is_err()
+    );
 
     // cancelling the search
-    let e = place_one(&world(), body(), model(), &request("kneel"), &[], &s, 1, &|_| false)
-        .expect_err("cancelled");
+    let e = place_one(
+        &Placer { world: world(), body: body(), model: model(), settings: &s },
+        &request("kneel"),
+        &[],
+        1,
+        &|_| false,
+    )
+    .expect_err("cancelled");
     assert!(matches!(e, PlaceError::Cancelled), "{e}");
 }
 
@@ -397,7 +445,14 @@ fn refine_sitter(
 ) -> Placed {
     let request = Request { name: "sit_upright".into(), params: params.clone() };
     let settings = PopulateSettings { seed: 3, ..Default::default() };
-    refine_one(&world(), body(), model(), &request, &[], &settings, near, on_step).unwrap()
+    refine_one(
+        &Placer { world: world(), body: body(), model: model(), settings: &settings },
+        &request,
+        &[],
+        near,
+        on_step,
+    )
+    .unwrap()
 }
 
 #[test]
@@ -589,7 +644,16 @@ fn the_pose_stage_lowers_the_energy_and_stays_near_the_pose() {
 
     // through the population settings
     let s = PopulateSettings { pose: Some(PoseSettings::default()), ..Default::default() };
-    let q = placed(place_one(&w, body(), model(), &r, &[], &s, 2, &|_| true).unwrap());
+    let q = placed(
+        place_one(
+            &Placer { world: w, body: body(), model: model(), settings: &s },
+            &r,
+            &[],
+            2,
+            &|_| true,
+        )
+        .unwrap(),
+    );
     assert!(q.check.non_collision >= 0.9);
 }
 
@@ -629,25 +693,43 @@ fn the_check_refuses_each_kind_of_bad_placement() {
 fn a_refused_body_is_tried_with_other_maps_and_a_placement_names_its_map() {
     let s = PopulateSettings::default();
     let p = placed(
-        place_one(&world(), body(), model(), &request("stand_arms_down"), &[], &s, 7, &|_| true)
-            .unwrap(),
+        place_one(
+            &Placer { world: world(), body: body(), model: model(), settings: &s },
+            &request("stand_arms_down"),
+            &[],
+            7,
+            &|_| true,
+        )
+        .unwrap(),
     );
     assert_eq!(p.map_seed, 7, "the first map served");
     assert!(p.alternatives.iter().all(|(_, e)| *e >= p.terms.total() - 1e-6));
     // nothing can pass: every map is tried, and the refusal says so
     let strict = PopulateSettings { min_non_collision: 1.01, ..Default::default() };
     let tried = std::sync::atomic::AtomicUsize::new(0);
-    let o =
-        place_one(&world(), body(), model(), &request("stand_arms_down"), &[], &strict, 7, &|f| {
+    let o = place_one(
+        &Placer { world: world(), body: body(), model: model(), settings: &strict },
+        &request("stand_arms_down"),
+        &[],
+        7,
+        &|f| {
             if f == 1.0 {
                 tried.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
             }
             true
-        })
-        .unwrap();
+        },
+    )
+    .unwrap();
     match o {
         Outcome::Unplaced { reason, .. } => {
-            assert!(reason.contains(&format!("tried with {MAP_ATTEMPTS} feature maps")), "{reason}")
+            assert!(
+                matches!(reason, Refusal::FailedCheck { maps_tried, .. } if maps_tried == MAP_ATTEMPTS),
+                "{reason}"
+            );
+            assert!(
+                reason.to_string().contains(&format!("tried with {MAP_ATTEMPTS} feature maps")),
+                "{reason}"
+            )
         }
         Outcome::Placed(p) => panic!("placed with non-collision {}", p.check.non_collision),
     }

@@ -710,7 +710,7 @@ fn the_documented_examples_are_valid_projects() {
     let dir = tempfile::tempdir().unwrap();
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let docs = std::fs::read_to_string(root.join("docs/project-format.md")).unwrap();
-    let module = std::fs::read_to_string(root.join("src/project.rs")).unwrap();
+    let module = std::fs::read_to_string(root.join("src/project/mod.rs")).unwrap();
     for (name, example) in
         [("docs.json", json_block(&docs, "")), ("module.json", json_block(&module, "//! "))]
     {

@@ -136,12 +136,9 @@ fn a_body_of_another_topology_is_placed_as_the_original() {
     let request = Request { name: "sit_upright".into(), params: params("sit_upright") };
     let s = PopulateSettings::default();
     let place = |b: &dyn Body, m: &posa::model::PosaModel| match place_one(
-        &world,
-        b,
-        m,
+        &Placer { world, body: b, model: m, settings: &s },
         &request,
         &[],
-        &s,
         3,
         &|_| true,
     )

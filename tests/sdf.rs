@@ -242,7 +242,7 @@ fn builds_can_be_cancelled_and_bad_settings_refused() {
 
 #[test]
 fn the_cache_returns_the_same_field_and_rebuilds_when_anything_changes() {
-    use posa::sdf_cache::{CacheOutcome, build_cached};
+    use posa::sdf::cache::{CacheOutcome, build_cached};
     let dir = tempfile::tempdir().unwrap();
     let mut scene = test_room(dir.path());
     let bvh = TriangleBvh::build(&scene.vertices, &scene.triangles);

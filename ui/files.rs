@@ -5,8 +5,9 @@
 
 use glam::Vec3;
 use posa::body::Body;
-use posa::export::{MeshExport, Populated, body_extras, write_populated};
+use posa::export::{MeshExport, Populated, write_populated};
 use posa::features::contact_probability_color;
+use posa::place::body_extras;
 use posa::place::{Check, Terms};
 use posa::scene::Scene;
 use std::path::PathBuf;

@@ -47,12 +47,9 @@ pub struct Scripted {
 
 const TIMEOUT: Duration = Duration::from_secs(240);
 
-/// The `p` quantile of sorted values (NaN when there are none).
-fn quantile(sorted: &[f32], p: f32) -> f32 {
-    sorted
-        .get(((sorted.len() as f32 * p) as usize).min(sorted.len().saturating_sub(1)))
-        .copied()
-        .unwrap_or(f32::NAN)
+/// The `p` quantile of `values` by nearest rank (NaN, written as `null`, when there are none).
+fn quantile(values: &mut [f32], p: f32) -> f32 {
+    posa::math::quantile(values, p).unwrap_or(f32::NAN)
 }
 
 impl Scripted {
@@ -128,11 +125,9 @@ impl Scripted {
                 .map(|m| [m.0, m.1, m.2][k])
                 .filter(|x| x.is_finite())
                 .collect();
-            v.sort_by(f32::total_cmp);
-            quantile(&v, p)
+            quantile(&mut v, p)
         };
         let mut settle = self.settle_ms.clone();
-        settle.sort_by(f32::total_cmp);
         let json = serde_json::json!({
             "frames": self.measured.len(),
             "bodies": self.app.project.bodies.len(),
@@ -143,9 +138,9 @@ impl Scripted {
             "interval_ms": {"p50": pct(2, 0.5), "p95": pct(2, 0.95), "max": pct(2, 1.0)},
             "settle_ms": {
                 "count": settle.len(),
-                "p50": quantile(&settle, 0.5),
-                "p95": quantile(&settle, 0.95),
-                "max": quantile(&settle, 1.0),
+                "p50": quantile(&mut settle, 0.5),
+                "p95": quantile(&mut settle, 0.95),
+                "max": quantile(&mut settle, 1.0),
             },
             "per_frame": {
                 "interval_ms": self.measured.iter().map(|m| m.2).collect::<Vec<_>>(),

@@ -102,6 +102,11 @@ fn place_a_body_let_it_settle_undo_redo_export_and_snapshot() {
             v.touches
         );
         assert!(v.contact.as_ref().is_some_and(|c| c.iter().any(|p| *p > 0.5)), "contact colours");
+        // settled as a seated body settles: its energy is a few units (a perch on an armrest or
+        // a body on the back cushions scores about 10 or more), the same within rounding on
+        // every CPU
+        let energy = v.terms.expect("refined").total();
+        assert!(energy.is_finite() && energy < 6.0, "energy {energy}");
         // on the sofa it was dropped on, not on the stool in front of it: the seat part
         // nearest the pelvis is a sofa seat, and the sofa holds many vertices
         let pelvis = v.pivot + v.live.translation;

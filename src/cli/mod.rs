@@ -6,6 +6,7 @@ mod fit;
 mod hierarchy;
 mod model;
 mod place;
+mod reference;
 mod scene;
 mod synth;
 
@@ -100,6 +101,9 @@ enum Command {
     FitEval(fit::FitEvalArgs),
     /// Fit the pose prior's Gaussian mixture (the library and generator poses).
     FitPrior(fit::FitPriorArgs),
+    /// Print generated documentation (`posa docs cli`: docs/cli.md, the command-line reference).
+    #[command(subcommand, hide = true)]
+    Docs(reference::DocsCommand),
     /// Rebuild the bundled demo room (assets/scenes/demo_room.glb).
     DemoRoom {
         /// Where to write it.
@@ -146,6 +150,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Some(Command::Sdf { scene: path, voxel, dim, out, no_cache, import }) => {
             scene::sdf(&path, &import, voxel, dim, out.as_deref(), no_cache)
         }
+        Some(Command::Docs(cmd)) => reference::run(&cmd),
         Some(Command::DemoRoom { out, preview }) => scene::demo_room(&out, preview.as_deref()),
         Some(Command::Synth(args)) => synth::run(&args),
         Some(Command::Place(args)) => place::place(&args),

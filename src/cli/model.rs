@@ -75,9 +75,9 @@ pub struct SampleArgs {
     /// Also write a picture of the maps.
     #[arg(long)]
     preview: Option<PathBuf>,
-    /// The decoder's products: `fastest` (bf16 on AMX tiles where the CPU has them), `exact`
-    /// (f32, bitwise the training path) or `bf16`.
-    #[arg(long, value_enum, default_value_t = PrecisionArg::Fastest)]
+    /// The decoder's products: `exact` (f32: the same maps on every CPU with AVX2), `fastest`
+    /// (bf16 on AMX tiles where the CPU has them, else f32) or `bf16`.
+    #[arg(long, value_enum, default_value_t = PrecisionArg::Exact)]
     precision: PrecisionArg,
     /// Spread of the latents, z ~ N(0, t^2 I): 1 is the prior the model was trained with,
     /// 0 the prior's mean (see `PosaModel::temperature`).
@@ -90,7 +90,7 @@ pub struct SampleArgs {
 pub enum PrecisionArg {
     /// bf16 on AMX tiles where the CPU has them, else f32.
     Fastest,
-    /// f32 products, bitwise the maps of the training path.
+    /// f32 products: the same maps on every CPU with AVX2 and FMA.
     Exact,
     /// bf16 products on AMX tiles (an error without them).
     Bf16,
@@ -129,7 +129,7 @@ pub struct EvalArgs {
     #[arg(long)]
     report: Option<PathBuf>,
     /// The decoder's products (see `posa sample --help`).
-    #[arg(long, value_enum, default_value_t = PrecisionArg::Fastest)]
+    #[arg(long, value_enum, default_value_t = PrecisionArg::Exact)]
     precision: PrecisionArg,
     /// Spread of the latents, z ~ N(0, t^2 I): 1 is the prior the model was trained with,
     /// 0 the prior's mean (see `PosaModel::temperature`).

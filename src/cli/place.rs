@@ -13,7 +13,7 @@ use posa::model::PosaModel;
 use posa::place::metrics::{Plausibility, diversity};
 use posa::place::obstacle::MeshVolume;
 use posa::place::{
-    Dof, Method, Outcome, Placed, PopulateSettings, RefineSettings, Request, Scan, World,
+    Dof, Method, Outcome, Placed, Placer, PopulateSettings, RefineSettings, Request, Scan, World,
     place_one, populate, refine_one,
 };
 use posa::pose::PoseLibrary;
@@ -305,7 +305,7 @@ fn body_mesh(body: &dyn Body, p: &Placed, index: usize, scan: Option<&Scan>) -> 
 }
 
 fn body_json(body: &dyn Body, p: &Placed) -> serde_json::Value {
-    posa::export::body_extras(body.name(), &p.name, &p.params, Some(&p.terms), Some(&p.check))
+    posa::place::body_extras(body.name(), &p.name, &p.params, Some(&p.terms), Some(&p.check))
 }
 
 fn report_entry(body: &dyn Body, o: &Outcome) -> serde_json::Value {
@@ -327,7 +327,7 @@ fn report_entry(body: &dyn Body, o: &Outcome) -> serde_json::Value {
             v
         }
         Outcome::Unplaced { name, reason } => {
-            json!({"pose": name, "placed": false, "reason": reason})
+            json!({"pose": name, "placed": false, "reason": reason.to_string(), "refusal": reason})
         }
     }
 }
@@ -386,12 +386,9 @@ pub fn place(args: &PlaceArgs) -> anyhow::Result<()> {
     let request = Request { name: request.name, params };
     let mut steps = 0usize;
     let placed = refine_one(
-        &loaded.world(),
-        body,
-        &model,
+        &Placer { world: loaded.world(), body, model: &model, settings: &args.common.settings() },
         &request,
         &[],
-        &args.common.settings(),
         &posa::place::NearSettings {
             refine: args.common.refine(),
             settle: args.settle,
@@ -443,11 +440,15 @@ pub fn populate_cmd(args: &PopulateArgs) -> anyhow::Result<()> {
             .expect("a valid template"),
     );
     let start = Instant::now();
-    let outcomes = populate(&loaded.world(), body, &model, &requests, &settings, &|i, f| {
-        bar.set_position(i as u64 * 100 + (f * 100.0) as u64);
-        bar.set_message(requests[i].name.clone());
-        true
-    })?;
+    let outcomes = populate(
+        &Placer { world: loaded.world(), body, model: &model, settings: &settings },
+        &requests,
+        &|i, f| {
+            bar.set_position(i as u64 * 100 + (f * 100.0) as u64);
+            bar.set_message(requests[i].name.clone());
+            true
+        },
+    )?;
     bar.finish_and_clear();
     let total_ms = start.elapsed().as_secs_f64() * 1e3;
     for o in &outcomes {
@@ -542,7 +543,13 @@ pub fn eval(args: &EvalArgs) -> anyhow::Result<()> {
         let mut scores = Vec::new();
         for s in 0..args.samples {
             let seed = args.common.seed.wrapping_add((k * args.samples + s) as u64 * 7919);
-            match place_one(&world, body, &model, r, &[], &settings, seed, &|_| true)? {
+            match place_one(
+                &Placer { world, body, model: &model, settings: &settings },
+                r,
+                &[],
+                seed,
+                &|_| true,
+            )? {
                 Outcome::Placed(p) => {
                     scores.push((p.check.non_collision, p.check.contact));
                     all_params.push(parameter_vector(&p.params));
@@ -580,7 +587,11 @@ pub fn eval(args: &EvalArgs) -> anyhow::Result<()> {
     println!("median time per placement {median_ms:.0} ms");
     let mut population = serde_json::Value::Null;
     if args.population {
-        let outcomes = populate(&world, body, &model, &poses, &settings, &|_, _| true)?;
+        let outcomes = populate(
+            &Placer { world, body, model: &model, settings: &settings },
+            &poses,
+            &|_, _| true,
+        )?;
         let placed: Vec<&Placed> = outcomes.iter().filter_map(|o| o.placed()).collect();
         // the exact check: every body's vertices against every other body's closed mesh
         let volumes: Vec<MeshVolume> =

@@ -70,7 +70,7 @@ pub fn cached_sdf(
             .expect("a valid template"),
     );
     let settings = posa::sdf::SdfSettings { voxel, ..Default::default() };
-    let (sdf, _) = posa::sdf_cache::build_cached(scene, bvh, settings, &|f| {
+    let (sdf, _) = posa::sdf::cache::build_cached(scene, bvh, settings, &|f| {
         bar.set_position((f * 1000.0) as u64);
         true
     })?;
@@ -88,8 +88,8 @@ pub fn sdf(
     no_cache: bool,
 ) -> anyhow::Result<()> {
     use posa::bvh::TriangleBvh;
+    use posa::sdf::cache::{CacheOutcome, build_cached, cache_key, save};
     use posa::sdf::{Sdf, SdfSettings};
-    use posa::sdf_cache::{CacheOutcome, build_cached, cache_key, save};
     let t0 = std::time::Instant::now();
     let s = Scene::import(scene, &import.options()?)
         .with_context(|| format!("importing {}", scene.display()))?;
@@ -226,7 +226,6 @@ pub fn demo_room(out: &std::path::Path, preview: Option<&std::path::Path>) -> an
 
 /// `posa features`: poses a body at a placement in a scene and writes its feature map as vertex
 /// colours (contact: pink/blue; class: one colour per class) and optionally a picture.
-#[allow(clippy::too_many_arguments)]
 pub fn features(
     scene_path: &std::path::Path,
     import: &ImportArgs,
@@ -248,7 +247,7 @@ pub fn features(
         .with_context(|| format!("importing {}", scene_path.display()))?;
     let bvh = TriangleBvh::build(&s.vertices, &s.triangles);
     // the same cached field `posa sdf` builds
-    let (sdf, _) = posa::sdf_cache::build_cached(
+    let (sdf, _) = posa::sdf::cache::build_cached(
         &s,
         &bvh,
         SdfSettings { voxel, ..Default::default() },

@@ -57,17 +57,9 @@ impl Builder {
         })
     }
 
-    #[allow(clippy::too_many_arguments)]
-    fn accessor(
-        &mut self,
-        bytes: &[u8],
-        target: json::buffer::Target,
-        count: usize,
-        component: json::accessor::ComponentType,
-        type_: json::accessor::Type,
-        normalized: bool,
-        bounds: Option<(Vec3, Vec3)>,
-    ) -> json::Index<json::Accessor> {
+    /// Adds `bytes` as a buffer view and an accessor over it, laid out as `layout` says.
+    fn accessor(&mut self, bytes: &[u8], layout: Layout) -> json::Index<json::Accessor> {
+        let Layout { target, count, component, type_, normalized, bounds } = layout;
         let view = self.view(bytes, target);
         self.root.push(json::Accessor {
             buffer_view: Some(view),
@@ -104,7 +96,7 @@ impl Builder {
         &mut self,
         m: &MeshExport,
     ) -> Result<json::Index<json::Node>, ExportError> {
-        m.check(&self.path)?;
+        super::check_mesh(m, &self.path)?;
         use json::accessor::{ComponentType as C, Type as T};
         use json::buffer::Target::{ArrayBuffer, ElementArrayBuffer};
         let bounds =
@@ -114,22 +106,26 @@ impl Builder {
         let n = m.positions.len();
         let positions = self.accessor(
             bytemuck::cast_slice(&m.positions),
-            ArrayBuffer,
-            n,
-            C::F32,
-            T::Vec3,
-            false,
-            Some(bounds),
+            Layout {
+                target: ArrayBuffer,
+                count: n,
+                component: C::F32,
+                type_: T::Vec3,
+                normalized: false,
+                bounds: Some(bounds),
+            },
         );
         let normals = vertex_normals(&m.positions, &m.triangles);
         let normals = self.accessor(
             bytemuck::cast_slice(&normals),
-            ArrayBuffer,
-            n,
-            C::F32,
-            T::Vec3,
-            false,
-            None,
+            Layout {
+                target: ArrayBuffer,
+                count: n,
+                component: C::F32,
+                type_: T::Vec3,
+                normalized: false,
+                bounds: None,
+            },
         );
         let mut attributes = BTreeMap::new();
         attributes.insert(Valid(json::mesh::Semantic::Positions), positions);
@@ -138,23 +134,27 @@ impl Builder {
             let rgba: Vec<[u8; 4]> = colors.iter().map(|c| [c[0], c[1], c[2], 255]).collect();
             let acc = self.accessor(
                 bytemuck::cast_slice(&rgba),
-                ArrayBuffer,
-                n,
-                C::U8,
-                T::Vec4,
-                true,
-                None,
+                Layout {
+                    target: ArrayBuffer,
+                    count: n,
+                    component: C::U8,
+                    type_: T::Vec4,
+                    normalized: true,
+                    bounds: None,
+                },
             );
             attributes.insert(Valid(json::mesh::Semantic::Colors(0)), acc);
         }
         let indices = self.accessor(
             bytemuck::cast_slice(&m.triangles),
-            ElementArrayBuffer,
-            m.triangles.len() * 3,
-            C::U32,
-            T::Scalar,
-            false,
-            None,
+            Layout {
+                target: ElementArrayBuffer,
+                count: m.triangles.len() * 3,
+                component: C::U32,
+                type_: T::Scalar,
+                normalized: false,
+                bounds: None,
+            },
         );
         let material = self.root.push(json::Material {
             name: Some(format!("{}_material", m.name)),
@@ -275,4 +275,20 @@ pub(super) fn uri_encode(name: &str) -> String {
         }
     }
     out
+}
+
+/// How an accessor reads its buffer view.
+struct Layout {
+    /// What the view holds (vertex attributes or indices).
+    target: json::buffer::Target,
+    /// Elements.
+    count: usize,
+    /// The component type.
+    component: json::accessor::ComponentType,
+    /// Scalar, vector or matrix.
+    type_: json::accessor::Type,
+    /// Whether integer components are normalised to 0..1.
+    normalized: bool,
+    /// The element-wise minimum and maximum (required for positions).
+    bounds: Option<(Vec3, Vec3)>,
 }

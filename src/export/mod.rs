@@ -17,25 +17,16 @@ mod document;
 mod populated;
 mod readback;
 
-pub use populated::{Populated, body_extras, scene_meshes, write_populated};
+pub use crate::meshes::{
+    KIND_BODY, KIND_GROUP, KIND_PEOPLE, KIND_SCENE, KIND_SCENE_PART, MeshExport,
+};
+pub use populated::{Populated, scene_meshes, write_populated};
 pub use readback::{Exported, ExportedNode, read_exported};
 
 use crate::atomic::{WriteError, write_atomic};
 use document::Builder;
 use glam::Vec3;
 use std::path::Path;
-
-/// `posa.kind` of a body's node.
-pub const KIND_BODY: &str = "body";
-/// `posa.kind` of a scene part's node.
-pub const KIND_SCENE_PART: &str = "scene_part";
-/// `posa.kind` of the node holding a scene's parts.
-pub const KIND_SCENE: &str = "scene";
-/// `posa.kind` of the node holding the bodies.
-pub const KIND_PEOPLE: &str = "people";
-/// `posa.kind` of a node of the scene's own hierarchy (a group of parts in the file it came
-/// from).
-pub const KIND_GROUP: &str = "group";
 
 /// An error exporting.
 #[derive(Debug, thiserror::Error)]
@@ -61,46 +52,11 @@ pub enum ExportError {
     },
 }
 
-/// One mesh to export, in world coordinates.
-#[derive(Debug, Clone, Default)]
-pub struct MeshExport {
-    /// The node's name.
-    pub name: String,
-    /// Vertex positions (metres).
-    pub positions: Vec<Vec3>,
-    /// Triangles.
-    pub triangles: Vec<[u32; 3]>,
-    /// Optional per-vertex colours (sRGB, 0..255).
-    pub colors: Option<Vec<[u8; 3]>>,
-    /// The material's base colour (linear RGBA).
-    pub base_color: [f32; 4],
-    /// JSON stored in the node's `extras` (the body's parameters, say).
-    pub extras: Option<serde_json::Value>,
-}
-
-impl MeshExport {
-    fn check(&self, path: &Path) -> Result<(), ExportError> {
-        let invalid = |problem: String| ExportError::Invalid { path: path.to_path_buf(), problem };
-        if self.positions.is_empty() || self.triangles.is_empty() {
-            return Err(invalid(format!("mesh `{}` is empty", self.name)));
-        }
-        if let Some(i) = self.positions.iter().position(|p| !p.is_finite()) {
-            return Err(invalid(format!("mesh `{}`: vertex {i} is not finite", self.name)));
-        }
-        let n = self.positions.len() as u32;
-        if let Some(t) = self.triangles.iter().position(|t| t.iter().any(|&i| i >= n)) {
-            return Err(invalid(format!(
-                "mesh `{}`: triangle {t} indexes past {n} vertices",
-                self.name
-            )));
-        }
-        if !self.base_color.iter().all(|c| c.is_finite()) {
-            return Err(invalid(format!("mesh `{}`: base colour is not finite", self.name)));
-        }
-        if self.colors.as_ref().is_some_and(|c| c.len() != self.positions.len()) {
-            return Err(invalid(format!("mesh `{}`: one colour per vertex expected", self.name)));
-        }
-        Ok(())
+/// Refuses a mesh that cannot be written ([`MeshExport::problem`]), naming the file.
+fn check_mesh(m: &MeshExport, path: &Path) -> Result<(), ExportError> {
+    match m.problem() {
+        Some(problem) => Err(ExportError::Invalid { path: path.to_path_buf(), problem }),
+        None => Ok(()),
     }
 }
 
@@ -166,7 +122,7 @@ pub fn write_obj(path: &Path, meshes: &[MeshExport]) -> Result<(), ExportError> 
     let _ = writeln!(s, "# posa {} (metres, +Y up)", env!("CARGO_PKG_VERSION"));
     let mut base = 1u32;
     for m in meshes {
-        m.check(path)?;
+        check_mesh(m, path)?;
         let _ = writeln!(s, "o {}", m.name);
         for (i, p) in m.positions.iter().enumerate() {
             match &m.colors {

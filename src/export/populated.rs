@@ -180,33 +180,3 @@ pub fn write_populated(path: &Path, p: &Populated) -> Result<(), ExportError> {
         write_gltf_document(path, doc, roots)
     }
 }
-
-/// The `extras.posa` of a body node: its kind, body model, pose and parameters (what a
-/// re-import or another tool needs to pose it again) and, where known, its energy and check.
-pub fn body_extras(
-    body: &str,
-    pose: &str,
-    params: &crate::body::BodyParams,
-    terms: Option<&crate::place::Terms>,
-    check: Option<&crate::place::Check>,
-) -> serde_json::Value {
-    let mut v = serde_json::json!({
-        "kind": super::KIND_BODY,
-        "body": body,
-        "pose": pose,
-        "params": params,
-    });
-    if let Some(t) = terms {
-        v["energy"] = serde_json::json!({
-            "total": t.total(),
-            "contact": t.contact,
-            "penetration": t.penetration,
-            "bodies": t.bodies,
-            "semantic": t.semantic,
-        });
-    }
-    if let Some(c) = check {
-        v["check"] = serde_json::json!(c);
-    }
-    v
-}

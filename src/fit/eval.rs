@@ -30,7 +30,8 @@ use super::{FitError, Fitted};
 use crate::body::{Body, BodyParams};
 use crate::bvh::TriangleBvh;
 use crate::model::PosaModel;
-use crate::place::{Outcome, PopulateSettings, Request, World, place_one};
+use crate::place::{Outcome, Placer, PopulateSettings, Request, World, place_one};
+use crate::seed::stream;
 use crate::synth::{Generator, SynthSettings, VertexSelection};
 use glam::{DVec3, Vec2, Vec3};
 use rand::{Rng, SeedableRng};
@@ -90,14 +91,6 @@ pub struct Case {
     pub dropped: usize,
 }
 
-/// The seed of stream `i` of a set (SplitMix64's mixer).
-fn mix(seed: u64, i: u64) -> u64 {
-    let mut z = seed.wrapping_add((i + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15));
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
-}
-
 /// The generator the set's poses come from (its seed derived from the set's, never 0, the seed
 /// the shipped prior was fitted with).
 pub fn pose_generator(
@@ -107,7 +100,7 @@ pub fn pose_generator(
 ) -> Result<Generator<'_>, FitError> {
     let settings = SynthSettings {
         samples: samples.max(1),
-        seed: mix(seed, 1 << 40) | 1,
+        seed: stream(seed, 1 << 40) | 1,
         ..Default::default()
     };
     Generator::new(body, VertexSelection::every(97, body.vertex_count()), settings)
@@ -130,11 +123,16 @@ pub fn make_case(
     let mut params = g.sample.params.clone();
     params.transl = Vec3::ZERO;
     let request = Request { name: variant.clone(), params };
-    let populate = PopulateSettings { seed: mix(settings.seed, index), ..Default::default() };
+    let populate = PopulateSettings { seed: stream(settings.seed, index), ..Default::default() };
     let none: &[crate::place::Occupant] = &[];
-    let outcome =
-        place_one(world, body, model, &request, none, &populate, populate.seed, &|_| true)
-            .map_err(|e| FitError::Input(e.to_string()))?;
+    let outcome = place_one(
+        &Placer { world: *world, body, model, settings: &populate },
+        &request,
+        none,
+        populate.seed,
+        &|_| true,
+    )
+    .map_err(|e| FitError::Input(e.to_string()))?;
     let Outcome::Placed(placed) = outcome else { return Ok(None) };
     let truth = placed.params.clone();
     let posed = body.pose(&truth)?;
@@ -143,7 +141,7 @@ pub fn make_case(
     let pelvis = posed.body_joints[0];
     let (lo, hi) = world.scene.bounds();
     let floor = lo.y;
-    let mut rng = rand::rngs::StdRng::seed_from_u64(mix(settings.seed ^ 0xCA3E, index));
+    let mut rng = rand::rngs::StdRng::seed_from_u64(stream(settings.seed ^ 0xCA3E, index));
     let [w, h] = settings.image;
     let intr = [settings.focal, settings.focal, w as f32 / 2.0, h as f32 / 2.0];
     let hidden_by_scene = |cam: &Camera, p: Vec3| {
@@ -329,8 +327,10 @@ pub fn procrustes(src: &[DVec3], dst: &[DVec3]) -> Vec<DVec3> {
 }
 
 /// The eigenvector of a symmetric 4x4 matrix's largest eigenvalue (cyclic Jacobi).
-// Jacobi rotations update two rows and two columns at once: clearest with indices.
-#[allow(clippy::needless_range_loop)]
+#[expect(
+    clippy::needless_range_loop,
+    reason = "Jacobi rotations update two rows and two columns at once: clearest with indices"
+)]
 fn largest_eigenvector(mut a: [[f64; 4]; 4]) -> [f64; 4] {
     let mut v = [[0.0f64; 4]; 4];
     for (i, row) in v.iter_mut().enumerate() {

@@ -359,7 +359,8 @@ pub fn evaluate(
                 .chunks_exact(3)
                 .map(|c| Vec3::new(c[0], c[1], c[2]))
                 .collect();
-            let maps = model.sample_canonical(&xyz, samples, super::train::mix(seed, e as u64))?;
+            let maps =
+                model.sample_canonical(&xyz, samples, crate::seed::substream(seed, e as u64))?;
             let mut counts = Counts::default();
             let truth_c = &held.contact[e * v..(e + 1) * v];
             let truth_s = &held.class[e * v..(e + 1) * v];

@@ -6,9 +6,11 @@
 //! norms, the ReLUs, the spiral gathers) is one plain pass each over a buffer that is reused.
 //! No autodiff graph and no intermediate tensors: batch 1 spends its time in the products.
 //!
-//! Two [`Precision`]s: `Exact` runs the products as burn's f32 matmuls (bitwise what
-//! `decode` gives), `Bf16` on the CPU's AMX tiles ([`super::amx`]: bf16 factors, f32 sums,
-//! the spiral gathers fused into the products), the default where the CPU has them.
+//! Two [`Precision`]s: `Exact`, the default, runs the products as burn's f32 matmuls with
+//! their depth cut into pieces of at most [`DEPTH`] terms, so that every CPU with AVX2 and FMA
+//! sums alike; `Bf16`, asked for, on the CPU's AMX tiles ([`super::amx`]: bf16 factors, f32
+//! sums, the spiral gathers fused into the products), faster where the CPU has them, with maps
+//! that differ from the exact ones by the rounding.
 
 use super::amx::{self, PackedB};
 use super::cvae::{Cvae, Decoded, MeshLevels};
@@ -29,7 +31,24 @@ struct Norm {
 #[derive(Debug, Clone)]
 struct Dense {
     weight: Tensor<2>,
+    /// The weight's rows cut along the depth ([`depth_pieces`]), each with its range.
+    pieces: Vec<(std::ops::Range<usize>, Tensor<2>)>,
     bias: Vec<f32>,
+}
+
+/// The most terms of a product's depth that one matmul sums. gemm cuts a longer depth into
+/// blocks sized by the CPU's L1 cache (512 terms on a 32 KiB 8-way L1, 1024 on a 48 KiB 12-way
+/// one) and adds the blocks' sums, so a product of depth 576 would round differently on
+/// different CPUs. A depth of at most 512 is one block on every CPU: the decoder cuts longer
+/// ones itself, as gemm does on the smaller L1, and adds the pieces in order.
+const DEPTH: usize = 512;
+
+/// The ranges a depth of `k` is cut into: as few as [`DEPTH`] allows, of equal length (the
+/// last one shorter), gemm's own rule.
+fn depth_pieces(k: usize) -> Vec<std::ops::Range<usize>> {
+    let n = k.div_ceil(DEPTH).max(1);
+    let step = k.div_ceil(n).max(1);
+    (0..n).map(|i| i * step..((i + 1) * step).min(k)).filter(|r| !r.is_empty()).collect()
 }
 
 /// How the decoder's matrix products are computed.
@@ -123,7 +142,11 @@ fn dense(l: &Linear) -> Dense {
     let weight = l.weight.val();
     let out = weight.dims()[1];
     let bias = l.bias.as_ref().map_or_else(|| vec![0.0; out], |b| floats(b.val()));
-    Dense { weight, bias }
+    let pieces = depth_pieces(weight.dims()[0])
+        .into_iter()
+        .map(|r| (r.clone(), weight.clone().slice([r, 0..out])))
+        .collect();
+    Dense { weight, pieces, bias }
 }
 
 /// A dense layer's weight packed for the tiles.
@@ -133,8 +156,9 @@ fn packed(d: &Dense) -> PackedB {
 }
 
 impl Decoder {
-    /// Pulls the decoder's parameters out of `model` for the model level of `mesh`, at the
-    /// [`Precision::fastest`] this machine runs.
+    /// Pulls the decoder's parameters out of `model` for the model level of `mesh`, at
+    /// [`Precision::Exact`] (the tiles are packed where the CPU has them, for
+    /// [`Decoder::set_precision`]).
     pub fn new(model: &Cvae, mesh: &MeshLevels) -> Self {
         let w = model.dec_in.weight.val();
         let [rows, hidden] = w.dims();
@@ -174,7 +198,9 @@ impl Decoder {
             conv,
             conv_norm: model.dec_norm.iter().map(norm).collect(),
             out,
-            precision: if tiles.is_some() { Precision::Bf16 } else { Precision::Exact },
+            // exact unless asked: bf16 maps differ from the exact ones, so an AMX CPU would
+            // place the same seed elsewhere
+            precision: Precision::Exact,
             tiles,
             vertices: mesh.spirals[0].vertices,
             spirals,
@@ -422,12 +448,20 @@ impl Decoder {
         // batch 1; each row's sums are the same whichever rows share its call
         let half = rows / 2;
         let product = |r: std::ops::Range<usize>| {
-            t.clone()
-                .slice([r, 0..k])
-                .matmul(d.weight.clone())
-                .into_data()
-                .try_into_vec::<f32>()
-                .expect("f32 data")
+            let mut sum: Option<Vec<f32>> = None;
+            for (depth, w) in &d.pieces {
+                let y = t.clone().slice([r.clone(), depth.clone()]).matmul(w.clone());
+                let y = y.into_data().try_into_vec::<f32>().expect("f32 data");
+                sum = Some(match sum {
+                    None => y,
+                    Some(mut s) => {
+                        s.iter_mut().zip(&y).for_each(|(s, y)| *s += y);
+                        s
+                    }
+                });
+            }
+            debug_assert_eq!(d.pieces.last().map(|p| p.0.end), Some(k));
+            sum.unwrap_or_default()
         };
         let (mut y, y2) = rayon::join(|| product(0..half), || product(half..rows));
         y.extend_from_slice(&y2);
@@ -547,5 +581,19 @@ fn norm_relu(
             .par_chunks_mut(per_body)
             .zip(std.par_chunks(g))
             .for_each(|(b, st)| finish(b, st, None)),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::depth_pieces;
+
+    #[test]
+    fn the_depth_is_cut_as_gemm_cuts_it_on_a_small_l1() {
+        assert_eq!(depth_pieces(3), [0..3]);
+        assert_eq!(depth_pieces(512), [0..512]);
+        assert_eq!(depth_pieces(576), [0..288, 288..576]);
+        assert_eq!(depth_pieces(1100), [0..367, 367..734, 734..1100]);
+        assert!(depth_pieces(100_000).iter().all(|r| r.len() <= super::DEPTH));
     }
 }

@@ -4,6 +4,7 @@
 //! - [`cvae`]: the architecture of REFERENCE.md §2, its config and loss.
 //! - [`train`]: the training loop (seeded, checkpointed, resumable).
 //! - [`store`]: weights files with a header that names the topology they fit.
+//! - [`losses`]: the mean losses of an epoch (written by `train`, drawn by `plot`).
 //! - [`plot`]: the loss plot.
 //! - [`infer`]: the decoder for inference (plain passes around burn's matmuls or AMX tiles).
 //! - [`amx`]: matrix products on Intel AMX tiles (bf16 factors, f32 sums).
@@ -15,6 +16,7 @@ pub mod amx;
 pub mod cvae;
 pub mod eval;
 pub mod infer;
+pub mod losses;
 pub mod plot;
 pub mod retarget;
 pub mod sample;

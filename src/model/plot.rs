@@ -2,7 +2,7 @@
 //! `image` crate the project already uses, so that plotters needs no image encoder of its own).
 
 use super::ModelError;
-use super::train::EpochLosses;
+use super::losses::EpochLosses;
 use plotters::prelude::*;
 use std::path::Path;
 

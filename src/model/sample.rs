@@ -173,13 +173,15 @@ impl PosaModel {
         &self.model
     }
 
-    /// The precision the sampling decoder runs at ([`Precision::fastest`] unless set).
+    /// The precision the sampling decoder runs at ([`Precision::Exact`] unless set: the same
+    /// maps on every CPU with AVX2 and FMA).
     pub fn precision(&self) -> Precision {
         self.decoder.precision()
     }
 
-    /// Chooses the sampling decoder's precision: `Exact` gives bitwise the maps of
-    /// [`Cvae::decode`]; `Bf16` falls back to `Exact` without AMX (the returned value says which
+    /// Chooses the sampling decoder's precision: `Exact` gives the maps of [`Cvae::decode`]
+    /// (bitwise on a CPU whose L1 makes gemm cut the depth as the decoder does); `Bf16` (faster
+    /// on AMX, other maps) falls back to `Exact` without AMX (the returned value says which
     /// runs).
     pub fn set_precision(&mut self, precision: Precision) -> Precision {
         self.decoder.set_precision(precision)
@@ -337,7 +339,7 @@ impl PosaModel {
                 self.canonical_input(posed, params).iter().flat_map(|p| p.to_array()).collect()
             });
             let reserve = FILTER_CANDIDATES - 1;
-            let mut rng = rand::rngs::StdRng::seed_from_u64(super::train::mix(seed, k as u64));
+            let mut rng = rand::rngs::StdRng::seed_from_u64(crate::seed::substream(seed, k as u64));
             let z = self.latents(&mut rng, reserve)?;
             // in growing chunks (1, 7, then the rest), each latent decoded once
             let z_dim = self.model.z_dim();

@@ -7,7 +7,9 @@
 
 use super::ModelError;
 use super::cvae::{Cvae, CvaeConfig, MeshLevels, loss};
+use super::losses::EpochLosses;
 use super::store::{self, ModelHeader};
+use crate::seed::substream;
 use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
 use burn::prelude::*;
 use rand::seq::SliceRandom;
@@ -172,28 +174,6 @@ impl TrainSettings {
     }
 }
 
-/// The mean losses of one epoch.
-#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
-pub struct EpochLosses {
-    /// The epoch, from 1.
-    pub epoch: usize,
-    /// Training loss (total, BCE, CE, KL), means over batches.
-    pub train: [f32; 4],
-    /// Held-out loss, same terms (NaN when there is no held-out set; `null` in JSON).
-    #[serde(deserialize_with = "nan_for_null")]
-    pub valid: [f32; 4],
-    /// Wall time of the epoch (s).
-    pub seconds: f32,
-    /// Training examples per second.
-    pub examples_per_second: f32,
-}
-
-/// JSON has no NaN: serde_json writes `null`, which reads back as NaN here.
-fn nan_for_null<'de, D: serde::Deserializer<'de>>(d: D) -> Result<[f32; 4], D::Error> {
-    let v: [Option<f32>; 4] = Deserialize::deserialize(d)?;
-    Ok(v.map(|x| x.unwrap_or(f32::NAN)))
-}
-
 /// What the loop reports as it goes.
 #[derive(Debug, Clone, Copy)]
 pub enum TrainEvent<'a> {
@@ -326,7 +306,7 @@ impl Training<'_> {
         let batches = n.div_ceil(s.batch_size);
         for epoch in losses.len() + 1..=s.epochs {
             let start = Instant::now();
-            let mut rng = rand::rngs::StdRng::seed_from_u64(mix(s.seed, epoch as u64));
+            let mut rng = rand::rngs::StdRng::seed_from_u64(substream(s.seed, epoch as u64));
             let mut order: Vec<usize> = (0..n).collect();
             order.shuffle(&mut rng);
             let mut sums = [0f64; 4];
@@ -448,7 +428,7 @@ pub fn evaluate_loss(
         return [f32::NAN; 4];
     }
     let device = model.devices()[0].clone();
-    let mut rng = rand::rngs::StdRng::seed_from_u64(mix(s.seed ^ 0x5eed, epoch as u64));
+    let mut rng = rand::rngs::StdRng::seed_from_u64(substream(s.seed ^ 0x5eed, epoch as u64));
     let mut sums = [0f64; 4];
     let n = examples.len();
     let idx: Vec<usize> = (0..n).collect();
@@ -478,14 +458,6 @@ fn scalar(t: &Tensor<1>) -> f32 {
 pub fn normal(rng: &mut impl Rng, rows: usize, cols: usize, device: &Device) -> Tensor<2> {
     let v: Vec<f32> = (0..rows * cols).map(|_| rng.sample(StandardNormal)).collect();
     Tensor::from_data(TensorData::new(v, [rows, cols]), device)
-}
-
-/// A seed for a sub-stream (splitmix64 of the pair).
-pub fn mix(seed: u64, stream: u64) -> u64 {
-    let mut z = seed ^ stream.wrapping_mul(0x9E37_79B9_7F4A_7C15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
 }
 
 fn write_losses_csv(path: &Path, losses: &[EpochLosses]) -> Result<(), ModelError> {

@@ -1,135 +1,25 @@
-//! Placing people in a scene, one after another (issue #5 "Population"): for each body, sample
+//! Placing people in a scene, one after another: for each body, sample
 //! a feature map for its pose, search the scene ([`super::search`]), refine, check the best
 //! placements on the full-resolution body against the exact BVH distances and the bodies
 //! already placed, and keep the first that passes; bodies placed become obstacles for the next.
 //! [`refine_one`] refines a rough placement without the search (`posa place`, the editor's drag).
 
 use super::PlaceError;
+use super::check::check;
+pub use super::check::{Check, DEEP, SUPPORT_SHARE};
 use super::energy::{Energy, EnergyWeights, Obstacle, Rigid, Terms};
-use super::metrics::{contact, non_collision};
-use super::obstacle::{BodyObstacle, CapsuleFit, FitSettings, MeshVolume};
+pub use super::occupant::Occupant;
 use super::optimise::Step;
 use super::pose_refine::{PoseSettings, refine_pose};
+use super::refusal::Refusal;
 use super::search::{NearSettings, SearchSettings, refine_near, search};
+pub use super::world::World;
 use crate::body::{Body, BodyParams, PosedBody};
-use crate::bvh::TriangleBvh;
 use crate::features;
 use crate::model::{PosaModel, SampledMap};
-use crate::scene::Scene;
-use crate::sdf::Sdf;
 use glam::Vec3;
 use serde::{Deserialize, Serialize};
-use std::sync::Arc;
 use std::time::Instant;
-
-impl Obstacle for BodyObstacle {
-    fn bounds(&self) -> (Vec3, Vec3) {
-        self.aabb()
-    }
-
-    fn inside(&self, p: Vec3) -> Option<(f32, Vec3)> {
-        // a cap just above zero: at exactly zero the box test would answer "far" inside the box
-        let (d, g) = self.signed_distance_capped(p, 1e-4);
-        (d < 0.0).then_some((d, g))
-    }
-}
-
-/// A person already in the scene: capsules for the energy (fast, smooth) and the closed mesh
-/// for the final check (exact), so that two people never overlap. Cheap to clone (the mesh
-/// parts are shared), so that a caller keeping occupants between placements (the editor)
-/// hands out copies. The closed mesh's BVH is built the first time a body comes within its
-/// box: most placements never need the volumes of people across the room.
-#[derive(Clone)]
-pub struct Occupant {
-    /// The capsules the energy pushes against.
-    pub obstacle: BodyObstacle,
-    /// Its vertices, tested against the closed mesh of a body placed after it.
-    pub vertices: Arc<Vec<Vec3>>,
-    faces: Arc<Vec<[u32; 3]>>,
-    /// The box of `vertices`.
-    bounds: (Vec3, Vec3),
-    volume: Arc<std::sync::OnceLock<MeshVolume>>,
-}
-
-impl Occupant {
-    /// The occupant a body posed with `params` makes.
-    pub fn new(body: &dyn Body, params: &BodyParams) -> Result<Self, PlaceError> {
-        Self::with_fit(body, params, &Self::fit(body, &params.betas)?)
-    }
-
-    /// The capsule fit of `body` with shape `betas`, the part of [`Occupant::new`] that
-    /// depends on the shape only (a T-pose and a pass over its vertices, about half the
-    /// cost): a caller making many occupants of one shape (the editor, as bodies move) keeps
-    /// it and calls [`Occupant::with_fit`].
-    pub fn fit(body: &dyn Body, betas: &[f32]) -> Result<CapsuleFit, PlaceError> {
-        CapsuleFit::new(body, betas, &FitSettings::default())
-            .map_err(|e| PlaceError::Input(e.to_string()))
-    }
-
-    /// The occupant a body posed with `params` makes, with `fit` made by [`Occupant::fit`]
-    /// for `params.betas`.
-    pub fn with_fit(
-        body: &dyn Body,
-        params: &BodyParams,
-        fit: &CapsuleFit,
-    ) -> Result<Self, PlaceError> {
-        let posed = body.pose(params).map_err(|e| PlaceError::Input(e.to_string()))?;
-        let obstacle = fit.obstacle(&posed).map_err(|e| PlaceError::Input(e.to_string()))?;
-        let bounds = finite_bounds(&posed.vertices);
-        Ok(Self {
-            obstacle,
-            vertices: Arc::new(posed.vertices),
-            faces: Arc::new(body.faces().to_vec()),
-            bounds,
-            volume: Arc::default(),
-        })
-    }
-
-    /// The closed mesh (built on first use, shared by clones).
-    pub fn volume(&self) -> &MeshVolume {
-        self.volume.get_or_init(|| MeshVolume::new(&self.vertices, &self.faces))
-    }
-
-    /// How many of `vertices` are inside this person's mesh deeper than `tolerance`
-    /// ([`MeshVolume::penetrating_vertices`]); none when their box misses this person's, and
-    /// then the mesh is not built.
-    pub fn penetrating_vertices(&self, vertices: &[Vec3], tolerance: f32) -> usize {
-        self.penetrating_within(vertices, finite_bounds(vertices), tolerance)
-    }
-
-    /// [`Occupant::penetrating_vertices`] with the box of `vertices` already known.
-    fn penetrating_within(
-        &self,
-        vertices: &[Vec3],
-        (vlo, vhi): (Vec3, Vec3),
-        tolerance: f32,
-    ) -> usize {
-        let (lo, hi) = self.bounds;
-        if vlo.cmpgt(hi).any() || vhi.cmplt(lo).any() {
-            return 0;
-        }
-        self.volume().penetrating_vertices(vertices, tolerance)
-    }
-}
-
-/// The box of the finite points among `points` (inverted, empty, when there are none).
-fn finite_bounds(points: &[Vec3]) -> (Vec3, Vec3) {
-    points
-        .iter()
-        .filter(|v| v.is_finite())
-        .fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(l, h), v| (l.min(*v), h.max(*v)))
-}
-
-/// The scene with the fields placement reads.
-#[derive(Clone, Copy)]
-pub struct World<'a> {
-    /// The scene.
-    pub scene: &'a Scene,
-    /// Its BVH (exact distances for the final check, ray casts for support surfaces).
-    pub bvh: &'a TriangleBvh,
-    /// Its signed distance field (the energy).
-    pub sdf: &'a Sdf,
-}
 
 /// One body to place: a name for reports and its parameters (the pose and shape are kept; the
 /// placement replaces the translation and turns the global orientation about +Y).
@@ -194,34 +84,6 @@ pub struct Timing {
     pub total_ms: f64,
 }
 
-/// The full-resolution check of a placement.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
-pub struct Check {
-    /// Non-collision score of the full body against the exact distances.
-    pub non_collision: f32,
-    /// Contact score (1 if any vertex touches).
-    pub contact: f32,
-    /// Full-body vertices inside other people's closed meshes (deeper than the tolerance).
-    pub overlapping_vertices: usize,
-    /// The share of full-body vertices deeper than [`DEEP`] inside the scene: a body sunk into
-    /// a cushion has almost none, one through a wall has many.
-    pub deep: f32,
-    /// Whether the body rests on something: a vertex in the lowest [`SUPPORT_SHARE`] of the
-    /// body's height is in contact with an upward-facing surface (the field's gradient within
-    /// 45 degrees of +Y): feet on the floor, buttocks on a seat with the feet hanging, a back on
-    /// a bed. A body held up by a hand against a cabinet's side is not.
-    #[serde(default = "yes")]
-    pub supported: bool,
-}
-
-fn yes() -> bool {
-    true
-}
-
-/// The share of a body's height, from its lowest point, whose contacts can hold it up
-/// ([`Check::supported`]).
-pub const SUPPORT_SHARE: f32 = 1.0 / 3.0;
-
 impl Check {
     /// Whether a placement with this check is accepted: it touches the scene (a body resting on
     /// nothing is no interaction, whatever its energy) and rests on it, leaves enough of the
@@ -234,9 +96,6 @@ impl Check {
             && self.overlapping_vertices == 0
     }
 }
-
-/// The depth (metres) below which a vertex counts as deep inside the scene.
-pub const DEEP: f32 = 0.02;
 
 /// A body placed.
 #[derive(Debug, Clone)]
@@ -287,7 +146,7 @@ pub enum Outcome {
         /// The request's name.
         name: String,
         /// Why.
-        reason: String,
+        reason: Refusal,
     },
 }
 
@@ -336,48 +195,6 @@ fn moved(prep: &Prepared, rigid: &Rigid) -> Vec<Vec3> {
     prep.posed.vertices.iter().map(|v| rigid.apply(*v - prep.pivot, prep.pivot)).collect()
 }
 
-/// Checks a placement on the full body: exact distances and the bodies already placed.
-fn check(
-    world: &World,
-    faces: &[[u32; 3]],
-    vertices: &[Vec3],
-    others: &[Occupant],
-    tolerance: f32,
-) -> (Check, features::FeatureMap) {
-    let map = features::exact(vertices, world.scene, world.bvh, world.sdf);
-    // both ways: a hand in someone's torso puts the hand's vertices inside the torso, not the
-    // torso's inside the hand
-    let (lo, hi) = finite_bounds(vertices);
-    let mut overlapping =
-        others.iter().map(|o| o.penetrating_within(vertices, (lo, hi), tolerance)).sum::<usize>();
-    let near: Vec<&Occupant> =
-        others.iter().filter(|o| o.obstacle.may_touch(lo, hi, 0.0)).collect();
-    if !near.is_empty() {
-        let own = MeshVolume::new(vertices, faces);
-        overlapping +=
-            near.iter().map(|o| own.penetrating_vertices(&o.vertices, tolerance)).sum::<usize>();
-    }
-    let c = Check {
-        non_collision: non_collision(&map.distance),
-        contact: contact(&map.distance),
-        overlapping_vertices: overlapping,
-        deep: map.distance.iter().filter(|d| **d < -DEEP).count() as f32
-            / map.distance.len().max(1) as f32,
-        supported: {
-            let bottom = lo.y + SUPPORT_SHARE * (hi.y - lo.y);
-            let low: Vec<Vec3> = vertices
-                .iter()
-                .zip(&map.distance)
-                .filter(|(v, d)| v.y <= bottom && d.abs() < features::CONTACT_DISTANCE)
-                .map(|(v, _)| *v)
-                .collect();
-            let cos45 = std::f32::consts::FRAC_1_SQRT_2;
-            world.sdf.values_and_gradients(&low).iter().any(|(_, g)| g.y > cos45 * g.length())
-        },
-    };
-    (c, map)
-}
-
 fn touches(map: &features::FeatureMap) -> Vec<(String, usize)> {
     features::class_counts(map.class.iter().copied())
 }
@@ -387,22 +204,29 @@ fn touches(map: &features::FeatureMap) -> Vec<(String, usize)> {
 /// one where the first map's placements all failed the check), which a caller keeps (the
 /// editor does).
 pub fn body_seed(seed: u64, index: usize) -> u64 {
-    let mut z = seed.wrapping_add((index as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15));
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
+    crate::seed::stream(seed, index as u64)
 }
 
-/// Places one body in a scene with `others` (bodies already placed) as obstacles.
-/// `progress` gets the fraction done and returns `false` to cancel.
-#[allow(clippy::too_many_arguments)]
+/// What the placements in one scene share: the scene and its fields, the body model, the POSA
+/// model and the settings.
+#[derive(Clone, Copy)]
+pub struct Placer<'a> {
+    /// The scene and its fields.
+    pub world: World<'a>,
+    /// The body model the requests pose.
+    pub body: &'a dyn Body,
+    /// The model that samples the feature maps.
+    pub model: &'a PosaModel,
+    /// How to place.
+    pub settings: &'a PopulateSettings,
+}
+
+/// Places one body in a scene with `others` (bodies already placed) as obstacles, its first
+/// map drawn with `seed`. `progress` gets the fraction done and returns `false` to cancel.
 pub fn place_one(
-    world: &World,
-    body: &dyn Body,
-    model: &PosaModel,
+    placer: &Placer,
     request: &Request,
     others: &[Occupant],
-    settings: &PopulateSettings,
     seed: u64,
     progress: &(dyn Fn(f32) -> bool + Sync),
 ) -> Result<Outcome, PlaceError> {
@@ -410,7 +234,7 @@ pub fn place_one(
     let mut refusal = None;
     for attempt in 0..MAP_ATTEMPTS {
         let map_seed = if attempt == 0 { seed } else { body_seed(seed, RETRY_SALT + attempt) };
-        match place_with_maps(world, body, model, request, others, settings, map_seed, progress)? {
+        match place_with_maps(placer, request, others, map_seed, progress)? {
             Ok(mut placed) => {
                 placed.timing.total_ms = t0.elapsed().as_secs_f64() * 1e3;
                 return Ok(Outcome::Placed(placed));
@@ -420,13 +244,13 @@ pub fn place_one(
             }
         }
     }
-    let reason = refusal.unwrap_or_default();
-    Ok(Outcome::Unplaced {
-        name: request.name.clone(),
-        reason: format!(
-            "{reason} (tried with {MAP_ATTEMPTS} feature maps; the figures are the first's)"
-        ),
-    })
+    let Some(mut reason) = refusal else {
+        return Err(PlaceError::Input("no feature map was tried".into()));
+    };
+    match &mut reason {
+        Refusal::FailedCheck { maps_tried, .. } => *maps_tried = MAP_ATTEMPTS,
+    }
+    Ok(Outcome::Unplaced { name: request.name.clone(), reason })
 }
 
 /// Feature maps [`place_one`] tries, one after another, before it gives up on a body: when no
@@ -438,17 +262,14 @@ pub const MAP_ATTEMPTS: usize = 3;
 const RETRY_SALT: usize = 0x5EED_0000;
 
 /// [`place_one`] with the maps of one seed: the placement, or why none passed the check.
-#[allow(clippy::too_many_arguments)]
 fn place_with_maps(
-    world: &World,
-    body: &dyn Body,
-    model: &PosaModel,
+    placer: &Placer,
     request: &Request,
     others: &[Occupant],
-    settings: &PopulateSettings,
     seed: u64,
     progress: &(dyn Fn(f32) -> bool + Sync),
-) -> Result<Result<Box<Placed>, String>, PlaceError> {
+) -> Result<Result<Box<Placed>, Refusal>, PlaceError> {
+    let &Placer { ref world, body, model, settings } = placer;
     let t0 = Instant::now();
     let prep = prepare(world, body, model, &request.params, settings.maps, seed)?;
     let sample_ms = t0.elapsed().as_secs_f64() * 1e3;
@@ -520,23 +341,14 @@ fn place_with_maps(
     let _ = progress(1.0);
     let Some((i, params, terms, vertices, c, map)) = chosen else {
         let (c, e) = first_failure.unwrap_or_default();
-        return Ok(Err(format!(
-            "no placement passed the check: the best of {} found (energy {e:.4}) {}, leaves \
-                 {:.1}% of the body free of the scene (at least {:.1}% needed), has {:.1}% deeper \
-                 than {} cm inside it (at most {:.1}%) and {} vertices inside other people",
-            found.placements.len(),
-            match (c.contact > 0.0, c.supported) {
-                (false, _) => "touches nothing",
-                (true, false) => "does not rest on anything",
-                (true, true) => "rests on the scene",
-            },
-            100.0 * c.non_collision,
-            100.0 * settings.min_non_collision,
-            100.0 * c.deep,
-            DEEP * 100.0,
-            100.0 * settings.max_deep,
-            c.overlapping_vertices
-        )));
+        return Ok(Err(Refusal::FailedCheck {
+            found: found.placements.len(),
+            energy: e,
+            check: c,
+            min_non_collision: settings.min_non_collision,
+            max_deep: settings.max_deep,
+            maps_tried: 1,
+        }));
     };
     let p = found.placements[i];
     let (contact_probability, _) = model.on_full_body(&prep.maps[k]);
@@ -567,26 +379,20 @@ fn place_with_maps(
 /// Places bodies one after another, each with the ones before as obstacles. `progress` gets
 /// (body index, fraction of that body done) and returns `false` to cancel.
 pub fn populate(
-    world: &World,
-    body: &dyn Body,
-    model: &PosaModel,
+    placer: &Placer,
     requests: &[Request],
-    settings: &PopulateSettings,
     progress: &(dyn Fn(usize, f32) -> bool + Sync),
 ) -> Result<Vec<Outcome>, PlaceError> {
-    populate_with(world, body, model, requests, Vec::new(), settings, progress).map_err(|(e, _)| e)
+    populate_with(placer, requests, Vec::new(), progress).map_err(|(e, _)| e)
 }
 
 /// [`populate`] into a scene that already holds `occupants` (people placed by hand); on an
 /// error or a cancel it also returns the outcomes of the bodies handled until then, so that
 /// a cancelled run keeps what it placed.
 pub fn populate_with(
-    world: &World,
-    body: &dyn Body,
-    model: &PosaModel,
+    placer: &Placer,
     requests: &[Request],
     mut occupants: Vec<Occupant>,
-    settings: &PopulateSettings,
     progress: &(dyn Fn(usize, f32) -> bool + Sync),
 ) -> Result<Vec<Outcome>, (PlaceError, Vec<Outcome>)> {
     let mut out = Vec::with_capacity(requests.len());
@@ -594,21 +400,13 @@ pub fn populate_with(
         if !progress(i, 0.0) {
             return Err((PlaceError::Cancelled, out));
         }
-        let o = match place_one(
-            world,
-            body,
-            model,
-            r,
-            &occupants,
-            settings,
-            body_seed(settings.seed, i),
-            &|f| progress(i, f),
-        ) {
+        let seed = body_seed(placer.settings.seed, i);
+        let o = match place_one(placer, r, &occupants, seed, &|f| progress(i, f)) {
             Ok(o) => o,
             Err(e) => return Err((e, out)),
         };
         if let Outcome::Placed(p) = &o {
-            match Occupant::new(body, &p.params) {
+            match Occupant::new(placer.body, &p.params) {
                 Ok(occ) => occupants.push(occ),
                 Err(e) => return Err((e, out)),
             }
@@ -624,17 +422,14 @@ pub fn populate_with(
 /// hand), [`refine_near`] from there, check the result. The placement's motion is from the
 /// request as given. `on_step` sees every accepted state (the editor draws them) and returns
 /// `false` to cancel.
-#[allow(clippy::too_many_arguments)]
 pub fn refine_one(
-    world: &World,
-    body: &dyn Body,
-    model: &PosaModel,
+    placer: &Placer,
     request: &Request,
     others: &[Occupant],
-    settings: &PopulateSettings,
     near: &NearSettings,
     on_step: &mut dyn FnMut(&Step) -> bool,
 ) -> Result<Placed, PlaceError> {
+    let &Placer { ref world, body, model, settings } = placer;
     let t0 = Instant::now();
     let prep = prepare(world, body, model, &request.params, 1, settings.seed)?;
     let sample_ms = t0.elapsed().as_secs_f64() * 1e3;

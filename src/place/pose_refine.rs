@@ -65,8 +65,10 @@ fn with_pose(p: &BodyParams, v: &[f32; N]) -> BodyParams {
     out
 }
 
-// Dense symmetric matrix algebra over 63 variables reads clearest with indices.
-#[allow(clippy::needless_range_loop)]
+#[expect(
+    clippy::needless_range_loop,
+    reason = "dense symmetric matrix algebra over 63 variables reads clearest with indices"
+)]
 /// Refines the body pose of a placed body (`params` already hold the placement) against the
 /// energy, whose vertices are the model-level vertices `level` (indices into the full body).
 pub fn refine_pose(

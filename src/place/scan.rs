@@ -8,7 +8,7 @@
 
 use super::PlaceError;
 use super::populate::Placed;
-use crate::export::MeshExport;
+use crate::meshes::MeshExport;
 use crate::scene::{ImportOptions, Scene};
 use glam::Vec3;
 use std::path::{Path, PathBuf};

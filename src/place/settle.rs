@@ -6,7 +6,7 @@
 //! it, and keeps the start of lowest score; [`super::refine_near`] settles it from there.
 
 use super::energy::{Energy, Rigid};
-use super::populate::World;
+use super::world::World;
 use glam::Vec3;
 
 /// Contact regions tried: the contact vertices binned by height above the body's lowest

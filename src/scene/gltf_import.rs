@@ -60,13 +60,19 @@ pub(crate) fn check_buffer_uris(doc: &gltf::Document) -> Result<(), String> {
     Ok(())
 }
 
+/// What a glTF file gives the importer.
+pub(crate) struct Read {
+    /// The parts.
+    pub parts: Vec<RawPart>,
+    /// A hand-set class for each part, where its `posa` extras keep one.
+    pub overrides: Vec<Option<u8>>,
+    /// Warnings for the user.
+    pub warnings: Vec<String>,
+}
+
 /// Reads the parts, a hand-set class for each part where its `posa` extras keep one, and
 /// warnings.
-#[allow(clippy::type_complexity)]
-pub(crate) fn read(
-    path: &Path,
-    _options: &ImportOptions,
-) -> Result<(Vec<RawPart>, Vec<Option<u8>>, Vec<String>), SceneError> {
+pub(crate) fn read(path: &Path, _options: &ImportOptions) -> Result<Read, SceneError> {
     let parse = |problem: String| SceneError::Parse { path: path.into(), problem };
     let gltf = gltf::Gltf::open(path).map_err(|e| parse(format!("not a readable glTF: {e}")))?;
     for ext in gltf.document.extensions_required() {
@@ -182,7 +188,7 @@ pub(crate) fn read(
             overrides.push(label_override);
         }
     }
-    Ok((parts, overrides, warnings))
+    Ok(Read { parts, overrides, warnings })
 }
 
 /// A scene part's hand-set class (when `label_source` is `"override"` and `label` a known

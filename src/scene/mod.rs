@@ -139,9 +139,9 @@ impl Scene {
         let (raw, warnings) = match ext.as_deref() {
             Some("obj") => obj::read(path, options)?,
             Some("gltf") | Some("glb") => {
-                let (raw, overrides, warnings) = gltf_import::read(path, options)?;
-                label_overrides = overrides;
-                (raw, warnings)
+                let read = gltf_import::read(path, options)?;
+                label_overrides = read.overrides;
+                (read.parts, read.warnings)
             }
             Some("ply") => ply::read(path, options)?,
             other => {

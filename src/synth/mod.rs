@@ -22,20 +22,25 @@
 //!
 //! The vertices are stored in the canonical frame ([`crate::body::canonical_frame`]). The
 //! split is by pose variant and layout template ([`HELD_OUT_VARIANTS`], [`LayoutSpec::held_out`]);
-//! see [`format`] for the files and [`Dataset`] for the reader. Real data (body parameters per
-//! frame and a labelled scene) goes through [`import_frames`] into the same format.
+//! see [`format`](mod@format) for the files and [`Dataset`] for the reader. Real data (body
+//! parameters per frame and a labelled scene) goes through [`import_frames`] into the same format.
 
 mod build;
 pub mod format;
 mod frames;
 mod regions;
 mod rng;
+mod selection;
+mod stats;
 mod variants;
 
 pub use build::{LAYOUTS, LayoutSpec};
 pub use format::{Dataset, LayoutInfo, Manifest, ShardInfo, VariantInfo};
 pub use frames::{Frame, Imported, frames_from_z_up, import_frames, read_frames};
 pub use regions::{BodyRegions, Region, body_regions};
+pub use selection::VertexSelection;
+pub(crate) use selection::selection_hash;
+pub use stats::{FamilyStats, SynthStats};
 pub use variants::{FAMILIES, HELD_OUT_VARIANTS, Variant, variants};
 
 use crate::atomic::WriteError;
@@ -45,7 +50,6 @@ use crate::features::{FeatureMap, exact};
 use crate::npz::NpzError;
 use crate::pose::{PoseError, PoseLibrary};
 use crate::scene::Scene;
-use crate::scene::labels::{CLASSES, VOID};
 use build::{BodyView, Built, Reject};
 use glam::{Quat, Vec3};
 use rayon::prelude::*;
@@ -122,67 +126,6 @@ pub enum SynthError {
     /// Cancelled through the progress callback.
     #[error("the dataset generation was cancelled")]
     Cancelled,
-}
-
-/// The vertices a dataset stores: a selection of the body's vertices (the model's level of the
-/// mesh hierarchy), in order.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct VertexSelection {
-    /// Indices into the full body's vertices.
-    pub indices: Vec<u32>,
-    /// The hierarchy level it is, if it is one.
-    pub level: Option<u32>,
-}
-
-impl VertexSelection {
-    /// A selection.
-    pub fn new(indices: Vec<u32>, level: Option<u32>) -> Self {
-        Self { indices, level }
-    }
-
-    /// Every `step`-th of `vertex_count` vertices (a stand-in for tests and experiments).
-    pub fn every(step: usize, vertex_count: usize) -> Self {
-        Self {
-            indices: (0..vertex_count).step_by(step.max(1)).map(|i| i as u32).collect(),
-            level: None,
-        }
-    }
-
-    /// A stable hash of the indices (FNV-1a 64 over their little-endian bytes), as hex.
-    pub fn hash(&self) -> String {
-        selection_hash(&self.indices)
-    }
-
-    /// Checks that the selection is non-empty, in range and without repeats.
-    pub fn validate(&self, vertex_count: usize) -> Result<(), SynthError> {
-        if self.indices.is_empty() {
-            return Err(SynthError::Settings("the vertex selection is empty".into()));
-        }
-        if let Some(i) = self.indices.iter().find(|i| **i as usize >= vertex_count) {
-            return Err(SynthError::Settings(format!(
-                "the vertex selection holds {i}, the body has {vertex_count} vertices"
-            )));
-        }
-        let mut seen = vec![false; vertex_count];
-        for &i in &self.indices {
-            if std::mem::replace(&mut seen[i as usize], true) {
-                return Err(SynthError::Settings(format!("the vertex selection repeats {i}")));
-            }
-        }
-        Ok(())
-    }
-}
-
-/// FNV-1a 64 of u32 indices, as `fnv1a64:<16 hex digits>`.
-pub(crate) fn selection_hash(indices: &[u32]) -> String {
-    let mut h: u64 = 0xcbf29ce484222325;
-    for i in indices {
-        for b in i.to_le_bytes() {
-            h ^= b as u64;
-            h = h.wrapping_mul(0x100000001b3);
-        }
-    }
-    format!("fnv1a64:{h:016x}")
 }
 
 /// How to generate a dataset. Stored in the manifest.
@@ -303,63 +246,6 @@ pub struct Generated {
     pub posed: PosedBody,
     /// Why earlier attempts were refused.
     pub rejected: Vec<&'static str>,
-}
-
-/// Per-family statistics of a generated dataset.
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-pub struct FamilyStats {
-    /// Samples of the family.
-    pub samples: usize,
-    /// Of which held out.
-    pub held_out: usize,
-    /// Mean selected vertices in contact per sample.
-    pub mean_contact_vertices: f64,
-    /// Samples touching each class (class name -> samples with at least one contact vertex).
-    pub samples_touching: BTreeMap<String, usize>,
-}
-
-/// Statistics of a generated dataset.
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-pub struct SynthStats {
-    /// Samples written.
-    pub samples: usize,
-    /// Training samples.
-    pub train: usize,
-    /// Held-out samples.
-    pub held_out: usize,
-    /// Refused attempts by reason.
-    pub rejected: BTreeMap<String, usize>,
-    /// Per family.
-    pub families: BTreeMap<String, FamilyStats>,
-}
-
-impl SynthStats {
-    fn add(&mut self, family: &str, sample: &Sample, rejected: &[&'static str]) {
-        self.samples += 1;
-        if sample.split == 0 {
-            self.train += 1;
-        } else {
-            self.held_out += 1;
-        }
-        for r in rejected {
-            *self.rejected.entry(r.to_string()).or_default() += 1;
-        }
-        let f = self.families.entry(family.to_string()).or_default();
-        let n = f.samples as f64;
-        f.samples += 1;
-        f.held_out += sample.split as usize;
-        let contacts = sample.features.contact_count() as f64;
-        f.mean_contact_vertices = (f.mean_contact_vertices * n + contacts) / (n + 1.0);
-        let mut touched = [false; 42];
-        for &c in &sample.features.class {
-            touched[c as usize] = true;
-        }
-        for (c, t) in touched.iter().enumerate() {
-            if *t && c != VOID as usize {
-                *f.samples_touching.entry(CLASSES[c].to_string()).or_default() += 1;
-            }
-        }
-    }
 }
 
 /// The generator: a body, the stored vertices, the settings and the variant and layout tables.

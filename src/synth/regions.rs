@@ -7,6 +7,7 @@
 //! front/back by the side of their bone a vertex lies on (the T-pose faces +Z).
 
 use crate::body::{Body, BodyError, BodyParams};
+use crate::math::closest_on_segment;
 use glam::Vec3;
 
 /// A body region.
@@ -97,12 +98,6 @@ impl BodyRegions {
     pub fn vertices_in(&self, regions: &[Region]) -> Vec<usize> {
         (0..self.region.len()).filter(|&i| regions.contains(&self.region[i])).collect()
     }
-}
-
-fn closest_on_segment(p: Vec3, a: Vec3, b: Vec3) -> Vec3 {
-    let ab = b - a;
-    let t = ((p - a).dot(ab) / ab.length_squared().max(1e-12)).clamp(0.0, 1.0);
-    a + ab * t
 }
 
 /// The regions of a body's vertices (see the module docs).

@@ -1,5 +1,5 @@
 //! Helpers shared by the integration tests: synthetic SMPL-X files of the real schema.
-#![allow(dead_code)]
+#![allow(dead_code, reason = "each test binary uses a different part of these helpers")]
 
 pub mod room;
 

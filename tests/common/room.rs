@@ -25,7 +25,8 @@ impl Room {
         let scene = Scene::import(path, &ImportOptions::default()).unwrap();
         let bvh = TriangleBvh::build(&scene.vertices, &scene.triangles);
         let (sdf, _) =
-            posa::sdf_cache::build_cached(&scene, &bvh, SdfSettings::default(), &|_| true).unwrap();
+            posa::sdf::cache::build_cached(&scene, &bvh, SdfSettings::default(), &|_| true)
+                .unwrap();
         Room { scene, bvh, sdf }
     }
 }

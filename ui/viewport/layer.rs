@@ -27,8 +27,8 @@ const RESTED: usize = 2;
 /// instead of into a layer of their own: bodies drawn as one mesh cost lavapipe about 0.4 ms a
 /// thousand triangles (ten level-2 bodies, 17 000 triangles: 4 ms), while redrawing the layer
 /// whenever another body starts moving costs two more copies of the view and a frame that
-/// stands out (BENCHMARKS.md, "Eighth session"). Bodies seen whole, near the camera (27 000
-/// triangles each), go into the layer.
+/// stands out (BENCHMARKS.md, editor frame time: the per-draw cost and the layer plan). Bodies
+/// seen whole, near the camera (27 000 triangles each), go into the layer.
 pub const OVER_BASE_TRIANGLES: usize = 20_000;
 
 /// How one render should be made.

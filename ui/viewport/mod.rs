@@ -1,16 +1,25 @@
 //! The 3D viewport: the frame's draw data (built from the app's state and the camera, plain
-//! data, no device objects), the device resources ([`resources`]) and the one bridge into
-//! egui: a paint callback whose `prepare` renders the frame offscreen (own colour and depth
-//! targets, REFERENCE.md §7) and whose `paint` copies it into egui's pass, one texel per pixel
-//! (`shaders/blit.wgsl`; an egui image of it cost a software rasteriser 25 ms a frame). This
-//! works in egui_kittest's test renderer, whose pass has no depth attachment, and under Xvfb
-//! with Mesa's llvmpipe.
+//! data, no device objects), the device resources ([`resources`]: made of the pipelines, the
+//! buffers, the offscreen targets and the passes of a render, each in a file of its own) and the
+//! one bridge into egui: a paint callback whose `prepare` renders the frame offscreen (own
+//! colour and depth targets, REFERENCE.md §7) and whose `paint` copies it into egui's pass, one
+//! texel per pixel (`shaders/blit.wgsl`; an egui image of it cost a software rasteriser 25 ms a
+//! frame). This works in egui_kittest's test renderer, whose pass has no depth attachment, and
+//! under Xvfb with Mesa's llvmpipe.
 
+mod buffers;
 pub mod layer;
 pub mod lod;
 pub mod mesh;
+mod passes;
+mod pipelines;
+#[cfg(test)]
+mod render_costs;
+#[cfg(test)]
+mod render_tests;
 pub mod resources;
 pub mod shaders;
+mod target;
 
 use eframe::egui;
 use eframe::egui_wgpu::{self, wgpu};

@@ -1,0 +1,299 @@
+//! The panel on the right: the inspector of the selected body (its state, figures,
+//! alternatives and strip of maps), the population, and the scene's parts with their classes.
+
+use crate::ui::app::{Action, App, BodyState, BodyView, FieldState};
+use eframe::egui;
+use posa::pose::Pose;
+use posa::project::ProjectBody;
+use posa::scene::Scene;
+use posa::scene::labels::CLASSES;
+
+/// What the inspector shows: the selected body and its view.
+pub(super) struct InspectorState<'a> {
+    /// The selected body's id.
+    selected: Option<u64>,
+    /// Its entry in the project.
+    body: Option<&'a ProjectBody>,
+    /// Its view (state, figures, alternatives, strip).
+    view: Option<&'a BodyView>,
+    /// Bodies in the room.
+    bodies: usize,
+    /// Maps per strip.
+    strip_size: &'a mut usize,
+}
+
+/// The inspector's state in `app`.
+pub(super) fn inspector_state(app: &mut App) -> InspectorState<'_> {
+    let id = app.selected;
+    InspectorState {
+        selected: id,
+        body: id.and_then(|id| app.project.body(id)),
+        view: id.and_then(|id| app.views.get(&id)),
+        bodies: app.project.bodies.len(),
+        strip_size: &mut app.strip_size,
+    }
+}
+
+/// The selected body: its state, figures, contacts, edits and strip of maps.
+pub(super) fn inspector_ui(ui: &mut egui::Ui, s: InspectorState<'_>) -> Vec<Action> {
+    let mut asked = Vec::new();
+    ui.heading("Body");
+    let Some(id) = s.selected else {
+        ui.label("Nothing selected: click a body.");
+        ui.label(format!("{} bodies in the room", s.bodies));
+        return asked;
+    };
+    let Some(b) = s.body else { return asked };
+    ui.horizontal(|ui| {
+        ui.strong(&b.name);
+        if b.locked {
+            ui.label("(locked)");
+        }
+    });
+    let Some(v) = s.view else { return asked };
+    match &v.state {
+        BodyState::Refining(t) => {
+            ui.horizontal(|ui| {
+                ui.spinner();
+                ui.label(format!("refining... {:.0} ms", t.elapsed().as_secs_f32() * 1e3));
+            });
+        }
+        BodyState::Failed(m) => {
+            ui.colored_label(egui::Color32::LIGHT_RED, m);
+        }
+        BodyState::Idle => {}
+    }
+    if let Some(t) = v.terms {
+        figures_ui(ui, t, v.check);
+    }
+    if !v.touches.is_empty() {
+        ui.label(format!(
+            "touches: {}",
+            v.touches
+                .iter()
+                .take(4)
+                .map(|(c, n)| format!("{c} ({n})"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ));
+    }
+    let (n_alt, alt) = (v.alternatives.len(), v.alternative);
+    ui.horizontal_wrapped(|ui| {
+        if ui.button("Resample  N").on_hover_text("a new feature map, then refine").clicked() {
+            asked.push(Action::ResampleSelected);
+        }
+        if ui.button("Refine").clicked() {
+            asked.push(Action::Refine(id));
+        }
+        if ui
+            .add_enabled(
+                n_alt > 1,
+                egui::Button::new(format!("Alternative {}/{}  Tab", alt + 1, n_alt.max(1))),
+            )
+            .clicked()
+        {
+            asked.push(Action::NextAlternative);
+        }
+        let lock = if b.locked { "Unlock  L" } else { "Lock  L" };
+        if ui.button(lock).clicked() {
+            asked.push(Action::ToggleLock);
+        }
+        if ui.button("Turn  R").clicked() {
+            asked.push(Action::TurnSelected(15f32.to_radians()));
+        }
+        if ui
+            .button("Find placements here")
+            .on_hover_text("search around this spot, with alternatives")
+            .clicked()
+        {
+            asked.push(Action::SearchHere(id));
+        }
+    });
+    ui.separator();
+    ui.horizontal(|ui| {
+        let l = ui.label("Sampled maps");
+        ui.add(egui::DragValue::new(s.strip_size).range(2..=12)).labelled_by(l.id);
+        if ui
+            .button("Sample")
+            .on_hover_text("the model's feature maps for this pose; click one to use it")
+            .clicked()
+        {
+            asked.push(Action::SampleStrip(id));
+        }
+    });
+    if !v.strip.is_empty() {
+        ui.horizontal_wrapped(|ui| {
+            for (m, tex) in &v.strip {
+                let (seed, summary) = (m.seed, &m.summary);
+                let chosen = seed == b.map_seed;
+                // contact | class, each view square
+                let img = egui::Image::new((tex.id(), egui::vec2(120.0, 60.0)));
+                let r = ui
+                    .add(egui::Button::image(img).selected(chosen))
+                    .on_hover_text(format!("map seed {seed}: touches {summary}"));
+                if r.clicked() && !chosen {
+                    asked.push(Action::ChooseMap { id, seed });
+                }
+            }
+        });
+    }
+    asked
+}
+
+/// The energy of a body's last refinement and the check of its placement.
+fn figures_ui(ui: &mut egui::Ui, t: posa::place::Terms, check: Option<posa::place::Check>) {
+    egui::Grid::new("figures").num_columns(2).show(ui, |ui| {
+        ui.label("energy");
+        ui.label(format!("{:.4}", t.total()));
+        ui.end_row();
+        ui.label("contact / penetration");
+        ui.label(format!("{:.4} / {:.4}", t.contact, t.penetration));
+        ui.end_row();
+        if let Some(c) = check {
+            ui.label("non-collision");
+            ui.label(format!("{:.3}", c.non_collision));
+            ui.end_row();
+            ui.label("contact");
+            ui.label(format!("{:.0}", c.contact));
+            ui.end_row();
+            ui.label("inside other people");
+            ui.label(format!("{} vertices", c.overlapping_vertices));
+            ui.end_row();
+        }
+    });
+}
+
+/// What the population panel shows and switches.
+pub(super) struct PopulateState<'a> {
+    /// People to place.
+    count: &'a mut usize,
+    /// The run's seed.
+    seed: &'a mut u64,
+    /// The pose library.
+    poses: &'a [Pose],
+    /// Which of its poses are populated.
+    chosen: &'a mut [bool],
+    /// A running population: (ticket, done, of).
+    populating: Option<(u64, usize, usize)>,
+    /// Whether the field is ready (a population needs it).
+    field_ready: bool,
+}
+
+/// The population panel's state in `app`.
+pub(super) fn populate_state(app: &mut App) -> PopulateState<'_> {
+    PopulateState {
+        count: &mut app.populate_count,
+        seed: &mut app.populate_seed,
+        poses: app.library.poses(),
+        chosen: &mut app.populate_poses,
+        populating: app.populating,
+        field_ready: app.field == FieldState::Ready,
+    }
+}
+
+/// The population: how many people, which poses, the seed, progress.
+pub(super) fn populate_ui(ui: &mut egui::Ui, s: PopulateState<'_>) -> Vec<Action> {
+    let mut asked = Vec::new();
+    ui.heading("Populate");
+    ui.horizontal(|ui| {
+        let l = ui.label("people");
+        ui.add(egui::DragValue::new(s.count).range(1..=50)).labelled_by(l.id);
+        let l = ui.label("seed");
+        ui.add(egui::DragValue::new(s.seed)).labelled_by(l.id);
+    });
+    egui::CollapsingHeader::new("poses").default_open(false).show(ui, |ui| {
+        for (i, p) in s.poses.iter().enumerate() {
+            if let Some(on) = s.chosen.get_mut(i) {
+                ui.checkbox(on, &p.name);
+            }
+        }
+    });
+    match s.populating {
+        Some((_, done, of)) => {
+            ui.horizontal(|ui| {
+                ui.add(
+                    egui::ProgressBar::new(done as f32 / of.max(1) as f32)
+                        .text(format!("{done}/{of}"))
+                        .desired_width(160.0),
+                );
+                if ui.button("Cancel").clicked() {
+                    asked.push(Action::CancelPopulate);
+                }
+            });
+        }
+        None => {
+            if ui.add_enabled(s.field_ready, egui::Button::new("Populate")).clicked() {
+                asked.push(Action::Populate);
+            }
+        }
+    }
+    asked
+}
+
+/// What the scene panel shows and switches: the scene's parts and which is selected.
+pub(super) struct SceneState<'a> {
+    /// The scene (none: not opened yet).
+    scene: Option<&'a Scene>,
+    /// The selected part.
+    selected_part: &'a mut Option<usize>,
+    /// The selected body (selecting a part clears it).
+    selected: &'a mut Option<u64>,
+}
+
+/// The scene panel's state in `app`.
+pub(super) fn scene_state(app: &mut App) -> SceneState<'_> {
+    SceneState {
+        scene: app.scene.as_deref(),
+        selected_part: &mut app.selected_part,
+        selected: &mut app.selected,
+    }
+}
+
+/// The scene: its parts, the selected part's class (a hand fix).
+pub(super) fn scene_ui(ui: &mut egui::Ui, s: SceneState<'_>) -> Vec<Action> {
+    let mut asked = Vec::new();
+    ui.heading("Scene");
+    let Some(scene) = s.scene else {
+        ui.label("no scene");
+        return asked;
+    };
+    ui.label(format!(
+        "{}: {} parts, {} triangles",
+        scene.path.file_name().map(|f| f.to_string_lossy()).unwrap_or_default(),
+        scene.parts.len(),
+        scene.triangles.len()
+    ));
+    if let Some(part) = s.selected_part.filter(|p| *p < scene.parts.len()) {
+        let p = &scene.parts[part];
+        ui.horizontal(|ui| {
+            ui.label(format!("part `{}`", p.name));
+            let mut class = p.label;
+            egui::ComboBox::from_id_salt("class")
+                .selected_text(CLASSES[class as usize])
+                .height(300.0)
+                .show_ui(ui, |ui| {
+                    for (c, name) in CLASSES.iter().enumerate() {
+                        ui.selectable_value(&mut class, c as u8, *name);
+                    }
+                });
+            if class != p.label {
+                asked.push(Action::SetPartClass { part, class });
+            }
+        });
+    } else {
+        ui.small("Click a part in the view to fix its class.");
+    }
+    egui::CollapsingHeader::new("parts").default_open(false).show(ui, |ui| {
+        egui::Grid::new("parts-grid").striped(true).show(ui, |ui| {
+            for (i, p) in scene.parts.iter().enumerate() {
+                if ui.selectable_label(*s.selected_part == Some(i), &p.name).clicked() {
+                    *s.selected_part = Some(i);
+                    *s.selected = None;
+                }
+                ui.label(CLASSES[p.label as usize]);
+                ui.end_row();
+            }
+        });
+    });
+    asked
+}

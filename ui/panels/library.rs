@@ -1,0 +1,149 @@
+//! The body library on the left: the poses to drag in, the shape of new bodies, the body
+//! model, bodies from parameter files and clothed scans.
+
+use crate::ui::app::{Action, App};
+use crate::ui::files::Dialog;
+use eframe::egui;
+use posa::pose::Pose;
+
+/// What the body library shows and switches: the poses, the shape of new bodies, the body
+/// model.
+pub(super) struct LibraryState<'a> {
+    /// The pose library.
+    poses: &'a [Pose],
+    /// The pose selected in it.
+    pose: &'a mut usize,
+    /// Shape of new bodies (standard deviations).
+    betas: &'a mut [f32],
+    /// The body model's name.
+    body_name: &'a str,
+    /// Its vertex count.
+    vertices: usize,
+    /// The file name of the SMPL-X model the bodies are made of (none: the default body).
+    body_file: Option<String>,
+    /// Whether the project's SMPL-X model is still loading.
+    loading: bool,
+    /// The default body's attribution (its data's licence and source), shown while the
+    /// bodies are made of it.
+    attribution: Option<String>,
+    /// Refine poses too.
+    optimise_pose: &'a mut bool,
+}
+
+/// The library's state in `app`.
+pub(super) fn library_state(app: &mut App) -> LibraryState<'_> {
+    let (file, loading) = app.body_model();
+    let body_file = file.map(|f| f.file_name().unwrap_or_default().to_string_lossy().into_owned());
+    let attribution = file.is_none().then(|| app.default_body_attribution().to_owned());
+    LibraryState {
+        poses: app.library.poses(),
+        pose: &mut app.pose,
+        betas: &mut app.betas,
+        body_name: app.body.name(),
+        vertices: app.body.vertex_count(),
+        body_file,
+        loading,
+        attribution,
+        optimise_pose: &mut app.optimise_pose,
+    }
+}
+
+/// The body library: poses, shape, body model, bodies from files.
+pub(super) fn library_ui(ui: &mut egui::Ui, s: LibraryState<'_>) -> Vec<Action> {
+    let mut asked = Vec::new();
+    ui.heading("Poses");
+    ui.small("Drag one into the view, or double-click the floor.");
+    for (i, p) in s.poses.iter().enumerate() {
+        let r = ui
+            .add(
+                egui::Button::selectable(*s.pose == i, &p.name)
+                    .sense(egui::Sense::click_and_drag()),
+            )
+            .on_hover_text(&p.description);
+        if r.clicked() {
+            *s.pose = i;
+        }
+        if r.drag_started() {
+            *s.pose = i;
+            asked.push(Action::BeginPoseDrag(i));
+        }
+    }
+    ui.separator();
+    // folded by default, as in Blender's side panels: the sliders are for new bodies' shape,
+    // not every placement, and under a software rasteriser the ten of them cost about 2 ms
+    // of every frame (BENCHMARKS.md)
+    let changed = s.betas.iter().any(|b| *b != 0.0);
+    let title = if changed { "Shape (changed)" } else { "Shape" };
+    egui::CollapsingHeader::new(egui::RichText::new(title).heading()).id_salt("shape").show(
+        ui,
+        |ui| {
+            ui.small(format!(
+                "{}: shape coefficients of new bodies (standard deviations)",
+                s.body_name
+            ));
+            for (k, b) in s.betas.iter_mut().enumerate() {
+                ui.add(egui::Slider::new(b, -3.0..=3.0).text(format!("shape {k}")));
+            }
+            if ui.button("Reset shape").clicked() {
+                s.betas.iter_mut().for_each(|b| *b = 0.0);
+            }
+        },
+    );
+    ui.separator();
+    asked.extend(body_model_ui(ui, s.body_file.as_deref(), s.vertices, s.loading));
+    ui.separator();
+    if ui
+        .button("Add body from parameters...")
+        .on_hover_text("an SMPL-X fit (.npz: body_pose, betas, ...) or a params .json: the default body takes its pose and shape")
+        .clicked()
+    {
+        asked.push(Action::Ask(Dialog::Params));
+    }
+    if ui
+        .button("Add clothed scan...")
+        .on_hover_text("a mesh bound to the selected pose as its proxy: the proxy is placed, the scan moves with it and is exported instead")
+        .clicked()
+    {
+        asked.push(Action::Ask(Dialog::Scan));
+    }
+    ui.separator();
+    ui.checkbox(s.optimise_pose, "Refine the pose too (slower)");
+    if let Some(a) = &s.attribution {
+        ui.small(a);
+    }
+    asked
+}
+
+/// Which body model the people are made of: the default body or the user's SMPL-X model
+/// (`file`, its name), of `vertices` vertices, still `loading` or not.
+fn body_model_ui(
+    ui: &mut egui::Ui,
+    file: Option<&str>,
+    vertices: usize,
+    loading: bool,
+) -> Vec<Action> {
+    let mut asked = Vec::new();
+    match file {
+        None => ui.label(format!("Bodies: the default body ({vertices} vertices)")),
+        Some(f) => ui.label(format!("Bodies: SMPL-X {f} ({vertices} vertices)")),
+    };
+    if loading {
+        ui.horizontal(|ui| {
+            ui.spinner();
+            ui.small("loading the SMPL-X model...");
+        });
+    }
+    ui.horizontal(|ui| {
+        if ui
+            .button("Use SMPL-X model...")
+            .on_hover_text("your own SMPLX_NEUTRAL / MALE / FEMALE .npz: every body is made of it, and the model runs on it through a correspondence with the default body")
+            .clicked()
+        {
+            asked.push(Action::Ask(Dialog::BodyModel));
+        }
+        if file.is_some() && ui.button("Default body").clicked() {
+            asked.push(Action::UseBodyModel(None));
+        }
+    });
+    asked
+}
