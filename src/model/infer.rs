@@ -283,19 +283,23 @@ impl Decoder {
             }
         });
         norm_relu(&mut x, batch, h, &self.in_norm, None, &self.device, None);
-        let mut x = self.matmul(x, rows, h, &self.mid);
+        let mut x = self.matmul(x, rows, &self.mid);
         let c = self.mid.bias.len();
         norm_relu(&mut x, batch, c, &self.mid_norm, Some(&self.mid.bias), &self.device, None);
-        let mut gathered = vec![0.0f32; rows * SPIRAL_LEN * c];
+        // the spirals gathered straight into one buffer per piece of the products' depth
+        let pieces: Vec<std::ops::Range<usize>> =
+            self.out.pieces.iter().map(|p| p.0.clone()).collect();
+        let mut gathered: Vec<Vec<f32>> =
+            pieces.iter().map(|p| vec![0.0f32; rows * p.len()]).collect();
         for (conv, n) in self.conv.iter().zip(&self.conv_norm) {
-            self.gather(&x, c, &mut gathered);
-            let (y, back) = self.matmul_keep(gathered, rows, SPIRAL_LEN * c, conv);
+            self.gather(&x, c, &pieces, &mut gathered);
+            let (y, back) = self.matmul_keep(gathered, rows, conv);
             gathered = back;
             x = y;
             norm_relu(&mut x, batch, c, n, Some(&conv.bias), &self.device, None);
         }
-        self.gather(&x, c, &mut gathered);
-        let (mut out, _) = self.matmul_keep(gathered, rows, SPIRAL_LEN * c, &self.out);
+        self.gather(&x, c, &pieces, &mut gathered);
+        let (mut out, _) = self.matmul_keep(gathered, rows, &self.out);
         let channels = self.out.bias.len();
         for row in out.chunks_exact_mut(channels) {
             for (o, b) in row.iter_mut().zip(&self.out.bias) {
@@ -437,20 +441,41 @@ impl Decoder {
     }
 
     /// `x [rows, k] * weight`, without the bias.
-    fn matmul(&self, x: Vec<f32>, rows: usize, k: usize, d: &Dense) -> Vec<f32> {
-        self.matmul_keep(x, rows, k, d).0
+    fn matmul(&self, x: Vec<f32>, rows: usize, d: &Dense) -> Vec<f32> {
+        let parts = if d.pieces.len() == 1 {
+            vec![x]
+        } else {
+            // a row-major `x` cut into its depth's pieces (only a model wider than `DEPTH`)
+            let k = x.len() / rows.max(1);
+            d.pieces
+                .iter()
+                .map(|(depth, _)| {
+                    x.chunks_exact(k).flat_map(|row| row[depth.clone()].iter().copied()).collect()
+                })
+                .collect()
+        };
+        self.matmul_keep(parts, rows, d).0
     }
 
-    /// `x [rows, k] * weight` without the bias, and `x`'s buffer back for reuse.
-    fn matmul_keep(&self, x: Vec<f32>, rows: usize, k: usize, d: &Dense) -> (Vec<f32>, Vec<f32>) {
-        let t = Tensor::<2>::from_data(TensorData::new(x, [rows, k]), &self.device);
+    /// `x [rows, k] * weight` without the bias, and `x`'s buffers back for reuse. `x` holds
+    /// one `[rows, piece]` buffer per piece of the depth ([`Dense::pieces`]); the pieces'
+    /// products are summed in order.
+    fn matmul_keep(&self, x: Vec<Vec<f32>>, rows: usize, d: &Dense) -> (Vec<f32>, Vec<Vec<f32>>) {
+        assert_eq!(x.len(), d.pieces.len(), "one buffer per piece of the depth");
+        let parts: Vec<Tensor<2>> = x
+            .into_iter()
+            .zip(&d.pieces)
+            .map(|(buf, (depth, _))| {
+                Tensor::<2>::from_data(TensorData::new(buf, [rows, depth.len()]), &self.device)
+            })
+            .collect();
         // two halves of the rows on two threads: burn's matmul keeps about one core busy at
         // batch 1; each row's sums are the same whichever rows share its call
         let half = rows / 2;
         let product = |r: std::ops::Range<usize>| {
             let mut sum: Option<Vec<f32>> = None;
-            for (depth, w) in &d.pieces {
-                let y = t.clone().slice([r.clone(), depth.clone()]).matmul(w.clone());
+            for (t, (depth, w)) in parts.iter().zip(&d.pieces) {
+                let y = t.clone().slice([r.clone(), 0..depth.len()]).matmul(w.clone());
                 let y = y.into_data().try_into_vec::<f32>().expect("f32 data");
                 sum = Some(match sum {
                     None => y,
@@ -460,34 +485,45 @@ impl Decoder {
                     }
                 });
             }
-            debug_assert_eq!(d.pieces.last().map(|p| p.0.end), Some(k));
             sum.unwrap_or_default()
         };
         let (mut y, y2) = rayon::join(|| product(0..half), || product(half..rows));
         y.extend_from_slice(&y2);
-        let back = t.into_data().try_into_vec::<f32>().expect("f32 data");
-        (y, back)
+        let back =
+            parts.into_iter().map(|t| t.into_data().try_into_vec::<f32>().expect("f32 data"));
+        (y, back.collect())
     }
 
-    /// The spiral gather: row `b * v + i` of `out` is the spiral of vertex `i` of body `b`,
-    /// neighbour-major, `SPIRAL_LEN * c` floats.
-    fn gather(&self, x: &[f32], c: usize, out: &mut [f32]) {
+    /// The spiral gather: row `b * v + i` of the spirals is the spiral of vertex `i` of body
+    /// `b`, neighbour-major, `SPIRAL_LEN * c` floats; `out[p]` holds the columns `pieces[p]`
+    /// of every row, `[rows, pieces[p].len()]`.
+    fn gather(&self, x: &[f32], c: usize, pieces: &[std::ops::Range<usize>], out: &mut [Vec<f32>]) {
         let v = self.vertices;
-        let spiral = SPIRAL_LEN * c;
         // a few large chunks of vertices: the second core takes some while the first works
         let per = v.div_ceil(4).max(1);
-        out.par_chunks_mut(per * spiral).enumerate().for_each(|(chunk, dst)| {
-            let first = chunk * per;
-            for (j, d) in dst.chunks_exact_mut(spiral).enumerate() {
-                let r = first + j;
-                let (b, i) = (r / v, r % v);
-                let body = &x[b * v * c..(b + 1) * v * c];
-                let ring = &self.spirals[i * SPIRAL_LEN..(i + 1) * SPIRAL_LEN];
-                for (d, &s) in d.chunks_exact_mut(c).zip(ring) {
-                    d.copy_from_slice(&body[s as usize * c..(s as usize + 1) * c]);
+        for (depth, buf) in pieces.iter().zip(out.iter_mut()) {
+            let len = depth.len();
+            buf.par_chunks_mut(per * len).enumerate().for_each(|(chunk, dst)| {
+                let first = chunk * per;
+                for (j, d) in dst.chunks_exact_mut(len).enumerate() {
+                    let r = first + j;
+                    let (b, i) = (r / v, r % v);
+                    let body = &x[b * v * c..(b + 1) * v * c];
+                    let ring = &self.spirals[i * SPIRAL_LEN..(i + 1) * SPIRAL_LEN];
+                    // the piece's columns, neighbour by neighbour (a piece may start or end
+                    // inside a neighbour's channels)
+                    let mut col = depth.start;
+                    while col < depth.end {
+                        let (n, within) = (col / c, col % c);
+                        let take = (c - within).min(depth.end - col);
+                        let src = ring[n] as usize * c + within;
+                        let at = col - depth.start;
+                        d[at..at + take].copy_from_slice(&body[src..src + take]);
+                        col += take;
+                    }
                 }
-            }
-        });
+            });
+        }
     }
 }
 
@@ -590,8 +626,8 @@ mod tests {
 
     #[test]
     fn the_depth_is_cut_as_gemm_cuts_it_on_a_small_l1() {
-        assert_eq!(depth_pieces(3), [0..3]);
-        assert_eq!(depth_pieces(512), [0..512]);
+        assert_eq!(depth_pieces(3), vec![0..3; 1]);
+        assert_eq!(depth_pieces(512), vec![0..512; 1]);
         assert_eq!(depth_pieces(576), [0..288, 288..576]);
         assert_eq!(depth_pieces(1100), [0..367, 367..734, 734..1100]);
         assert!(depth_pieces(100_000).iter().all(|r| r.len() <= super::DEPTH));
