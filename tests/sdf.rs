@@ -379,3 +379,74 @@ fn a_field_made_from_values_interpolates_them_on_every_grid_shape() {
         Err(posa::sdf::SdfError::TooLarge { points: 1_000_000_000_000, .. })
     ));
 }
+
+/// The share of grid points of the room's air (inside the walls, off the floor and the
+/// ceiling, outside `solids`) whose distance is negative, at heights `ys`.
+fn inside_share_of_air(sdf: &Sdf, ys: &[f32], solids: &[(Vec3, Vec3)]) -> f32 {
+    let (mut inside, mut all) = (0usize, 0usize);
+    for &y in ys {
+        for i in 1..40 {
+            for k in 1..30 {
+                let p = Vec3::new(i as f32 * 0.1, y, k as f32 * 0.1);
+                if solids
+                    .iter()
+                    .any(|(lo, hi)| p.cmpge(*lo - 0.05).all() && p.cmple(*hi + 0.05).all())
+                {
+                    continue;
+                }
+                all += 1;
+                inside += usize::from(sdf.value(p) < 0.0);
+            }
+        }
+    }
+    inside as f32 / all.max(1) as f32
+}
+
+#[test]
+fn a_ceiling_named_like_the_floor_keeps_the_air_outside() {
+    let dir = tempfile::tempdir().unwrap();
+    let heights = [0.3, 1.0, 1.6, 2.1, 2.35];
+    // a real exporter's room: floor and ceiling both named like the floor, one part each, and
+    // walls; a cabinet in it
+    let mut o = Obj::new();
+    o.boxed("room_1_walls", Vec3::ZERO, ROOM, &[2, 3], &[0]);
+    o.boxed("room_1_floor", Vec3::ZERO, Vec3::new(ROOM.x, 0.0, ROOM.z), &[0, 1, 3, 4, 5], &[]);
+    o.boxed("room_1_floor", Vec3::new(0.0, ROOM.y, 0.0), ROOM, &[0, 1, 2, 4, 5], &[]);
+    o.boxed("cabinet", CABINET.0, CABINET.1, &[], &[]);
+    let p = dir.path().join("named_like_floor.obj");
+    std::fs::write(&p, &o.text).unwrap();
+    let scene = Scene::import(&p, &ImportOptions::default()).unwrap();
+    let floor = posa::scene::labels::class_id("floor").unwrap();
+    let ceiling = posa::scene::labels::class_id("ceiling").unwrap();
+    let labels: Vec<u8> = scene.parts.iter().map(|p| p.label).collect();
+    assert_eq!(labels.iter().filter(|&&l| l == floor).count(), 1, "{labels:?}");
+    assert_eq!(labels.iter().filter(|&&l| l == ceiling).count(), 1, "{labels:?}");
+    assert!(
+        scene.warnings.iter().any(|w| w.contains("room_1_floor") && w.contains("ceiling")),
+        "{:?}",
+        scene.warnings
+    );
+    let bvh = TriangleBvh::build(&scene.vertices, &scene.triangles);
+    let settings = SdfSettings { voxel: 0.05, ..SdfSettings::default() };
+    let sdf = Sdf::build(&scene, &bvh, settings, &|_| true).unwrap();
+    let share = inside_share_of_air(&sdf, &heights, &[CABINET]);
+    assert!(share < 0.01, "{:.1}% of the room's air is inside", 100.0 * share);
+    assert!(sdf.value(Vec3::new(2.0, 2.1, 1.5)) > 0.3, "the air under the ceiling is outside");
+    assert!(sdf.value(Vec3::new(0.9, 0.45, 0.55)) < 0.0, "the cabinet is still inside");
+    assert!(sdf.value(Vec3::new(2.0, 0.01, 1.5)).abs() < 0.02, "the floor is still the ground");
+
+    // the floor and the ceiling in one part named like the floor: the part stays floor (half of
+    // it is floor), and the sign rule takes none of its top for ground
+    let mut o = Obj::new();
+    o.boxed("room_1_walls", Vec3::ZERO, ROOM, &[2, 3], &[0]);
+    o.boxed("room_1_floor", Vec3::ZERO, ROOM, &[0, 1, 4, 5], &[3]);
+    o.boxed("cabinet", CABINET.0, CABINET.1, &[], &[]);
+    let p = dir.path().join("one_part.obj");
+    std::fs::write(&p, &o.text).unwrap();
+    let scene = Scene::import(&p, &ImportOptions::default()).unwrap();
+    let bvh = TriangleBvh::build(&scene.vertices, &scene.triangles);
+    let sdf = Sdf::build(&scene, &bvh, settings, &|_| true).unwrap();
+    let share = inside_share_of_air(&sdf, &heights, &[CABINET]);
+    assert!(share < 0.01, "{:.1}% of the room's air is inside", 100.0 * share);
+    assert!(sdf.value(Vec3::new(2.0, 0.01, 1.5)).abs() < 0.02, "the floor is still the ground");
+}

@@ -185,6 +185,7 @@ pub fn run(cmd: SceneCommand) -> anyhow::Result<()> {
                     LabelSource::Name { name, synonym } => format!("from `{name}` (\"{synonym}\")"),
                     LabelSource::Override => "set by hand".into(),
                     LabelSource::Unlabeled => "no name matched".into(),
+                    LabelSource::Shape { rule } => format!("by shape: {rule}"),
                 };
                 println!("  {:32} {:>8} tris  {:16} {}", p.name, n, CLASSES[p.label as usize], why);
             }

@@ -39,6 +39,7 @@ fn label_source_name(source: &LabelSource) -> &'static str {
         LabelSource::Override => "override",
         LabelSource::Name { .. } => "name",
         LabelSource::Unlabeled => "unlabeled",
+        LabelSource::Shape { .. } => "shape",
     }
 }
 

@@ -4,6 +4,7 @@
 //! Import converts once into the world frame (+Y up, metres): `--up z` turns z-up files,
 //! `--scale 0.01` centimetre files, and a check warns when a scene looks z-up or in centimetres.
 
+pub mod ceiling;
 pub mod gltf_import;
 pub mod labels;
 pub mod obj;
@@ -85,6 +86,11 @@ pub enum LabelSource {
     Override,
     /// No name matched.
     Unlabeled,
+    /// Decided by the part's shape (a ceiling, [`ceiling`]), over what its names said.
+    Shape {
+        /// The rule that decided it.
+        rule: String,
+    },
 }
 
 /// A named piece of a scene.
@@ -250,6 +256,7 @@ impl Scene {
         if degenerate > 0 {
             warnings.push(format!("{degenerate} degenerate (zero-area) triangles dropped"));
         }
+        warnings.extend(ceiling::relabel_ceilings(&mut scene));
         let unlabeled: Vec<&str> =
             scene.parts.iter().filter(|p| p.label == UNLABELED).map(|p| p.name.as_str()).collect();
         if !unlabeled.is_empty() {

@@ -17,6 +17,8 @@
 //!    `d - t/2` and a point 1 cm under a table top is inside; nothing passes through.
 //! 5. Level surfaces labelled floor are the ground: below them is inside, above them the
 //!    distance is exact (no thickness), so that feet rest on the floor, not 1.5 cm above it.
+//!    One where a ceiling lies ([`crate::scene::ceiling::in_ceiling_band`]) is no ground,
+//!    whatever its label.
 
 use super::SdfError;
 use crate::scene::Scene;
@@ -168,7 +170,10 @@ pub(super) fn signed_distances(
         })
         .collect();
     // 5. floors are the ground: one-sided, solid below, exact above (no sheet thickness)
+    // (a floor-labelled triangle where a ceiling lies is no ground: a part that holds both a
+    // room's floor and its ceiling would otherwise make the air below the ceiling inside)
     let floor = crate::scene::labels::class_id("floor").expect("a class");
+    let (lo, hi) = scene.bounds();
     let ground: Vec<bool> = scene
         .triangles
         .par_iter()
@@ -176,7 +181,9 @@ pub(super) fn signed_distances(
         .map(|(t, tri)| {
             let [a, b, c] = tri.map(|i| scene.vertices[i as usize]);
             let level = (b - a).cross(c - a).try_normalize().is_some_and(|n| n.y.abs() > 0.7);
-            level && scene.triangle_label(t) == floor
+            level
+                && scene.triangle_label(t) == floor
+                && !crate::scene::ceiling::in_ceiling_band((a + b + c) / 3.0, lo, hi)
         })
         .collect();
     let half_t = 0.5 * sheet_thickness;
