@@ -401,3 +401,90 @@ fn binary_ply_with_per_vertex_labels() {
             .contains("junk.ply")
     );
 }
+
+/// The demo room's GLB damaged in 300 ways, one to three numbers of its JSON each (accessor
+/// indices, component types, counts): every import gives a scene or an error naming the file,
+/// never a panic.
+#[test]
+fn mutated_gltf_files_give_errors_not_panics() {
+    let glb =
+        std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/assets/scenes/demo_room.glb")).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("mutated.glb");
+    let mut state = 7u64;
+    let (mut errors, mut panics) = (0, Vec::new());
+    for k in 0..300 {
+        let choices: Vec<u8> =
+            (0..9).map(|_| posa::seed::splitmix_next(&mut state) as u8).collect();
+        let bytes = posa::fuzzing::mutate_glb(&glb, &choices).expect("the demo room is a GLB");
+        std::fs::write(&path, &bytes).unwrap();
+        let options = ImportOptions { max_triangles: 200_000, ..Default::default() };
+        match std::panic::catch_unwind(|| Scene::import(&path, &options)) {
+            Ok(Ok(_)) => {}
+            Ok(Err(e)) => {
+                errors += 1;
+                assert!(e.to_string().contains("mutated.glb"), "{e}");
+            }
+            Err(_) => panics.push(k),
+        }
+    }
+    eprintln!("{errors} of 300 mutated files refused with an error");
+    assert!(panics.is_empty(), "the import panicked on mutations {panics:?}");
+    assert!(errors > 20, "only {errors} mutations were refused: the mutations do little");
+}
+
+/// The demo room's GLB with its JSON edited by `edit`.
+fn demo_glb_with(edit: impl FnOnce(&mut serde_json::Value)) -> Vec<u8> {
+    let glb =
+        std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/assets/scenes/demo_room.glb")).unwrap();
+    let len = u32::from_le_bytes(glb[12..16].try_into().unwrap()) as usize;
+    let mut json: serde_json::Value = serde_json::from_slice(&glb[20..20 + len]).unwrap();
+    edit(&mut json);
+    let mut text = serde_json::to_string(&json).unwrap();
+    while text.len() % 4 != 0 {
+        text.push(' ');
+    }
+    let rest = &glb[20 + len..];
+    let mut out = b"glTF".to_vec();
+    out.extend_from_slice(&2u32.to_le_bytes());
+    out.extend_from_slice(&((20 + text.len() + rest.len()) as u32).to_le_bytes());
+    out.extend_from_slice(&(text.len() as u32).to_le_bytes());
+    out.extend_from_slice(b"JSON");
+    out.extend_from_slice(text.as_bytes());
+    out.extend_from_slice(rest);
+    out
+}
+
+#[test]
+fn a_node_graph_that_is_not_a_tree_is_refused_by_name() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("graph.glb");
+    let import = |bytes: Vec<u8>| {
+        std::fs::write(&path, bytes).unwrap();
+        Scene::import(&path, &ImportOptions::default()).map(|_| ()).unwrap_err().to_string()
+    };
+    // the untouched file imports (the edits below are what is refused)
+    std::fs::write(&path, demo_glb_with(|_| {})).unwrap();
+    assert!(Scene::import(&path, &ImportOptions::default()).is_ok());
+    // the root's first child lists the root as its child: a cycle
+    let e = import(demo_glb_with(|j| {
+        j["nodes"][0]["children"] = serde_json::json!([1]);
+        j["nodes"][1]["children"] = serde_json::json!([0]);
+    }));
+    assert!(e.contains("graph.glb") && e.contains("cycle"), "{e}");
+    // a node that is its own child
+    let e = import(demo_glb_with(|j| j["nodes"][0]["children"] = serde_json::json!([0])));
+    assert!(e.contains("its own child"), "{e}");
+    // a node with two parents
+    let e = import(demo_glb_with(|j| {
+        j["nodes"][0]["children"] = serde_json::json!([2]);
+        j["nodes"][1]["children"] = serde_json::json!([2]);
+    }));
+    assert!(e.contains("two parents"), "{e}");
+    // a scene root that is also a child
+    let e = import(demo_glb_with(|j| j["nodes"][0]["children"] = serde_json::json!([1])));
+    assert!(e.contains("node 1 is a root of scene 0 and a child of node 0"), "{e}");
+    // a child past the nodes
+    let e = import(demo_glb_with(|j| j["nodes"][0]["children"] = serde_json::json!([99999])));
+    assert!(e.contains("node 99999"), "{e}");
+}

@@ -221,7 +221,13 @@ pub fn export_in_background(
                 })
                 .collect();
             write_populated(&path, &Populated { scene: Some(&scene), bodies: &bodies })
-                .map(|()| format!("exported {} people to {}", bodies.len(), path.display()))
+                .map(|()| {
+                    format!(
+                        "exported {} to {}",
+                        crate::ui::panels::people(bodies.len()),
+                        path.display()
+                    )
+                })
                 .map_err(|e| e.to_string())
         }))
         .unwrap_or_else(|_| Err(format!("exporting {} failed unexpectedly", path.display())));

@@ -72,9 +72,31 @@ pub(crate) struct Read {
 
 /// Reads the parts, a hand-set class for each part where its `posa` extras keep one, and
 /// warnings.
-pub(crate) fn read(path: &Path, _options: &ImportOptions) -> Result<Read, SceneError> {
+pub(crate) fn read(path: &Path, options: &ImportOptions) -> Result<Read, SceneError> {
     let parse = |problem: String| SceneError::Parse { path: path.into(), problem };
-    let gltf = gltf::Gltf::open(path).map_err(|e| parse(format!("not a readable glTF: {e}")))?;
+    let bytes = std::fs::read(path).map_err(|e| parse(format!("cannot read it: {e}")))?;
+    let json = super::gltf_check::json_of(&bytes).map_err(|e| parse(format!("not a glTF: {e}")))?;
+    super::gltf_check::check_document(&json).map_err(parse)?;
+    // the checks above refuse what the crate is known to panic on; a panic it still has is
+    // turned into an error naming the file, as a last guard
+    let read = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        read_checked(path, &bytes, options)
+    }));
+    read.unwrap_or_else(|panic| {
+        let why = panic
+            .downcast_ref::<&str>()
+            .map(|s| s.to_string())
+            .or_else(|| panic.downcast_ref::<String>().cloned())
+            .unwrap_or_else(|| "no message".into());
+        Err(parse(format!("the glTF reader failed on it ({why}); the file is malformed")))
+    })
+}
+
+/// [`read`] on a document that passed [`super::gltf_check`].
+fn read_checked(path: &Path, bytes: &[u8], _options: &ImportOptions) -> Result<Read, SceneError> {
+    let parse = |problem: String| SceneError::Parse { path: path.into(), problem };
+    let gltf =
+        gltf::Gltf::from_slice(bytes).map_err(|e| parse(format!("not a readable glTF: {e}")))?;
     for ext in gltf.document.extensions_required() {
         if REFUSED.contains(&ext) {
             return Err(SceneError::Unsupported {

@@ -5,6 +5,7 @@
 //! `--scale 0.01` centimetre files, and a check warns when a scene looks z-up or in centimetres.
 
 pub mod ceiling;
+mod gltf_check;
 pub mod gltf_import;
 pub mod labels;
 pub mod obj;

@@ -40,7 +40,7 @@ pub(super) fn inspector_ui(ui: &mut egui::Ui, s: InspectorState<'_>) -> Vec<Acti
     ui.heading("Body");
     let Some(id) = s.selected else {
         ui.label("Nothing selected: click a body.");
-        ui.label(format!("{} bodies in the room", s.bodies));
+        ui.label(format!("{} in the room", super::people(s.bodies)));
         return asked;
     };
     let Some(b) = s.body else { return asked };

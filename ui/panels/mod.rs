@@ -152,7 +152,7 @@ fn status_ui(ui: &mut egui::Ui, s: &StatusState<'_>) {
             ui.label(format!("UI {p95:.1} ms p95"));
         }
         ui.separator();
-        ui.label(format!("{} people", s.people));
+        ui.label(people(s.people));
         ui.with_layout(egui::Layout::right_to_left(egui::Align::Center), |ui| {
             ui.label("F1: shortcuts");
         });
@@ -220,7 +220,7 @@ fn recovery_ui(ctx: &egui::Context, recovery: Option<&Recovery>) -> Vec<Action> 
     let mut decline = false;
     egui::Modal::new(egui::Id::unique("recovery")).show(ctx, |ui| {
         ui.heading("Recover unsaved work?");
-        ui.label(format!("An autosave from {when} holds {bodies} people that were not saved."));
+        ui.label(format!("An autosave from {when} holds {} that were not saved.", people(bodies)));
         ui.horizontal(|ui| {
             accept = ui.button("Recover").clicked();
             decline = ui.button("Discard").clicked();
@@ -233,4 +233,9 @@ fn recovery_ui(ctx: &egui::Context, recovery: Option<&Recovery>) -> Vec<Action> 
     } else {
         Vec::new()
     }
+}
+
+/// "1 person", "2 people": a count of people as a sentence says it.
+pub(crate) fn people(n: usize) -> String {
+    if n == 1 { "1 person".into() } else { format!("{n} people") }
 }
