@@ -98,7 +98,7 @@ pub fn mutate_glb(glb: &[u8], choices: &[u8]) -> Option<Vec<u8>> {
     for (r, v) in edits {
         text.replace_range(r, &v);
     }
-    while text.len() % 4 != 0 {
+    while !text.len().is_multiple_of(4) {
         text.push(' ');
     }
     let mut out = Vec::with_capacity(20 + text.len() + rest.len());

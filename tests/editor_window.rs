@@ -81,3 +81,40 @@ fn the_editor_window_populates_the_demo_room_and_takes_a_screenshot() {
     let bluish = img.pixels().filter(|p| p.0[2] > 200 && p.0[0] < 190 && p.0[1] > 150).count();
     assert!(bluish > 2000, "no body visible ({bluish} bluish pixels)");
 }
+
+/// A scripted run on a scene that cannot be opened ends at once with an error status that says
+/// why, instead of waiting for its time-out.
+#[test]
+fn a_scripted_run_on_a_scene_that_does_not_load_fails_at_once() {
+    let d = display();
+    let dir = tempfile::tempdir().unwrap();
+    let scene = dir.path().join("broken.glb");
+    std::fs::write(&scene, b"glTF this is no glTF binary").unwrap();
+    let started = std::time::Instant::now();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_posa"))
+        .arg("editor")
+        .arg(&scene)
+        .arg("--screenshot")
+        .arg(dir.path().join("never.png"))
+        .env("DISPLAY", &d.name)
+        .env("POSA_STATE_DIR", dir.path())
+        .env_remove("WAYLAND_DISPLAY")
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let status = loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            break s;
+        }
+        if started.elapsed() > Duration::from_secs(90) {
+            let _ = child.kill();
+            panic!("the scripted run was still waiting after 90 s");
+        }
+        std::thread::sleep(Duration::from_millis(200));
+    };
+    let mut stderr = String::new();
+    std::io::Read::read_to_string(&mut child.stderr.take().unwrap(), &mut stderr).unwrap();
+    assert!(!status.success(), "{stderr}");
+    assert!(stderr.contains("did not load") && stderr.contains("broken.glb"), "{stderr}");
+}

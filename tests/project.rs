@@ -494,8 +494,12 @@ fn autosave_writes_only_when_dirty_and_the_interval_has_passed() {
     let s = |secs: u64| t0 + Duration::from_secs(secs);
 
     assert!(!auto.maybe_save(&doc, t0, false).unwrap());
+    assert_eq!(auto.due_in(t0, false), None, "a clean document is never due");
     assert!(!auto.maybe_save(&doc, t0, true).unwrap(), "the clock starts at the first change");
+    // an idle editor wakes itself when the autosave is due
+    assert_eq!(auto.due_in(s(4), true), Some(Duration::from_secs(6)));
     assert!(!auto.maybe_save(&doc, s(9), true).unwrap());
+    assert_eq!(auto.due_in(s(12), true), Some(Duration::ZERO));
     assert!(!path.exists());
     assert!(auto.maybe_save(&doc, s(10), true).unwrap());
     assert_eq!(Project::load(&path).unwrap(), doc);
@@ -507,6 +511,7 @@ fn autosave_writes_only_when_dirty_and_the_interval_has_passed() {
     assert!(auto.maybe_save(&doc, s(20), true).unwrap());
     assert_eq!(Project::load(&path).unwrap(), doc);
     assert!(!auto.maybe_save(&doc, s(40), true).unwrap(), "nothing new to write");
+    assert_eq!(auto.due_in(s(40), true), None, "nothing is due until the document changes");
     doc = moved(&doc, id, 3.0);
     assert!(auto.maybe_save(&doc, s(41), true).unwrap(), "changed after a long pause");
 

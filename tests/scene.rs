@@ -441,7 +441,7 @@ fn demo_glb_with(edit: impl FnOnce(&mut serde_json::Value)) -> Vec<u8> {
     let mut json: serde_json::Value = serde_json::from_slice(&glb[20..20 + len]).unwrap();
     edit(&mut json);
     let mut text = serde_json::to_string(&json).unwrap();
-    while text.len() % 4 != 0 {
+    while !text.len().is_multiple_of(4) {
         text.push(' ');
     }
     let rest = &glb[20 + len..];

@@ -173,6 +173,10 @@ impl eframe::App for Scripted {
         ctx.request_repaint();
         match self.phase {
             Phase::WaitField => {
+                // a scene that cannot be opened ends the run at once, with an error status
+                if let super::app::FieldState::Failed(why) = &self.app.field {
+                    self.fail(&format!("the scene did not load: {why}"));
+                }
                 if self.app.field == super::app::FieldState::Ready && self.app.scene.is_some() {
                     for spec in self.place.clone() {
                         let Some((pose, part)) = spec.split_once('@') else {

@@ -55,12 +55,14 @@ pub struct Autosave {
     since: Option<Instant>,
     /// What the file holds now, if this writer wrote it.
     written: Option<Vec<u8>>,
+    /// Whether the last look found the file holding the document already.
+    current: bool,
 }
 
 impl Autosave {
     /// An autosave writing to `path` (usually [`autosave_path`]'s).
     pub fn new(path: PathBuf, interval: Duration) -> Autosave {
-        Autosave { interval, path, since: None, written: None }
+        Autosave { interval, path, since: None, written: None, current: false }
     }
 
     /// The file it writes.
@@ -73,6 +75,7 @@ impl Autosave {
     pub fn set_path(&mut self, path: PathBuf) {
         self.path = path;
         self.written = None;
+        self.current = false;
     }
 
     /// Writes the project (atomically, with absolute paths, creating the folder) if it is
@@ -87,6 +90,7 @@ impl Autosave {
         dirty: bool,
     ) -> Result<bool, ProjectError> {
         if !dirty {
+            self.current = false;
             self.since = None;
             return Ok(false);
         }
@@ -96,8 +100,11 @@ impl Autosave {
         }
         let bytes = project.to_json(&self.path, false)?;
         if self.written.as_ref() == Some(&bytes) {
+            // nothing is due until the document changes, which comes with a frame of its own
+            self.current = true;
             return Ok(false);
         }
+        self.current = false;
         if let Some(dir) = self.path.parent().filter(|d| !d.as_os_str().is_empty()) {
             std::fs::create_dir_all(dir).map_err(|source| ProjectError::Io {
                 path: dir.to_path_buf(),
@@ -111,10 +118,24 @@ impl Autosave {
         Ok(true)
     }
 
+    /// How long from `now` until [`Autosave::maybe_save`] looks again at a `dirty` document
+    /// (zero when it is due); `None` while the document is clean or the file already holds it
+    /// (nothing is due until it changes). An
+    /// editor that draws only on input wakes itself after this long, so that an idle window
+    /// still autosaves.
+    pub fn due_in(&self, now: Instant, dirty: bool) -> Option<Duration> {
+        if !dirty || self.current {
+            return None;
+        }
+        let since = self.since.unwrap_or(now);
+        Some(self.interval.saturating_sub(now.saturating_duration_since(since)))
+    }
+
     /// Removes the autosave file (after a clean save, or when the user declined the recovery);
     /// a file that is not there is fine.
     pub fn discard(&mut self) -> Result<(), ProjectError> {
         self.written = None;
+        self.current = false;
         remove_if_there(&self.path)
     }
 }

@@ -129,11 +129,16 @@ impl App {
         self.picker.ask(dialog);
     }
 
-    /// Autosaves when due.
-    pub fn autosave_tick(&mut self) {
+    /// Autosaves when due, and asks for a frame when the next autosave is due: egui draws only
+    /// on input, and an idle window must still autosave.
+    pub fn autosave_tick(&mut self, ctx: &eframe::egui::Context) {
         let dirty = self.dirty();
-        if let Err(e) = self.autosave.maybe_save(&self.project, Instant::now(), dirty) {
+        let now = Instant::now();
+        if let Err(e) = self.autosave.maybe_save(&self.project, now, dirty) {
             self.tell(format!("autosave failed: {e}"), true);
+        }
+        if let Some(wait) = self.autosave.due_in(now, dirty) {
+            ctx.request_repaint_after(wait.max(std::time::Duration::from_millis(200)));
         }
     }
 

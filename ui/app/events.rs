@@ -226,7 +226,7 @@ impl App {
             return;
         }
         if ticket != 0 && self.worker.tickets.is_current(SCENE_SLOT, ticket) {
-            self.field = FieldState::None;
+            self.field = FieldState::Failed(message.clone());
         }
         self.tell(message, true);
     }

@@ -148,7 +148,7 @@ impl eframe::App for App {
         self.dropped_files(&ctx);
         self.shortcuts(&ctx);
         super::panels::all_ui(self, ui, frame);
-        self.autosave_tick();
+        self.autosave_tick(&ctx);
         self.frame_ms.push_back(t0.elapsed().as_secs_f32() * 1e3);
         while self.frame_ms.len() > 600 {
             self.frame_ms.pop_front();

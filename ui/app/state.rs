@@ -168,6 +168,8 @@ pub enum FieldState {
     Building(f32),
     /// Ready.
     Ready,
+    /// The scene or its field could not be made (why).
+    Failed(String),
 }
 
 /// The editor.

@@ -136,6 +136,9 @@ fn status_ui(ui: &mut egui::Ui, s: &StatusState<'_>) {
             FieldState::None => {
                 ui.label("no field");
             }
+            FieldState::Failed(why) => {
+                ui.label("no field").on_hover_text(why.as_str());
+            }
         }
         ui.separator();
         if s.status.is_empty() {
