@@ -27,7 +27,10 @@ fn display() -> Display {
     {
         return Display { name: d, xvfb: None };
     }
-    let name = format!(":{}", 90 + std::process::id() % 500);
+    // one display per test: the tests of this file run in parallel
+    static NEXT: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
+    let k = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let name = format!(":{}", 90 + (std::process::id() % 500) * 8 + k);
     let xvfb = Command::new("Xvfb")
         .args([name.as_str(), "-screen", "0", "1280x800x24", "-nolisten", "tcp"])
         .stdout(Stdio::null())
