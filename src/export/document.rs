@@ -104,29 +104,10 @@ impl Builder {
                 (l.min(*p), h.max(*p))
             });
         let n = m.positions.len();
-        let positions = self.accessor(
-            bytemuck::cast_slice(&m.positions),
-            Layout {
-                target: ArrayBuffer,
-                count: n,
-                component: C::F32,
-                type_: T::Vec3,
-                normalized: false,
-                bounds: Some(bounds),
-            },
-        );
+        let positions =
+            self.accessor(bytemuck::cast_slice(&m.positions), Layout::vec3(n, Some(bounds)));
         let normals = vertex_normals(&m.positions, &m.triangles);
-        let normals = self.accessor(
-            bytemuck::cast_slice(&normals),
-            Layout {
-                target: ArrayBuffer,
-                count: n,
-                component: C::F32,
-                type_: T::Vec3,
-                normalized: false,
-                bounds: None,
-            },
-        );
+        let normals = self.accessor(bytemuck::cast_slice(&normals), Layout::vec3(n, None));
         let mut attributes = BTreeMap::new();
         attributes.insert(Valid(json::mesh::Semantic::Positions), positions);
         attributes.insert(Valid(json::mesh::Semantic::Normals), normals);
@@ -291,4 +272,19 @@ struct Layout {
     normalized: bool,
     /// The element-wise minimum and maximum (required for positions).
     bounds: Option<(Vec3, Vec3)>,
+}
+
+impl Layout {
+    /// `count` vertex attributes of three floats (positions, normals), with their bounds where
+    /// the attribute needs them.
+    fn vec3(count: usize, bounds: Option<(Vec3, Vec3)>) -> Self {
+        Layout {
+            target: json::buffer::Target::ArrayBuffer,
+            count,
+            component: json::accessor::ComponentType::F32,
+            type_: json::accessor::Type::Vec3,
+            normalized: false,
+            bounds,
+        }
+    }
 }

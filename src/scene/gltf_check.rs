@@ -98,10 +98,8 @@ pub(crate) fn check_document(root: &Value) -> Result<(), String> {
         let ty = a.get("type").and_then(Value::as_str).unwrap_or("");
         let n = components(ty).ok_or(format!("{what}: unknown type {ty:?}"))?;
         let count = size(a, "count", &what)?;
-        if count == 0 {
-            return Err(format!("{what} has no elements"));
-        }
-        let Some(view) = index(a, "bufferView", &what)? else { continue };
+        // an empty accessor reads nothing (some exporters write them for empty primitives)
+        let Some(view) = index(a, "bufferView", &what)?.filter(|_| count > 0) else { continue };
         within(view, views.len(), &what, "bufferView")?;
         let element = bytes * n;
         let stride = size(&views[view], "byteStride", &format!("bufferView {view}"))?.max(element);
