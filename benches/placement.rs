@@ -149,6 +149,24 @@ fn bench(c: &mut Criterion) {
             black_box(search(&energy, &room.scene, &room.bvh, &room.sdf, lowest, &s, &|_| true))
         })
     });
+    g.bench_function("what the room affords (demo room)", |b| {
+        b.iter(|| black_box(Affordances::find(&world)))
+    });
+    let anywhere = PopulateSettings {
+        search: SearchSettings { support: Support::Anywhere, ..Default::default() },
+        ..Default::default()
+    };
+    g.bench_function("one body end to end, whole-scene search (demo room)", |b| {
+        b.iter(|| {
+            black_box(place_one(
+                &Placer { world, body: &body, model: &model, settings: &anywhere },
+                &request,
+                &[],
+                3,
+                &|_| true,
+            ))
+        })
+    });
     g.bench_function("one body end to end (demo room)", |b| {
         b.iter(|| {
             black_box(place_one(

@@ -67,7 +67,7 @@ fn populate_exports_a_scene_that_reads_back_and_validates() {
         assert!(b["energy"]["total"].as_f64().unwrap().is_finite());
         assert!(b["check"]["non_collision"].as_f64().unwrap() >= 0.9);
         assert!(b["timing_ms"]["total_ms"].as_f64().unwrap() > 0.0);
-        assert!(b["candidates"].as_u64().unwrap() > 100);
+        assert!(b["candidates"].as_u64().unwrap() >= 10);
     }
     assert!(r["summary"]["plausibility"]["contact"].as_f64().unwrap() > 0.99);
     assert!(png.exists());

@@ -28,8 +28,8 @@ fn params(seed: f32) -> BodyParams {
 /// A project with two bodies (one locked, with a scan), labels and a z-up centimetre import.
 fn sample_project(dir: &Path) -> Project {
     let mut p = Project::new(dir.join("scenes").join("room.glb"));
-    p.import.up = UpAxis::Z;
-    p.import.scale = 0.01;
+    p.import.up = Some(UpAxis::Z);
+    p.import.scale = Some(0.01);
     p.set_label("stool_top", "table").unwrap();
     p.set_label("mattress", "bed").unwrap();
     let a = p.add_body("reader", "sit_upright", params(1.0), 7);
@@ -323,10 +323,10 @@ fn bodies_get_unique_ids_and_labels_replace_earlier_fixes() {
     assert!(p.clear_label("floor") && !p.clear_label("floor"));
     assert_eq!(p.labels.len(), 1);
 
-    p.import.up = UpAxis::Z;
-    p.import.scale = 0.01;
+    p.import.up = Some(UpAxis::Z);
+    p.import.scale = Some(0.01);
     let o = p.import_options();
-    assert_eq!((o.up, o.scale), (UpAxis::Z, 0.01));
+    assert_eq!((o.up, o.scale), (Some(UpAxis::Z), Some(0.01)));
     assert_eq!(o.max_triangles, ImportOptions::default().max_triangles);
 }
 

@@ -4,7 +4,7 @@
 use glam::{Vec3, Vec3A};
 use posa::bvh::{TriangleBvh, closest_on_triangle};
 use posa::scene::labels::{CLASSES, class_id};
-use posa::scene::{ImportOptions, LabelSource, Scene, UpAxis};
+use posa::scene::{FrameApplied, ImportOptions, LabelSource, Scene, UpAxis};
 use std::path::Path;
 
 const ROOM_OBJ: &str = "mtllib room.mtl
@@ -23,7 +23,7 @@ v 2 0.5 1
 v 1 0.5 1
 usemtl fabric
 f 5 6 7 8
-g mesh_17
+o mesh_17
 v 3 0 0
 v 3.5 0 0
 v 3.5 1 0
@@ -91,9 +91,10 @@ fn missing_mtl_warns_and_goes_on() {
 }
 
 #[test]
-fn z_up_and_centimetres_convert_once_and_are_detected() {
+fn z_up_and_centimetres_given_convert_once_and_warn_when_they_look_wrong() {
     let dir = tempfile::tempdir().unwrap();
-    // a 400 x 300 cm floor in the XY plane (z-up, centimetres)
+    // a 400 x 300 cm floor in the XY plane (z-up, centimetres): a floor alone could as well be a
+    // wall, so its axes are not turned; its units are detected
     let obj = write(
         dir.path(),
         "zup.obj",
@@ -101,8 +102,15 @@ fn z_up_and_centimetres_convert_once_and_are_detected() {
     );
     let raw = Scene::import(&obj, &ImportOptions::default()).unwrap();
     assert!(raw.warnings.iter().any(|w| w.contains("--up z")), "{:?}", raw.warnings);
+    assert!(raw.warnings.iter().any(|w| w.contains("detected centimetres")), "{:?}", raw.warnings);
+    assert_eq!(
+        raw.frame,
+        FrameApplied { up: UpAxis::Y, scale: 0.01, up_detected: true, scale_detected: true }
+    );
+    let kept = ImportOptions { up: Some(UpAxis::Y), scale: Some(1.0), ..Default::default() };
+    let raw = Scene::import(&obj, &kept).unwrap();
     assert!(raw.warnings.iter().any(|w| w.contains("--scale 0.01")), "{:?}", raw.warnings);
-    let opts = ImportOptions { up: UpAxis::Z, scale: 0.01, ..Default::default() };
+    let opts = ImportOptions { up: Some(UpAxis::Z), scale: Some(0.01), ..Default::default() };
     let s = Scene::import(&obj, &opts).unwrap();
     let (lo, hi) = s.bounds();
     assert!((hi - lo - Vec3::new(4.0, 0.0, 3.0)).length() < 1e-5, "{lo} {hi}");
@@ -111,6 +119,359 @@ fn z_up_and_centimetres_convert_once_and_are_detected() {
         "{:?}",
         s.warnings
     );
+    assert_eq!(
+        s.frame,
+        FrameApplied { up: UpAxis::Z, scale: 0.01, up_detected: false, scale_detected: false }
+    );
+}
+
+/// OBJ text written part by part (`o`, `g`, `usemtl`), every vertex through `map` (a change of
+/// units or axes).
+struct Obj {
+    text: String,
+    vertices: usize,
+    map: Box<dyn Fn(Vec3) -> Vec3>,
+}
+
+impl Obj {
+    fn new(map: impl Fn(Vec3) -> Vec3 + 'static) -> Obj {
+        Obj { text: String::new(), vertices: 0, map: Box::new(map) }
+    }
+
+    /// Starts an object (`o name`) drawn with `material`.
+    fn part(&mut self, name: &str, material: Option<&str>) -> &mut Obj {
+        self.line(&format!("o {name}"));
+        if let Some(m) = material {
+            self.line(&format!("usemtl {m}"));
+        }
+        self
+    }
+
+    fn line(&mut self, l: &str) {
+        self.text.push_str(l);
+        self.text.push('\n');
+    }
+
+    fn quad(&mut self, corners: [[f32; 3]; 4]) -> &mut Obj {
+        for c in corners {
+            let v = (self.map)(Vec3::from(c));
+            self.line(&format!("v {} {} {}", v.x, v.y, v.z));
+        }
+        let i = self.vertices;
+        self.line(&format!("f {} {} {} {}", i + 1, i + 2, i + 3, i + 4));
+        self.vertices += 4;
+        self
+    }
+
+    /// A closed box between two corners.
+    fn cuboid(&mut self, lo: [f32; 3], hi: [f32; 3]) -> &mut Obj {
+        let [a, b] = [lo, hi];
+        let p = |x: bool, y: bool, z: bool| {
+            [if x { b[0] } else { a[0] }, if y { b[1] } else { a[1] }, if z { b[2] } else { a[2] }]
+        };
+        let (f, t) = (false, true);
+        self.quad([p(f, f, f), p(t, f, f), p(t, f, t), p(f, f, t)]);
+        self.quad([p(f, t, f), p(f, t, t), p(t, t, t), p(t, t, f)]);
+        self.quad([p(f, f, f), p(f, t, f), p(t, t, f), p(t, f, f)]);
+        self.quad([p(f, f, t), p(t, f, t), p(t, t, t), p(f, t, t)]);
+        self.quad([p(f, f, f), p(f, f, t), p(f, t, t), p(f, t, f)]);
+        self.quad([p(t, f, f), p(t, t, f), p(t, t, t), p(t, f, t)])
+    }
+}
+
+/// A furnished 6 x 2.6 x 4.5 m room (metres, y-up) with its ceiling when `closed`, through `map`.
+fn room_obj(closed: bool, map: impl Fn(Vec3) -> Vec3 + 'static) -> String {
+    let (w, h, d) = (6.0, 2.6, 4.5);
+    let mut o = Obj::new(map);
+    o.part("floor", None).quad([[0.0, 0.0, 0.0], [0.0, 0.0, d], [w, 0.0, d], [w, 0.0, 0.0]]);
+    if closed {
+        o.part("ceiling", None).quad([[0.0, h, 0.0], [w, h, 0.0], [w, h, d], [0.0, h, d]]);
+    }
+    o.part("wall_north", None).quad([[0.0, 0.0, 0.0], [w, 0.0, 0.0], [w, h, 0.0], [0.0, h, 0.0]]);
+    o.part("wall_south", None).quad([[0.0, 0.0, d], [0.0, h, d], [w, h, d], [w, 0.0, d]]);
+    o.part("wall_west", None).quad([[0.0, 0.0, 0.0], [0.0, h, 0.0], [0.0, h, d], [0.0, 0.0, d]]);
+    o.part("wall_east", None).quad([[w, 0.0, 0.0], [w, 0.0, d], [w, h, d], [w, h, 0.0]]);
+    o.part("bed", None).cuboid([0.2, 0.0, 0.2], [1.8, 0.5, 2.2]);
+    o.part("sofa_seat", None).cuboid([3.0, 0.0, 3.5], [5.2, 0.45, 4.3]);
+    o.part("sofa_back", None).cuboid([3.0, 0.45, 4.1], [5.2, 0.9, 4.3]);
+    o.part("table", None).cuboid([3.5, 0.7, 1.0], [5.0, 0.75, 2.0]);
+    o.part("wardrobe", None).cuboid([0.2, 0.0, 3.8], [1.4, 2.2, 4.4]);
+    o.text
+}
+
+fn bounds_close(s: &Scene, lo: Vec3, hi: Vec3) -> bool {
+    let (a, b) = s.bounds();
+    (a - lo).length() < 1e-4 && (b - hi).length() < 1e-4
+}
+
+fn warned(s: &Scene, words: &[&str]) -> bool {
+    s.warnings.iter().any(|w| words.iter().all(|x| w.contains(x)))
+}
+
+#[test]
+fn centimetres_millimetres_and_z_up_are_detected_applied_and_said() {
+    let dir = tempfile::tempdir().unwrap();
+    let (lo, hi) = (Vec3::ZERO, Vec3::new(6.0, 2.6, 4.5));
+    let z_up = |v: Vec3| Vec3::new(v.x, -v.z, v.y); // the inverse of the import's turn
+    let import = |name: &str, text: String, options: &ImportOptions| {
+        Scene::import(&write(dir.path(), name, &text), options).unwrap()
+    };
+    let detect = ImportOptions::default();
+    for closed in [false, true] {
+        let metric = import("m.obj", room_obj(closed, |v| v), &detect);
+        assert_eq!(
+            metric.frame,
+            FrameApplied { up_detected: true, scale_detected: true, ..Default::default() }
+        );
+        assert!(bounds_close(&metric, lo, hi));
+        assert!(!warned(&metric, &["detected"]), "{:?}", metric.warnings);
+
+        let cm = import("cm.obj", room_obj(closed, |v| v * 100.0), &detect);
+        assert_eq!((cm.frame.up, cm.frame.scale), (UpAxis::Y, 0.01));
+        assert!(bounds_close(&cm, lo, hi), "{:?}", cm.bounds());
+        assert!(
+            warned(&cm, &["detected centimetres", "scaled by 0.01", "--scale 1"]),
+            "{:?}",
+            cm.warnings
+        );
+        assert_eq!(label_of(&cm, "bed"), "bed");
+
+        let mm = import("mm.obj", room_obj(closed, |v| v * 1000.0), &detect);
+        assert_eq!((mm.frame.up, mm.frame.scale), (UpAxis::Y, 0.001));
+        assert!(bounds_close(&mm, lo, hi), "{:?}", mm.bounds());
+        assert!(warned(&mm, &["detected millimetres", "--scale 1"]), "{:?}", mm.warnings);
+
+        let zup = import("z.obj", room_obj(closed, z_up), &detect);
+        assert_eq!((zup.frame.up, zup.frame.scale), (UpAxis::Z, 1.0), "closed {closed}");
+        assert!(bounds_close(&zup, lo, hi), "{:?}", zup.bounds());
+        assert!(warned(&zup, &["detected z-up", "turned to y-up", "--up y"]), "{:?}", zup.warnings);
+        assert_eq!(metric.vertices.len(), zup.vertices.len());
+        assert!(metric.vertices.iter().zip(&zup.vertices).all(|(a, b)| (*a - *b).length() < 1e-5));
+
+        let both = import("zcm.obj", room_obj(closed, move |v| z_up(v) * 100.0), &detect);
+        assert_eq!((both.frame.up, both.frame.scale), (UpAxis::Z, 0.01));
+        assert!(bounds_close(&both, lo, hi), "{:?}", both.bounds());
+
+        // what is given is applied as given, and only the rest is detected
+        let keep_units = ImportOptions { scale: Some(1.0), ..Default::default() };
+        let s = import("cm.obj", room_obj(closed, |v| v * 100.0), &keep_units);
+        assert_eq!(
+            s.frame,
+            FrameApplied { up: UpAxis::Y, scale: 1.0, up_detected: true, scale_detected: false }
+        );
+        assert!(bounds_close(&s, lo, hi * 100.0));
+        assert!(!warned(&s, &["detected"]) && warned(&s, &["--scale 0.01"]), "{:?}", s.warnings);
+        let given_axes = ImportOptions { up: Some(UpAxis::Z), ..Default::default() };
+        let s = import("zcm.obj", room_obj(closed, move |v| z_up(v) * 100.0), &given_axes);
+        assert_eq!(
+            s.frame,
+            FrameApplied { up: UpAxis::Z, scale: 0.01, up_detected: false, scale_detected: true }
+        );
+        assert!(bounds_close(&s, lo, hi), "{:?}", s.bounds());
+        assert!(!warned(&s, &["detected z-up"]), "{:?}", s.warnings);
+        let keep_axes = ImportOptions { up: Some(UpAxis::Y), ..Default::default() };
+        let s = import("z.obj", room_obj(closed, z_up), &keep_axes);
+        assert_eq!(
+            s.frame,
+            FrameApplied { up: UpAxis::Y, scale: 1.0, up_detected: false, scale_detected: true }
+        );
+        assert!(
+            bounds_close(&s, Vec3::new(0.0, -4.5, 0.0), Vec3::new(6.0, 0.0, 2.6)),
+            "{:?}",
+            s.bounds()
+        );
+        assert!(!warned(&s, &["detected"]), "{:?}", s.warnings);
+    }
+}
+
+#[test]
+fn scenes_plausibly_in_metres_are_never_rescaled_and_furniture_is_read_by_its_size() {
+    let dir = tempfile::tempdir().unwrap();
+    let import = |name: &str, text: String| {
+        Scene::import(&write(dir.path(), name, &text), &ImportOptions::default()).unwrap()
+    };
+    // a stool 0.45 m tall
+    let stool = |k: f32| {
+        let mut o = Obj::new(move |v| v * k);
+        o.part("stool", None).cuboid([0.0, 0.4, 0.0], [0.4, 0.45, 0.4]);
+        for (x, z) in [(0.0, 0.0), (0.35, 0.0), (0.0, 0.35), (0.35, 0.35)] {
+            o.cuboid([x, 0.0, z], [x + 0.05, 0.4, z + 0.05]);
+        }
+        o.text
+    };
+    // a tall thin box (a wardrobe, a scan's proxy) is not laid down, whichever way it faces
+    for (name, hi) in [("box_a", [0.73, 1.65, 0.33]), ("box_b", [0.33, 1.65, 0.73])] {
+        let mut o = Obj::new(|v| v);
+        o.part(name, None).cuboid([0.0; 3], hi);
+        let s = import("box.obj", o.text);
+        assert_eq!((s.frame.up, s.frame.scale), (UpAxis::Y, 1.0), "{name}");
+    }
+    // nor an empty closet of thick walls, deeper along no axis than it is tall
+    let mut o = Obj::new(|v| v);
+    o.part("floor", None).cuboid([0.0, -0.1, 0.0], [0.8, 0.0, 0.8]);
+    o.part("wall", None).cuboid([-0.1, 0.0, -0.1], [0.9, 2.5, 0.0]);
+    o.cuboid([-0.1, 0.0, 0.8], [0.9, 2.5, 0.9]);
+    o.cuboid([-0.1, 0.0, 0.0], [0.0, 2.5, 0.8]);
+    o.cuboid([0.8, 0.0, 0.0], [0.9, 2.5, 0.8]);
+    let s = import("closet.obj", o.text);
+    assert_eq!((s.frame.up, s.frame.scale), (UpAxis::Y, 1.0));
+    let s = import("stool.obj", stool(1.0));
+    assert_eq!((s.frame.up, s.frame.scale), (UpAxis::Y, 1.0));
+    assert!(!warned(&s, &["detected"]), "{:?}", s.warnings);
+    // a chair 0.9 m tall, in centimetres and in millimetres
+    let chair = |k: f32| {
+        let mut o = Obj::new(move |v| v * k);
+        o.part("chair", None).cuboid([0.0, 0.42, 0.0], [0.45, 0.47, 0.45]);
+        o.cuboid([0.0, 0.47, 0.4], [0.45, 0.9, 0.45]);
+        for (x, z) in [(0.0, 0.0), (0.4, 0.0), (0.0, 0.4), (0.4, 0.4)] {
+            o.cuboid([x, 0.0, z], [x + 0.05, 0.42, z + 0.05]);
+        }
+        o.text
+    };
+    assert_eq!(import("chair_m.obj", chair(1.0)).frame.scale, 1.0);
+    let cm = import("chair_cm.obj", chair(100.0));
+    assert_eq!(cm.frame.scale, 0.01);
+    assert!(bounds_close(&cm, Vec3::ZERO, Vec3::new(0.45, 0.9, 0.45)), "{:?}", cm.bounds());
+    assert_eq!(import("chair_mm.obj", chair(1000.0)).frame.scale, 0.001);
+    // a 60 x 40 m floor with 3 m walls, and a 2 m room: metres
+    let hall = |w: f32, h: f32, d: f32| {
+        let mut o = Obj::new(|v| v);
+        o.part("floor", None).quad([[0.0, 0.0, 0.0], [0.0, 0.0, d], [w, 0.0, d], [w, 0.0, 0.0]]);
+        o.part("ceiling", None).quad([[0.0, h, 0.0], [w, h, 0.0], [w, h, d], [0.0, h, d]]);
+        o.part("wall_a", None).quad([[0.0, 0.0, 0.0], [w, 0.0, 0.0], [w, h, 0.0], [0.0, h, 0.0]]);
+        o.part("wall_b", None).quad([[0.0, 0.0, 0.0], [0.0, h, 0.0], [0.0, h, d], [0.0, 0.0, d]]);
+        o.text
+    };
+    for (w, h, d) in [(60.0, 3.0, 40.0), (2.0, 2.0, 2.0), (99.0, 3.0, 1.5)] {
+        let s = import("hall.obj", hall(w, h, d));
+        assert_eq!((s.frame.up, s.frame.scale), (UpAxis::Y, 1.0), "{w} x {h} x {d}");
+        assert!(s.warnings.is_empty(), "{:?}", s.warnings);
+    }
+    // the same 60 x 40 m floor in millimetres
+    let s = import("hall_mm.obj", hall(60_000.0, 3000.0, 40_000.0));
+    assert_eq!(s.frame.scale, 0.001);
+}
+
+#[test]
+fn unit_scale_reads_extents() {
+    use posa::scene::detect::unit_scale;
+    let cases = [
+        ((0.45, 0.45), Some(1.0)),
+        ((6.0, 2.6), Some(1.0)),
+        ((60.0, 3.0), Some(1.0)),
+        ((99.0, 29.0), Some(1.0)),
+        ((45.0, 90.0), Some(0.01)),      // a chair in cm
+        ((220.0, 85.0), Some(0.01)),     // a sofa in cm
+        ((600.0, 260.0), Some(0.01)),    // a room in cm
+        ((6000.0, 1000.0), Some(0.01)),  // a hall 60 x 10 m in cm
+        ((600.0, 0.0), Some(0.01)),      // a floor alone in cm
+        ((900.0, 900.0), Some(0.001)),   // a chair in mm
+        ((2200.0, 850.0), Some(0.001)),  // a sofa in mm
+        ((6000.0, 2600.0), Some(0.001)), // a room in mm
+        ((60_000.0, 3000.0), Some(0.001)),
+        ((1e7, 1e6), None),
+        ((f32::INFINITY, 1.0), None),
+    ];
+    for ((across, height), want) in cases {
+        assert_eq!(unit_scale(across, height), want, "{across} x {height}");
+    }
+}
+
+#[test]
+fn a_standing_person_is_neither_turned_nor_rescaled() {
+    use posa::body::{Body, BodyParams, DefaultBody};
+    let dir = tempfile::tempdir().unwrap();
+    let body = DefaultBody::bundled().unwrap();
+    let posed = body.pose(&BodyParams::default()).unwrap();
+    for (k, want) in [(1.0, 1.0), (100.0, 0.01)] {
+        let mesh = posa::export::MeshExport {
+            name: "scan".into(),
+            positions: posed.vertices.iter().map(|v| *v * k).collect(),
+            triangles: body.faces().to_vec(),
+            ..Default::default()
+        };
+        let p = dir.path().join(format!("scan{k}.obj"));
+        posa::export::write_meshes(&p, &[mesh]).unwrap();
+        let s = Scene::import(&p, &ImportOptions::default()).unwrap();
+        assert_eq!((s.frame.up, s.frame.scale), (UpAxis::Y, want), "{:?}", s.warnings);
+    }
+}
+
+#[test]
+fn the_demo_room_imports_as_before_and_turned_z_up_it_is_turned_back() {
+    let room = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/assets/scenes/demo_room.glb"));
+    let s = Scene::import(room, &ImportOptions::default()).unwrap();
+    assert_eq!(
+        s.frame,
+        FrameApplied { up_detected: true, scale_detected: true, ..Default::default() }
+    );
+    let given = ImportOptions { up: Some(UpAxis::Y), scale: Some(1.0), ..Default::default() };
+    let plain = Scene::import(room, &given).unwrap();
+    assert_eq!(s.warnings, plain.warnings);
+    assert!(s.warnings.is_empty(), "{:?}", s.warnings);
+    assert_eq!(s.vertices, plain.vertices);
+    assert!(s.parts.iter().all(|p| matches!(p.label_source, LabelSource::Name { .. })));
+
+    // written z-up (an OBJ of one object per part), it is read back y-up
+    let dir = tempfile::tempdir().unwrap();
+    let mut o = Obj::new(|v| Vec3::new(v.x, -v.z, v.y));
+    let mut per_part = vec![Vec::new(); s.parts.len()];
+    for (t, &p) in s.triangles.iter().zip(&s.triangle_part) {
+        per_part[p as usize].push(*t);
+    }
+    for (part, tris) in s.parts.iter().zip(per_part) {
+        o.part(&part.name, None);
+        for t in tris {
+            for i in t {
+                let v = (o.map)(s.vertices[i as usize]);
+                o.line(&format!("v {} {} {}", v.x, v.y, v.z));
+            }
+            let i = o.vertices;
+            o.line(&format!("f {} {} {}", i + 1, i + 2, i + 3));
+            o.vertices += 3;
+        }
+    }
+    let p = write(dir.path(), "zup_room.obj", &o.text);
+    let z = Scene::import(&p, &ImportOptions::default()).unwrap();
+    assert_eq!((z.frame.up, z.frame.scale), (UpAxis::Z, 1.0), "{:?}", z.warnings);
+    assert_eq!(z.bounds(), s.bounds());
+    for (a, b) in z.parts.iter().zip(&s.parts) {
+        assert_eq!((&a.name, a.label), (&b.name, b.label));
+    }
+}
+
+#[test]
+fn project_import_settings_left_out_are_detected_and_given_ones_kept() {
+    use posa::project::{Project, SceneImport};
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("p.posa.json");
+    // a file written before: explicit values, kept
+    let old = r#"{"version": 1, "scene": "room.glb", "import": {"up": "z", "scale": 0.01}, "next_id": 1}"#;
+    std::fs::write(&file, old).unwrap();
+    let p = Project::load(&file).unwrap();
+    assert_eq!(p.import, SceneImport { up: Some(UpAxis::Z), scale: Some(0.01) });
+    let o = p.import_options();
+    assert_eq!((o.up, o.scale), (Some(UpAxis::Z), Some(0.01)));
+    // left out, or null: detected
+    for import in [r#""import": {},"#, "", r#""import": {"up": null, "scale": null},"#] {
+        let text = format!(r#"{{"version": 1, "scene": "room.glb", {import} "next_id": 1}}"#);
+        std::fs::write(&file, text).unwrap();
+        let p = Project::load(&file).unwrap();
+        assert_eq!(p.import, SceneImport::default());
+        let o = p.import_options();
+        assert_eq!((o.up, o.scale), (None, None));
+    }
+    // a new project detects both, and saves nothing for them
+    let p = Project::new(dir.path().join("room.glb"));
+    assert_eq!(p.import, SceneImport { up: None, scale: None });
+    p.save(&file).unwrap();
+    let doc: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&file).unwrap()).unwrap();
+    assert_eq!(doc["import"], serde_json::json!({}));
+    let mut p = p;
+    p.import.scale = Some(0.001);
+    p.save(&file).unwrap();
+    assert_eq!(Project::load(&file).unwrap().import, SceneImport { up: None, scale: Some(0.001) });
 }
 
 #[test]
@@ -348,7 +709,10 @@ fn ply_parts_come_from_ids_and_names_files() {
     let s = Scene::import(&p, &ImportOptions::default()).unwrap();
     assert_eq!(s.parts.len(), 2);
     assert_eq!(s.triangles.len(), 3, "the quad is fanned into two triangles");
-    assert!(s.parts.iter().all(|p| p.label == posa::scene::labels::UNLABELED));
+    // without names, the 2 x 2 m level quad at the bottom is a floor by its shape
+    assert_eq!(label_of(&s, "object_id_7"), "floor");
+    assert!(matches!(part(&s, "object_id_7").label_source, LabelSource::Shape { .. }));
+    assert_eq!(label_of(&s, "object_id_12"), "unlabeled");
     write(dir.path(), "scan.names.json", r#"{"7": "floor", "12": "office_chair"}"#);
     let s = Scene::import(&p, &ImportOptions::default()).unwrap();
     assert_eq!(label_of(&s, "floor"), "floor");
@@ -487,4 +851,158 @@ fn a_node_graph_that_is_not_a_tree_is_refused_by_name() {
     // a child past the nodes
     let e = import(demo_glb_with(|j| j["nodes"][0]["children"] = serde_json::json!([99999])));
     assert!(e.contains("node 99999"), "{e}");
+}
+
+fn part<'a>(s: &'a Scene, name: &str) -> &'a posa::scene::Part {
+    s.parts.iter().find(|p| p.name == name).unwrap_or_else(|| panic!("no part {name}"))
+}
+
+fn named(s: &Scene, part_name: &str) -> (String, String) {
+    match &part(s, part_name).label_source {
+        LabelSource::Name { name, synonym } => (name.clone(), synonym.clone()),
+        other => panic!("{part_name}: {other:?}"),
+    }
+}
+
+/// A 5 x 2.5 x 4 m room as real exporters name it: generic names, materials, misspellings.
+fn exported_room() -> String {
+    let mut o = Obj::new(|v| v);
+    let (w, h, d) = (5.0, 2.5, 4.0);
+    o.part("Mesh_0", Some("Material.001")).quad([
+        [0.0, 0.0, 0.0],
+        [0.0, 0.0, d],
+        [w, 0.0, d],
+        [w, 0.0, 0.0],
+    ]);
+    o.part("Object001", Some("Material.001")).quad([
+        [0.0, 0.0, 0.0],
+        [0.0, h, 0.0],
+        [0.0, h, d],
+        [0.0, 0.0, d],
+    ]);
+    o.part("Cube.003", Some("Wall_Paint")).quad([
+        [w, 0.0, 0.0],
+        [w, 0.0, d],
+        [w, h, d],
+        [w, h, 0.0],
+    ]);
+    o.part("couch_cusion", Some("fabric_blue")).cuboid([2.0, 0.45, 3.2], [2.5, 0.6, 3.7]);
+    o.part("sofa_cushion", Some("fabric_blue")).cuboid([2.6, 0.45, 3.2], [3.1, 0.6, 3.7]);
+    o.part("chiar", Some("Oak_Wood")).cuboid([1.0, 0.0, 1.0], [1.45, 0.9, 1.45]);
+    o.part("matress", None).cuboid([0.5, 0.3, 2.0], [2.0, 0.5, 3.9]);
+    o.part("pilow", None).cuboid([0.6, 0.5, 3.5], [1.0, 0.6, 3.8]);
+    o.part("sofaa", Some("fabric_blue")).cuboid([2.0, 0.0, 3.1], [4.0, 0.45, 3.9]);
+    o.part("Chair", Some("Sofa_Fabric")).cuboid([3.0, 0.0, 1.0], [3.45, 0.9, 1.45]);
+    o.part("Mesh_12", Some("Sofa_Fabric")).cuboid([3.5, 0.0, 1.0], [3.9, 0.4, 1.4]);
+    o.part("Plane.001", Some("Light_Oak")).cuboid([1.5, 0.0, 0.2], [1.9, 0.4, 0.6]);
+    o.part("Cylinder.002", Some("chrome")).cuboid([2.2, 0.0, 0.2], [2.4, 1.0, 0.4]);
+    // a wardrobe against the wall, as tall as the room nearly: no wall, its sides reach in
+    o.part("Object002", Some("Oak_Wood")).cuboid([4.4, 0.0, 0.2], [5.0, 2.3, 1.4]);
+    o.part("Armchair", None);
+    o.line("g seat");
+    o.cuboid([1.0, 0.0, 2.5], [1.6, 0.4, 3.0]);
+    o.text
+}
+
+#[test]
+fn generic_names_materials_and_misspellings_label_by_the_order_of_evidence() {
+    let dir = tempfile::tempdir().unwrap();
+    // no MTL file: the material names still count
+    let p = write(dir.path(), "exported.obj", &exported_room());
+    let s = Scene::import(&p, &ImportOptions::default()).unwrap();
+    assert_eq!((s.frame.up, s.frame.scale), (UpAxis::Y, 1.0));
+    let class = |n: &str| label_of(&s, n);
+    // misspellings one edit from a synonym, the head noun last
+    assert_eq!(class("couch_cusion"), "cushion");
+    assert_eq!(named(&s, "couch_cusion"), ("couch_cusion".into(), "cushion".into()));
+    assert_eq!(class("sofa_cushion"), "cushion");
+    assert_eq!((class("chiar"), class("matress"), class("pilow")), ("chair", "bed", "cushion"));
+    assert_eq!(class("sofaa"), "sofa");
+    assert!(
+        warned(&s, &["near spelling", "couch_cusion (`cusion` read as cushion)", "chiar"]),
+        "{:?}",
+        s.warnings
+    );
+    // own names over material names; material names where the own names are generic
+    assert_eq!(class("Chair"), "chair");
+    assert_eq!(named(&s, "Chair").0, "Chair");
+    assert_eq!(class("Mesh_12"), "sofa");
+    assert_eq!(named(&s, "Mesh_12"), ("Sofa_Fabric".into(), "sofa".into()));
+    assert_eq!(class("Cube.003"), "wall");
+    assert_eq!(named(&s, "Cube.003").0, "Wall_Paint");
+    assert_eq!(part(&s, "Cube.003").names, ["Cube.003", "Wall_Paint"]);
+    // generic words name nothing, not even as near spellings (plane is one edit from plant),
+    // and `light` names nothing in a material
+    for generic in ["Plane.001", "Cylinder.002", "Object002"] {
+        assert_eq!(class(generic), "unlabeled", "{generic}");
+        assert_eq!(part(&s, generic).label_source, LabelSource::Unlabeled);
+    }
+    // a group inside an object is named by both
+    // (the material of the object before, `usemtl` lasting until the next)
+    assert_eq!(part(&s, "seat").names, ["seat", "Armchair", "Oak_Wood"]);
+    assert_eq!(class("seat"), "chair");
+    // where no name says anything, the shape: a floor and a wall
+    assert_eq!(class("Mesh_0"), "floor");
+    assert_eq!(
+        part(&s, "Mesh_0").label_source,
+        LabelSource::Shape { rule: posa::scene::shape_labels::FLOOR_RULE.into() }
+    );
+    assert_eq!(class("Object001"), "wall");
+    assert_eq!(
+        part(&s, "Object001").label_source,
+        LabelSource::Shape { rule: posa::scene::shape_labels::WALL_RULE.into() }
+    );
+    assert!(
+        warned(&s, &["labelled by their shape", "Mesh_0 (floor)", "Object001 (wall)"]),
+        "{:?}",
+        s.warnings
+    );
+    assert!(
+        warned(&s, &["unlabeled", "Plane.001", "Cylinder.002", "Object002"]),
+        "{:?}",
+        s.warnings
+    );
+
+    // a class set by hand is kept through an export, whatever the shape says; the rest is
+    // labelled again alike
+    let mut s = s;
+    let floor = s.parts.iter().position(|p| p.name == "Mesh_0").unwrap();
+    s.set_part_label(floor, class_id("table").unwrap()).unwrap();
+    let out = dir.path().join("back.glb");
+    let populated = posa::export::Populated { scene: Some(&s), bodies: &[] };
+    posa::export::write_populated(&out, &populated).unwrap();
+    let back = Scene::import(&out, &ImportOptions::default()).unwrap();
+    assert_eq!(label_of(&back, "Mesh_0"), "table");
+    assert_eq!(part(&back, "Mesh_0").label_source, LabelSource::Override);
+    for p in &s.parts {
+        if p.name != "Mesh_0" {
+            assert_eq!(label_of(&back, &p.name), CLASSES[p.label as usize], "{}", p.name);
+        }
+    }
+}
+
+#[test]
+fn gltf_material_and_group_names_are_weaker_evidence_than_the_nodes() {
+    let dir = tempfile::tempdir().unwrap();
+    let tri: [f32; 9] = [0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0];
+    std::fs::write(dir.path().join("tri.bin"), bytemuck::cast_slice(&tri)).unwrap();
+    let json = r#"{"asset":{"version":"2.0"},"scene":0,"scenes":[{"nodes":[0,2,3,4]}],
+        "nodes":[{"name":"Bed_0","children":[1]},{"name":"Object_4","mesh":0},
+                 {"name":"Chair","mesh":1},{"name":"Mesh_3","mesh":1},
+                 {"name":"Room","children":[5]},{"name":"Object_7","mesh":0}],
+        "meshes":[{"name":"Mesh.001","primitives":[{"attributes":{"POSITION":0}}]},
+                  {"name":"Cube.003","primitives":[{"attributes":{"POSITION":0},"material":0}]}],
+        "materials":[{"name":"Sofa_Fabric"}],
+        "buffers":[{"uri":"tri.bin","byteLength":36}],
+        "bufferViews":[{"buffer":0,"byteLength":36}],
+        "accessors":[{"bufferView":0,"componentType":5126,"count":3,"type":"VEC3","min":[0,0,0],"max":[1,1,0]}]}"#;
+    let p = write(dir.path(), "sketchfab.gltf", json);
+    let s = Scene::import(&p, &ImportOptions::default()).unwrap();
+    assert_eq!(label_of(&s, "Object_4"), "bed");
+    assert_eq!(named(&s, "Object_4"), ("Bed_0".into(), "bed".into()));
+    assert_eq!(label_of(&s, "Chair"), "chair");
+    assert_eq!(label_of(&s, "Mesh_3"), "sofa");
+    assert_eq!(named(&s, "Mesh_3").0, "Sofa_Fabric");
+    // `room` holds everything: as a group it names nothing
+    assert_eq!(label_of(&s, "Object_7"), "unlabeled");
 }

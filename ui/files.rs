@@ -186,13 +186,8 @@ pub fn export_in_background(
                 .iter()
                 .enumerate()
                 .map(|(i, p)| {
-                    let mut extras = body_extras(
-                        body.name(),
-                        &p.pose,
-                        &p.params,
-                        p.terms.as_ref(),
-                        p.check.as_ref(),
-                    );
+                    let mut extras =
+                        body_extras(&*body, &p.pose, &p.params, p.terms.as_ref(), p.check.as_ref());
                     match &p.scan {
                         // the scan replaces its proxy in the file, as `posa place --scan` does
                         Some(s) => {

@@ -89,8 +89,12 @@ enum Command {
     Place(place::PlaceArgs),
     /// Place bodies in a scene one after another (the population search) and export it.
     Populate(place::PopulateArgs),
-    /// Score placements on a scene: non-collision, contact, diversity (the paper's protocol).
+    /// Score placements on a scene: non-collision, contact, plausible use, diversity (the
+    /// paper's protocol, and whether people use the room as people would).
     Eval(place::EvalArgs),
+    /// Print what a scene affords people, found by geometry: the floor, seats with their
+    /// backrests and places, beds with their head ends, table tops, ledges.
+    Surfaces(place::SurfacesArgs),
     /// Generate the synthetic interaction dataset (or import real frames into its format).
     Synth(synth::SynthArgs),
     /// Fit a body to one person's 2D keypoints seen by a calibrated camera in a known scene
@@ -156,6 +160,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Some(Command::Place(args)) => place::place(&args),
         Some(Command::Populate(args)) => place::populate_cmd(&args),
         Some(Command::Eval(args)) => place::eval(&args),
+        Some(Command::Surfaces(args)) => place::surfaces(&args),
         Some(Command::Hierarchy(args)) => hierarchy::run(&args),
         Some(Command::Train(args)) => model::train(&args),
         Some(Command::Sample(args)) => model::sample(&args),

@@ -10,6 +10,7 @@ use posa::bvh::TriangleBvh;
 use posa::export::{MeshExport, Populated, scene_meshes, write_populated};
 use posa::features::contact_probability_color;
 use posa::model::PosaModel;
+use posa::place::UseScore;
 use posa::place::metrics::{Plausibility, diversity};
 use posa::place::obstacle::MeshVolume;
 use posa::place::{
@@ -57,8 +58,23 @@ pub struct PlaceCommon {
     /// The scan's offset from the proxy posed at the origin (metres).
     #[arg(long, value_delimiter = ',', allow_hyphen_values = true, default_value = "0,0,0")]
     scan_offset: Vec<f32>,
+    /// Which surfaces bodies rest on: `suited` (seats for sitters, beds and sofas for liers,
+    /// the floor for the rest; anywhere when the room has none), `floor` (every pose on the
+    /// open floor), or `anywhere` (wherever the energy is lowest).
+    #[arg(long, value_enum, default_value = "suited")]
+    support: SupportArg,
     #[command(flatten)]
     import: ImportArgs,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+enum SupportArg {
+    /// The surfaces that suit the pose.
+    Suited,
+    /// The open floor.
+    Floor,
+    /// Anywhere.
+    Anywhere,
 }
 
 impl PlaceCommon {
@@ -129,6 +145,11 @@ impl PlaceCommon {
             s.pose = Some(posa::place::PoseSettings::default());
         }
         s.search.refine = self.refine();
+        s.search.support = match self.support {
+            SupportArg::Suited => posa::place::Support::Suited,
+            SupportArg::Floor => posa::place::Support::Floor,
+            SupportArg::Anywhere => posa::place::Support::Anywhere,
+        };
         s
     }
 }
@@ -305,7 +326,9 @@ fn body_mesh(body: &dyn Body, p: &Placed, index: usize, scan: Option<&Scan>) -> 
 }
 
 fn body_json(body: &dyn Body, p: &Placed) -> serde_json::Value {
-    posa::place::body_extras(body.name(), &p.name, &p.params, Some(&p.terms), Some(&p.check))
+    let mut v = posa::place::body_extras(body, &p.name, &p.params, Some(&p.terms), Some(&p.check));
+    v["use"] = json!(p.verdict);
+    v
 }
 
 fn report_entry(body: &dyn Body, o: &Outcome) -> serde_json::Value {
@@ -347,7 +370,7 @@ fn print_outcome(o: &Outcome) {
                 p.touches.iter().take(3).map(|(c, n)| format!("{c} ({n})")).collect();
             println!(
                 "{:20} at ({:.2}, {:.2}, {:.2}) yaw {:4.0}°  energy {:.4}  non-collision {:.3}  \
-                 contact {}  touches {}  {:.0} ms",
+                 contact {}  touches {}  {}: {}  {:.0} ms",
                 p.name,
                 p.params.transl.x,
                 p.params.transl.y,
@@ -357,6 +380,8 @@ fn print_outcome(o: &Outcome) {
                 p.check.non_collision,
                 p.check.contact,
                 touches.join(", "),
+                if p.verdict.plausible { "use" } else { "implausible use" },
+                p.verdict.reason,
                 p.timing.total_ms
             );
         }
@@ -538,9 +563,14 @@ pub fn eval(args: &EvalArgs) -> anyhow::Result<()> {
     let mut all_params = Vec::new();
     let mut unplaced = 0usize;
     let mut times = Vec::new();
+    let mut use_all = UseScore::default();
+    let mut use_by_category: std::collections::BTreeMap<&'static str, UseScore> =
+        Default::default();
     for (k, r) in poses.iter().enumerate() {
         bar.set_message(r.name.clone());
         let mut scores = Vec::new();
+        let mut use_pose = UseScore::default();
+        let mut failures: Vec<String> = Vec::new();
         for s in 0..args.samples {
             let seed = args.common.seed.wrapping_add((k * args.samples + s) as u64 * 7919);
             match place_one(
@@ -554,13 +584,30 @@ pub fn eval(args: &EvalArgs) -> anyhow::Result<()> {
                     scores.push((p.check.non_collision, p.check.contact));
                     all_params.push(parameter_vector(&p.params));
                     times.push(p.timing.total_ms);
+                    use_pose.add(&p.verdict);
+                    use_all.add(&p.verdict);
+                    use_by_category.entry(p.verdict.category.name()).or_default().add(&p.verdict);
+                    if !p.verdict.plausible {
+                        failures.push(p.verdict.reason.clone());
+                    }
                 }
-                Outcome::Unplaced { .. } => unplaced += 1,
+                Outcome::Unplaced { .. } => {
+                    unplaced += 1;
+                    // a body not placed did not use the room plausibly either
+                    use_pose.judged += 1;
+                    use_all.judged += 1;
+                    failures.push("not placed".into());
+                }
             }
             bar.inc(1);
         }
         let plaus = Plausibility::mean(&scores);
-        per_pose.push(json!({"pose": r.name, "plausibility": plaus}));
+        per_pose.push(json!({
+            "pose": r.name,
+            "plausibility": plaus,
+            "plausible_use": use_pose.share(),
+            "implausible": failures,
+        }));
         all_scores.extend(scores);
     }
     bar.finish_and_clear();
@@ -569,17 +616,36 @@ pub fn eval(args: &EvalArgs) -> anyhow::Result<()> {
     times.sort_by(f64::total_cmp);
     let median_ms = times.get(times.len() / 2).copied().unwrap_or(0.0);
     for p in &per_pose {
+        let failures: Vec<&str> = p["implausible"]
+            .as_array()
+            .map(|a| a.iter().filter_map(|f| f.as_str()).collect())
+            .unwrap_or_default();
         println!(
-            "{:20} non-collision {:.3}  contact {:.3}",
+            "{:20} non-collision {:.3}  contact {:.3}  plausible use {:.2}{}",
             p["pose"].as_str().unwrap_or("?"),
             p["plausibility"]["non_collision"].as_f64().unwrap_or(0.0),
-            p["plausibility"]["contact"].as_f64().unwrap_or(0.0)
+            p["plausibility"]["contact"].as_f64().unwrap_or(0.0),
+            p["plausible_use"].as_f64().unwrap_or(0.0),
+            if failures.is_empty() {
+                String::new()
+            } else {
+                format!("  ({})", failures.join("; "))
+            }
         );
     }
     println!(
-        "all {} placements: non-collision {:.4}  contact {:.4}  ({} not placed)",
-        plaus.samples, plaus.non_collision, plaus.contact, unplaced
+        "all {} placements: non-collision {:.4}  contact {:.4}  plausible use {:.4}  ({} not placed)",
+        plaus.samples,
+        plaus.non_collision,
+        plaus.contact,
+        use_all.share(),
+        unplaced
     );
+    let by_category: Vec<String> = use_by_category
+        .iter()
+        .map(|(c, u)| format!("{c} {:.2} ({}/{})", u.share(), u.plausible, u.judged))
+        .collect();
+    println!("plausible use by category: {}", by_category.join(", "));
     println!(
         "diversity (k-means, k = {}): entropy {:.3}  mean distance to centre {:.3}",
         div.k, div.entropy, div.mean_distance
@@ -608,6 +674,8 @@ pub fn eval(args: &EvalArgs) -> anyhow::Result<()> {
                 worst = worst.max(ab).max(ba);
             }
         }
+        let people: Vec<_> = placed.iter().map(|p| (p.category, p.joints, &p.verdict)).collect();
+        let spread = posa::place::Spread::of(&posa::place::Affordances::find(&world), &people);
         println!(
             "population: {} of {} placed, {} overlapping pairs (exact mesh test, 1 cm), worst {} vertices",
             placed.len(),
@@ -615,11 +683,21 @@ pub fn eval(args: &EvalArgs) -> anyhow::Result<()> {
             overlapping_pairs,
             worst
         );
+        println!(
+            "population uses {} of {} seats and beds it could ({:.2}); nearest other person: \
+             min {:.2} m, median {:.2} m",
+            spread.pieces_used,
+            spread.pieces_usable,
+            spread.share_used(),
+            spread.nearest_min,
+            spread.nearest_median
+        );
         population = json!({
             "placed": placed.len(),
             "requested": outcomes.len(),
             "overlapping_pairs": overlapping_pairs,
             "worst_overlap_vertices": worst,
+            "spread": spread,
         });
     }
     if let Some(r) = &args.report {
@@ -630,6 +708,8 @@ pub fn eval(args: &EvalArgs) -> anyhow::Result<()> {
                 "seed": args.common.seed,
                 "samples_per_pose": args.samples,
                 "plausibility": plaus,
+                "plausible_use": use_all.share(),
+                "plausible_use_by_category": use_by_category,
                 "not_placed": unplaced,
                 "diversity": div,
                 "per_pose": per_pose,
@@ -638,6 +718,63 @@ pub fn eval(args: &EvalArgs) -> anyhow::Result<()> {
                 "total_s": start.elapsed().as_secs_f64(),
             }),
         )?;
+    }
+    Ok(())
+}
+
+/// `posa surfaces`.
+#[derive(Debug, Args)]
+pub struct SurfacesArgs {
+    /// An .obj, .gltf, .glb or .ply scene.
+    scene: PathBuf,
+    /// Surfaces smaller than this are not listed (m²).
+    #[arg(long, default_value_t = 0.05)]
+    min_area: f32,
+    /// Also write them as JSON.
+    #[arg(long)]
+    report: Option<PathBuf>,
+    #[command(flatten)]
+    common: PlaceCommon,
+}
+
+/// `posa surfaces`: what the scene affords, as placement sees it.
+pub fn surfaces(args: &SurfacesArgs) -> anyhow::Result<()> {
+    let loaded = load(&args.scene, &args.common)?;
+    let room = posa::place::Affordances::find(&loaded.world());
+    match room.floor {
+        Some(f) => println!("floor at {f:.3} m"),
+        None => println!("no floor: no large level surface at the bottom of the scene"),
+    }
+    let dir = |d: Option<[f32; 2]>| match d {
+        Some([x, z]) => format!("({x:+.2}, {z:+.2})"),
+        None => "-".into(),
+    };
+    println!(
+        "{:7} {:>6} {:>15} {:>11} {:>6}  {:16} {:>15} {:>15}  places",
+        "kind", "height", "centre x, z", "size", "area", "class", "backrest", "head end"
+    );
+    let listed: Vec<&posa::place::Surface> = room
+        .surfaces
+        .iter()
+        .filter(|s| s.area >= args.min_area && s.kind != posa::place::Kind::Other)
+        .collect();
+    for s in &listed {
+        let places = if s.kind == posa::place::Kind::Seat { s.seat_slots().len() } else { 0 };
+        println!(
+            "{:7} {:6.2} {:>15} {:>11} {:6.2}  {:16} {:>15} {:>15}  {}",
+            posa::place::plausible::kind_name(s.kind),
+            s.height,
+            format!("({:.2}, {:.2})", s.centre[0], s.centre[1]),
+            format!("{:.2} x {:.2}", 2.0 * s.half[0], 2.0 * s.half[1]),
+            s.area,
+            s.class,
+            dir(s.backrest),
+            dir(s.head_end),
+            if places > 0 { places.to_string() } else { String::new() }
+        );
+    }
+    if let Some(r) = &args.report {
+        write_report(r, &json!({"scene": args.scene, "floor": room.floor, "surfaces": listed}))?;
     }
     Ok(())
 }

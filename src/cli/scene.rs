@@ -28,12 +28,15 @@ pub enum Up {
 /// How to read a scene file.
 #[derive(Debug, Args)]
 pub struct ImportArgs {
-    /// The file's up axis.
-    #[arg(long, value_enum, default_value = "y")]
-    up: Up,
-    /// Multiplies coordinates into metres (0.01 for centimetres).
-    #[arg(long, default_value_t = 1.0)]
-    scale: f32,
+    /// The file's up axis [default: detected: z when most level area faces along Z, with a
+    /// floor at the bottom, else y].
+    #[arg(long, value_enum)]
+    up: Option<Up>,
+    /// Multiplies coordinates into metres (0.01 for centimetres, 0.001 for millimetres)
+    /// [default: detected from the extents: 1 for a scene under 100 units across and 30 tall,
+    /// else 0.01 or 0.001 by its size].
+    #[arg(long)]
+    scale: Option<f32>,
     /// A label mapping (assets/labels.json format) whose synonyms extend the bundled ones.
     #[arg(long)]
     labels: Option<PathBuf>,
@@ -46,10 +49,10 @@ impl ImportArgs {
             labels.extend(LabelMap::load(p)?);
         }
         Ok(ImportOptions {
-            up: match self.up {
+            up: self.up.map(|up| match up {
                 Up::Y => UpAxis::Y,
                 Up::Z => UpAxis::Z,
-            },
+            }),
             scale: self.scale,
             labels,
             ..Default::default()
@@ -177,6 +180,15 @@ pub fn run(cmd: SceneCommand) -> anyhow::Result<()> {
             println!(
                 "bounds:    [{:.3}, {:.3}, {:.3}] .. [{:.3}, {:.3}, {:.3}] m (+Y up)",
                 lo.x, lo.y, lo.z, hi.x, hi.y, hi.z
+            );
+            let f = s.frame;
+            let how = |detected: bool| if detected { "detected" } else { "given" };
+            println!(
+                "frame:     read {}-up ({}), scale {} ({})",
+                if f.up == UpAxis::Z { "z" } else { "y" },
+                how(f.up_detected),
+                f.scale,
+                how(f.scale_detected)
             );
             println!("parts:     {}", s.parts.len());
             let counts = s.part_triangle_counts();

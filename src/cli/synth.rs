@@ -284,11 +284,12 @@ fn from_frames(args: &SynthArgs, frames_path: &Path, scene_path: &Path) -> anyho
     let selection = model_vertex_selection(&body)?;
     let options = args.import.options()?;
     let mut frames = read_frames(frames_path)?;
-    if options.up == UpAxis::Z {
-        frames_from_z_up(&body, &mut frames)?;
-    }
     let scene = Scene::import(scene_path, &options)
         .with_context(|| format!("importing {}", scene_path.display()))?;
+    // the frames share the scene's up axis, given or detected
+    if scene.frame.up == UpAxis::Z {
+        frames_from_z_up(&body, &mut frames)?;
+    }
     for w in &scene.warnings {
         eprintln!("warning: {w}");
     }
@@ -308,8 +309,8 @@ fn from_frames(args: &SynthArgs, frames_path: &Path, scene_path: &Path) -> anyho
         "frames": frames_path,
         "scene": scene_path,
         "sdf_voxel": args.voxel,
-        "up": if options.up == UpAxis::Z { "z" } else { "y" },
-        "scale": options.scale,
+        "up": if scene.frame.up == UpAxis::Z { "z" } else { "y" },
+        "scale": scene.frame.scale,
     });
     let m = imported
         .write(&args.out, body.name(), &selection, args.shard_size, source)

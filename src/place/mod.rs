@@ -4,6 +4,8 @@
 //! Data flows scene -> fields (SDF) -> [`energy`] -> [`optimise`] -> placements; nothing here
 //! reaches back upstream (the model is used only through its sampled maps).
 
+pub mod affordance;
+pub mod anchors;
 pub mod check;
 pub mod energy;
 pub mod extras;
@@ -11,27 +13,32 @@ pub mod metrics;
 pub mod obstacle;
 pub mod occupant;
 pub mod optimise;
+pub mod plausible;
 pub mod populate;
 pub mod pose_refine;
+pub mod posture;
 pub mod refusal;
 pub mod scan;
 pub mod search;
 pub mod settle;
 pub mod world;
 
+pub use affordance::{Affordances, Kind, Surface};
 pub use energy::{Dof, Energy, EnergyWeights, Obstacle, Rigid, Terms};
 pub use extras::body_extras;
 pub use optimise::{Method, RefineSettings, Refined, Step, refine};
+pub use plausible::{Spread, UseScore, Verdict, judge};
 pub use populate::{
     Check, DEEP, MAP_ATTEMPTS, Occupant, Outcome, Placed, Placer, PopulateSettings, Request,
     Timing, World, body_seed, place_one, populate, populate_with, refine_one,
 };
 pub use pose_refine::{PoseRefined, PoseSettings, refine_pose};
+pub use posture::{Category, Joints};
 pub use refusal::Refusal;
 pub use scan::Scan;
 pub use search::{
-    Found, NearSettings, Placement, SearchSettings, SupportHeight, refine_near, search,
-    support_heights,
+    Found, NearSettings, Placement, Ranking, SearchSettings, Start, Support, SupportHeight,
+    grid_starts, refine_near, search, search_starts, support_heights,
 };
 pub use settle::{settle_start, surfaces_below};
 

@@ -31,6 +31,8 @@ pub struct Occupant {
     pub obstacle: BodyObstacle,
     /// Its vertices, tested against the closed mesh of a body placed after it.
     pub vertices: Arc<Vec<Vec3>>,
+    /// Its pelvis joint (world metres): where it is, for spreading a population.
+    pub pelvis: Vec3,
     faces: Arc<Vec<[u32; 3]>>,
     /// The box of `vertices`.
     bounds: (Vec3, Vec3),
@@ -64,6 +66,7 @@ impl Occupant {
         let bounds = finite_bounds(&posed.vertices);
         Ok(Self {
             obstacle,
+            pelvis: posed.body_joints.first().copied().unwrap_or(Vec3::ZERO),
             vertices: Arc::new(posed.vertices),
             faces: Arc::new(body.faces().to_vec()),
             bounds,

@@ -5,14 +5,20 @@
 //! [`refine_one`] refines a rough placement without the search (`posa place`, the editor's drag).
 
 use super::PlaceError;
+use super::affordance::Affordances;
+use super::anchors::{BodyShape, starts as anchored_starts};
 use super::check::check;
 pub use super::check::{Check, DEEP, SUPPORT_SHARE};
 use super::energy::{Energy, EnergyWeights, Obstacle, Rigid, Terms};
 pub use super::occupant::Occupant;
 use super::optimise::Step;
+use super::plausible::{Verdict, judge, judge_lowest};
 use super::pose_refine::{PoseSettings, refine_pose};
+use super::posture::{Category, Joints};
 use super::refusal::Refusal;
-use super::search::{NearSettings, SearchSettings, refine_near, search};
+use super::search::{
+    NearSettings, Ranking, SearchSettings, grid_starts, refine_near, search_starts,
+};
 pub use super::world::World;
 use crate::body::{Body, BodyParams, PosedBody};
 use crate::features;
@@ -120,6 +126,12 @@ pub struct Placed {
     pub touches: Vec<(String, usize)>,
     /// The placed body's full-resolution vertices.
     pub vertices: Vec<Vec3>,
+    /// The pose's category, read from its joints.
+    pub category: Category,
+    /// The placed body's main joints (world metres).
+    pub joints: Joints,
+    /// Whether the placement uses the room plausibly for its category ([`super::plausible`]).
+    pub verdict: Verdict,
     /// The observed features of those vertices (the check's exact map: each vertex's distance
     /// to the scene and the class it touches), for colours and figures.
     pub observed: features::FeatureMap,
@@ -190,6 +202,48 @@ fn prepare(
     Ok(Prepared { posed, level, pivot, lowest, maps })
 }
 
+/// What a person costs the placement of another by being near (energy units, added to the
+/// search's ranking): a population spreads over the room's furniture rather than piling onto
+/// the best seat's neighbours, and a group forms only where its places are clearly better.
+pub const CROWD_WEIGHT: f32 = 3.0;
+
+/// The distance (metres, horizontal, between pelvis joints) within which a person crowds
+/// another; the cost falls linearly from [`CROWD_WEIGHT`] at 0 to nothing here.
+pub const CROWD_RADIUS: f32 = 1.5;
+
+/// The crowding of a pelvis at `at` by the people already placed.
+pub fn crowding(at: Vec3, others: &[Occupant]) -> f32 {
+    others
+        .iter()
+        .map(|o| {
+            let d = Vec3::new(at.x - o.pelvis.x, 0.0, at.z - o.pelvis.z).length();
+            CROWD_WEIGHT * (1.0 - d / CROWD_RADIUS).max(0.0)
+        })
+        .sum()
+}
+
+/// Joints moved by a motion about `pivot` (a yaw-only motion keeps heights, so the lowest
+/// point moves by the translation's height).
+fn moved_joints(j: &Joints, r: &Rigid, pivot: Vec3) -> Joints {
+    let m = |p: [f32; 3]| r.apply(Vec3::from(p) - pivot, pivot).into();
+    let f = r.rotation * Vec3::new(j.facing[0], 0.0, j.facing[1]);
+    Joints {
+        pelvis: m(j.pelvis),
+        head: m(j.head),
+        left_hand: m(j.left_hand),
+        right_hand: m(j.right_hand),
+        left_foot: m(j.left_foot),
+        right_foot: m(j.right_foot),
+        facing: glam::Vec2::new(f.x, f.z).normalize_or_zero().into(),
+    }
+}
+
+/// The main joints of a body posed by `params`.
+fn joints_of(body: &dyn Body, params: &BodyParams) -> Result<Joints, PlaceError> {
+    let posed = body.pose(params).map_err(|e| PlaceError::Input(e.to_string()))?;
+    Ok(Joints::of(&posed))
+}
+
 /// The full body moved by a motion about the prepared pivot.
 fn moved(prep: &Prepared, rigid: &Rigid) -> Vec<Vec3> {
     prep.posed.vertices.iter().map(|v| rigid.apply(*v - prep.pivot, prep.pivot)).collect()
@@ -230,11 +284,24 @@ pub fn place_one(
     seed: u64,
     progress: &(dyn Fn(f32) -> bool + Sync),
 ) -> Result<Outcome, PlaceError> {
+    let room = Affordances::find(&placer.world);
+    place_one_in(placer, &room, request, others, seed, progress)
+}
+
+/// [`place_one`] with the room's surfaces already found.
+fn place_one_in(
+    placer: &Placer,
+    room: &Affordances,
+    request: &Request,
+    others: &[Occupant],
+    seed: u64,
+    progress: &(dyn Fn(f32) -> bool + Sync),
+) -> Result<Outcome, PlaceError> {
     let t0 = Instant::now();
     let mut refusal = None;
     for attempt in 0..MAP_ATTEMPTS {
         let map_seed = if attempt == 0 { seed } else { body_seed(seed, RETRY_SALT + attempt) };
-        match place_with_maps(placer, request, others, map_seed, progress)? {
+        match place_with_maps(placer, room, request, others, map_seed, progress)? {
             Ok(mut placed) => {
                 placed.timing.total_ms = t0.elapsed().as_secs_f64() * 1e3;
                 return Ok(Outcome::Placed(placed));
@@ -264,6 +331,7 @@ const RETRY_SALT: usize = 0x5EED_0000;
 /// [`place_one`] with the maps of one seed: the placement, or why none passed the check.
 fn place_with_maps(
     placer: &Placer,
+    room: &Affordances,
     request: &Request,
     others: &[Occupant],
     seed: u64,
@@ -277,21 +345,37 @@ fn place_with_maps(
         others.iter().map(|o| &o.obstacle as &dyn Obstacle).collect();
     let mut best: Option<(usize, super::search::Found)> = None;
     let n_maps = prep.maps.len();
+    let category = Category::of(&prep.posed);
+    let shape = BodyShape::of(&prep.posed);
+    let s = &settings.search;
+    let anchored = anchored_starts(room, category, s.support, &shape, s.region, s.yaws);
+    let judged =
+        if s.support == super::search::Support::Floor { Category::Floor } else { category };
+    let posed_joints = Joints::of(&prep.posed);
     for (k, map) in prep.maps.iter().enumerate() {
         let energy = Energy::new(world.sdf, &prep.level, prep.pivot, map, settings.weights)?
             .with_obstacles(obstacles.clone());
-        let found = search(
-            &energy,
-            world.scene,
-            world.bvh,
-            world.sdf,
-            prep.lowest,
-            &settings.search,
-            &|f| progress(0.9 * (k as f32 + f) / n_maps as f32),
-        )?;
+        // no surface suits the pose (a sitter in a room without seats): anywhere it fits
+        let (starts, heights) = if anchored.0.is_empty() {
+            grid_starts(&energy, world.scene, world.bvh, world.sdf, prep.lowest, s)?
+        } else {
+            anchored.clone()
+        };
+        let crowd = |r: &Rigid| crowding(prep.pivot + r.translation, others);
+        let uses = |r: &Rigid| {
+            let j = moved_joints(&posed_joints, r, prep.pivot);
+            judge_lowest(room, judged, &j, prep.pivot.y + r.translation.y + prep.lowest).plausible
+        };
+        let ranking = Ranking { penalty: &crowd, plausible: &uses };
+        let found = search_starts(&energy, world.scene, starts, heights, s, ranking, &|f| {
+            progress(0.9 * (k as f32 + f) / n_maps as f32)
+        })?;
+        let ranked = |p: &super::search::Placement| {
+            p.terms.total() + crowding(prep.pivot + p.rigid.translation, others)
+        };
         let better = best
             .as_ref()
-            .is_none_or(|(_, b)| found.placements[0].terms.total() < b.placements[0].terms.total());
+            .is_none_or(|(_, b)| ranked(&found.placements[0]) < ranked(&b.placements[0]));
         if better {
             best = Some((k, found));
         }
@@ -302,6 +386,7 @@ fn place_with_maps(
     let energy = Energy::new(world.sdf, &prep.level, prep.pivot, &prep.maps[k], settings.weights)?
         .with_obstacles(obstacles.clone());
     let mut chosen = None;
+    let mut implausible = None;
     let mut first_failure = None;
     for (i, p) in found.placements.iter().enumerate() {
         let (params, terms, vertices) = match &settings.pose {
@@ -315,13 +400,23 @@ fn place_with_maps(
         };
         let (c, map) = check(world, body.faces(), &vertices, others, settings.body_tolerance);
         if c.passes(settings) {
-            chosen = Some((i, params, terms, vertices, c, map));
-            break;
+            let joints = joints_of(body, &params)?;
+            let verdict = judge(room, judged, &joints, &vertices);
+            let plausible = verdict.plausible;
+            let candidate = (i, params, terms, vertices, c, map, joints, verdict);
+            if plausible {
+                chosen = Some(candidate);
+                break;
+            }
+            implausible.get_or_insert(candidate);
+            continue;
         }
         if first_failure.is_none() {
             first_failure = Some((c, p.terms.total()));
         }
     }
+    // nothing plausible passed the check: the best that passed it, with its verdict
+    let chosen = chosen.or(implausible);
     // the other placements the artist may flip to: those after the chosen one that pass the
     // check too (the ones before it failed it)
     let alternatives = match &chosen {
@@ -339,7 +434,7 @@ fn place_with_maps(
     };
     let check_ms = t1.elapsed().as_secs_f64() * 1e3;
     let _ = progress(1.0);
-    let Some((i, params, terms, vertices, c, map)) = chosen else {
+    let Some((i, params, terms, vertices, c, map, joints, verdict)) = chosen else {
         let (c, e) = first_failure.unwrap_or_default();
         return Ok(Err(Refusal::FailedCheck {
             found: found.placements.len(),
@@ -362,6 +457,9 @@ fn place_with_maps(
         check: c,
         touches: touches(&map),
         vertices,
+        category,
+        joints,
+        verdict,
         observed: map,
         contact_probability,
         alternatives,
@@ -396,12 +494,13 @@ pub fn populate_with(
     progress: &(dyn Fn(usize, f32) -> bool + Sync),
 ) -> Result<Vec<Outcome>, (PlaceError, Vec<Outcome>)> {
     let mut out = Vec::with_capacity(requests.len());
+    let room = Affordances::find(&placer.world);
     for (i, r) in requests.iter().enumerate() {
         if !progress(i, 0.0) {
             return Err((PlaceError::Cancelled, out));
         }
         let seed = body_seed(placer.settings.seed, i);
-        let o = match place_one(placer, r, &occupants, seed, &|f| progress(i, f)) {
+        let o = match place_one_in(placer, &room, r, &occupants, seed, &|f| progress(i, f)) {
             Ok(o) => o,
             Err(e) => return Err((e, out)),
         };
@@ -437,8 +536,35 @@ pub fn refine_one(
         others.iter().map(|o| &o.obstacle as &dyn Obstacle).collect();
     let energy = Energy::new(world.sdf, &prep.level, prep.pivot, &prep.maps[0], settings.weights)?
         .with_obstacles(obstacles);
+    let room = Affordances::find(world);
+    let category = Category::of(&prep.posed);
     let (start, settled) = if near.settle {
-        super::settle::settle_start(world, &energy, prep.lowest + prep.pivot.y)
+        let (settled, n) = super::settle::settle_start(world, &energy, prep.lowest + prep.pivot.y);
+        // dropped on a seat or a bed it can use, a sitter or a lier starts on its best place
+        // there (within 0.6 m of where it was let go), not wherever it happened to land
+        let on_part = match category {
+            Category::Sit | Category::Lie => {
+                let shape = BodyShape::of(&prep.posed);
+                let p = prep.pivot + settled.translation;
+                let disc = Some([p.x, p.z, 0.6]);
+                let (starts, _) = anchored_starts(
+                    &room,
+                    category,
+                    settings.search.support,
+                    &shape,
+                    disc,
+                    settings.search.yaws,
+                );
+                starts
+                    .iter()
+                    .map(|s| (energy.score_bounded(&s.rigid, f32::INFINITY), s.rigid))
+                    .filter(|s| s.0.is_finite())
+                    .min_by(|a, b| a.0.total_cmp(&b.0))
+                    .map(|s| (s.1, n + starts.len()))
+            }
+            Category::Floor | Category::Stand => None,
+        };
+        on_part.unwrap_or((settled, n))
     } else {
         (Rigid::IDENTITY, 0)
     };
@@ -460,6 +586,13 @@ pub fn refine_one(
     let t1 = Instant::now();
     let (c, map) = check(world, body.faces(), &vertices, others, settings.body_tolerance);
     let (contact_probability, _) = model.on_full_body(&prep.maps[0]);
+    let joints = joints_of(body, &params)?;
+    let judged = if settings.search.support == super::search::Support::Floor {
+        Category::Floor
+    } else {
+        category
+    };
+    let verdict = judge(&room, judged, &joints, &vertices);
     Ok(Placed {
         name: request.name.clone(),
         params,
@@ -470,6 +603,9 @@ pub fn refine_one(
         check: c,
         touches: touches(&map),
         vertices,
+        category,
+        joints,
+        verdict,
         observed: map,
         contact_probability,
         alternatives: Vec::new(),

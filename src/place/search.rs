@@ -47,6 +47,8 @@ pub struct SearchSettings {
     /// Search only columns within this disc: centre x, centre z, radius (metres); `None`:
     /// the whole scene (the editor's "find placements here").
     pub region: Option<[f32; 3]>,
+    /// Which surfaces the body may rest on.
+    pub support: Support,
 }
 
 impl Default for SearchSettings {
@@ -60,6 +62,7 @@ impl Default for SearchSettings {
             keep: 5,
             refine: RefineSettings::default(),
             region: None,
+            support: Support::Suited,
         }
     }
 }
@@ -80,6 +83,20 @@ impl SearchSettings {
             Err(PlaceError::Input(format!("unusable search settings: {self:?}")))
         }
     }
+}
+
+/// Which surfaces a body may be placed on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Support {
+    /// Those that suit the pose's category (seats for sitters, beds and sofas for liers, the
+    /// floor for the rest); anywhere when the room has none.
+    #[default]
+    Suited,
+    /// The open floor, whatever the pose (a person lying on the floor).
+    Floor,
+    /// Anywhere in the scene, as the energy likes best (the reference's search).
+    Anywhere,
 }
 
 /// A surface height bodies can rest on.
@@ -213,7 +230,19 @@ fn distinct<T>(items: Vec<T>, rigid: impl Fn(&T) -> Rigid, limit: usize) -> Vec<
     out
 }
 
-/// Searches a scene for the best placements of a body.
+/// A candidate start of the search, with the group it belongs to (a support height, or a
+/// surface): every group's best start is refined even when it is not among the best overall.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Start {
+    /// The motion.
+    pub rigid: Rigid,
+    /// Its group.
+    pub group: u32,
+}
+
+/// Searches a scene for the best placements of a body, from starts over the whole scene:
+/// the pelvis over a grid of columns, every yaw, the body's lowest point on every support
+/// height ([`support_heights`]).
 ///
 /// `lowest` is the height of the body's lowest vertex (full body) above its pivot as posed;
 /// `progress` gets the fraction done and returns `false` to cancel.
@@ -226,6 +255,19 @@ pub fn search(
     settings: &SearchSettings,
     progress: &(dyn Fn(f32) -> bool + Sync),
 ) -> Result<Found, PlaceError> {
+    let (starts, heights) = grid_starts(energy, scene, bvh, sdf, lowest, settings)?;
+    search_starts(energy, scene, starts, heights, settings, Ranking::ENERGY, progress)
+}
+
+/// The whole-scene starts of [`search`] and the support heights they stand on.
+pub fn grid_starts(
+    energy: &Energy,
+    scene: &Scene,
+    bvh: &TriangleBvh,
+    sdf: &Sdf,
+    lowest: f32,
+    settings: &SearchSettings,
+) -> Result<(Vec<Start>, Vec<SupportHeight>), PlaceError> {
     settings.check()?;
     if scene.triangles.is_empty() {
         return Err(PlaceError::NoPlace(format!("{}: the scene is empty", scene.path.display())));
@@ -267,8 +309,8 @@ pub fn search(
     // centre the grid in the box
     let ox = x0 + ((x1 - x0) - (nx - 1) as f32 * step) / 2.0;
     let oz = z0 + ((z1 - z0) - (nz - 1) as f32 * step) / 2.0;
-    let mut starts: Vec<Rigid> = Vec::new();
-    for h in &heights {
+    let mut starts: Vec<Start> = Vec::new();
+    for (g, h) in heights.iter().enumerate() {
         for iz in 0..nz {
             for ix in 0..nx {
                 let at = Vec3::new(ox + ix as f32 * step, 0.0, oz + iz as f32 * step);
@@ -278,11 +320,62 @@ pub fn search(
                     continue;
                 }
                 for k in 0..settings.yaws {
-                    starts.push(Rigid::from_yaw(t, k as f32 * TAU / settings.yaws as f32));
+                    starts.push(Start {
+                        rigid: Rigid::from_yaw(t, k as f32 * TAU / settings.yaws as f32),
+                        group: g as u32,
+                    });
                 }
             }
         }
     }
+    if starts.is_empty() {
+        return Err(PlaceError::NoPlace(format!(
+            "{}: no free column for the body inside the scene's box",
+            scene.path.display()
+        )));
+    }
+    Ok((starts, heights))
+}
+
+/// How [`search_starts`] ranks beyond the energy: a penalty added to every score and to the
+/// final ranking (not to the energy the refinement lowers: a population's crowding), and a
+/// judge whose rejected placements rank after all those it accepts.
+#[derive(Clone, Copy)]
+pub struct Ranking<'a> {
+    /// Added to the score of every start and refined placement.
+    pub penalty: &'a (dyn Fn(&Rigid) -> f32 + Sync),
+    /// Whether a refined placement is acceptable.
+    pub plausible: &'a (dyn Fn(&Rigid) -> bool + Sync),
+}
+
+fn no_penalty(_: &Rigid) -> f32 {
+    0.0
+}
+
+fn any_placement(_: &Rigid) -> bool {
+    true
+}
+
+impl Ranking<'static> {
+    /// The energy alone.
+    pub const ENERGY: Ranking<'static> =
+        Ranking { penalty: &no_penalty, plausible: &any_placement };
+}
+
+/// Searches from given starts: every one is scored once, the best few are refined (and the
+/// best of every group not among them), and the distinct placements are kept, the lowest
+/// energy first, as `ranking` adjusts it. `heights` are reported in [`Found::heights`].
+pub fn search_starts(
+    energy: &Energy,
+    scene: &Scene,
+    starts: Vec<Start>,
+    heights: Vec<SupportHeight>,
+    settings: &SearchSettings,
+    ranking: Ranking,
+    progress: &(dyn Fn(f32) -> bool + Sync),
+) -> Result<Found, PlaceError> {
+    settings.check()?;
+    let Ranking { penalty, plausible } = ranking;
     if starts.is_empty() {
         return Err(PlaceError::NoPlace(format!(
             "{}: no free column for the body inside the scene's box",
@@ -297,16 +390,17 @@ pub fn search(
     let total = starts.len();
     let done = std::sync::atomic::AtomicUsize::new(0);
     let cancelled = std::sync::atomic::AtomicBool::new(false);
-    let mut scored: Vec<(f32, Rigid)> = starts
+    let mut scored: Vec<(f32, Start)> = starts
         .par_chunks(CHUNK)
         .flat_map_iter(|chunk| {
-            let mut best: Vec<(f32, Rigid)> = Vec::with_capacity(want + 1);
+            let mut best: Vec<(f32, Start)> = Vec::with_capacity(want + 1);
             if cancelled.load(std::sync::atomic::Ordering::Relaxed) {
                 return best;
             }
             for r in chunk {
                 let bound = if best.len() >= want { best[want - 1].0 } else { f32::INFINITY };
-                let s = energy.score_bounded(r, bound);
+                let extra = penalty(&r.rigid);
+                let s = energy.score_bounded(&r.rigid, bound - extra) + extra;
                 if s < bound && s.is_finite() {
                     let at = best.partition_point(|b| b.0 <= s);
                     best.insert(at, (s, *r));
@@ -324,19 +418,21 @@ pub fn search(
         return Err(PlaceError::Cancelled);
     }
     scored.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let mut picked = distinct(scored.clone(), |s| s.1, settings.refined);
-    // Every support height also gets its best start refined. A start is scored before the
-    // body settles, and the best few by that score can all stand on one piece of furniture
-    // where settling then costs more (legs against the seat: the semantic term) than the
-    // floor would have; without this the floor was never refined at all.
-    for h in &heights {
-        let y = h.height - lowest - pivot.y;
-        let on = |r: &Rigid| (r.translation.y - y).abs() < 1e-4;
-        if picked.iter().any(|p| on(&p.1)) {
+    let mut picked = distinct(scored.clone(), |s| s.1.rigid, settings.refined);
+    // Every group (a support height, a surface) also gets its best start refined. A start is
+    // scored before the body settles, and the best few by that score can all stand on one
+    // piece of furniture where settling then costs more (legs against the seat: the semantic
+    // term) than the floor would have; without this the floor was never refined at all.
+    let mut groups: Vec<u32> = scored.iter().map(|s| s.1.group).collect();
+    groups.sort_unstable();
+    groups.dedup();
+    for g in groups {
+        if picked.iter().any(|p| p.1.group == g) {
             continue;
         }
-        if let Some(best) =
-            scored.iter().find(|s| on(&s.1) && picked.iter().all(|p| !same_place(&p.1, &s.1)))
+        if let Some(best) = scored
+            .iter()
+            .find(|s| s.1.group == g && picked.iter().all(|p| !same_place(&p.1.rigid, &s.1.rigid)))
         {
             picked.push(*best);
         }
@@ -349,6 +445,7 @@ pub fn search(
     let mut placements: Vec<Placement> = picked
         .par_iter()
         .map(|&(score, start)| {
+            let start = start.rigid;
             let r = refine(energy, start, &settings.refine, &mut |_| true);
             let d = refined_done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
             let _ = progress(0.6 + 0.4 * d as f32 / n_picked as f32);
@@ -364,7 +461,11 @@ pub fn search(
         })
         .collect();
     placements.retain(|p| p.terms.total().is_finite());
-    placements.sort_by(|a, b| a.terms.total().total_cmp(&b.terms.total()));
+    let ranked = |p: &Placement| (!plausible(&p.rigid), p.terms.total() + penalty(&p.rigid));
+    let mut keyed: Vec<((bool, f32), Placement)> =
+        placements.into_iter().map(|p| (ranked(&p), p)).collect();
+    keyed.sort_by(|a, b| a.0.0.cmp(&b.0.0).then(a.0.1.total_cmp(&b.0.1)));
+    let placements: Vec<Placement> = keyed.into_iter().map(|(_, p)| p).collect();
     let evaluations = total + placements.iter().map(|p| p.evaluations).sum::<usize>();
     let placements = distinct(placements, |p| p.rigid, settings.keep);
     if placements.is_empty() {

@@ -9,41 +9,41 @@ use glam::Vec3;
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
 
-/// How the project's scene file is imported.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+/// How the project's scene file is imported: what is left out (`None`) is detected from the
+/// scene's geometry at each import ([`crate::scene::detect`]), what is given is kept.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SceneImport {
-    /// The file's up axis, `"y"` or `"z"` in JSON.
-    #[serde(with = "up_axis")]
-    pub up: UpAxis,
-    /// Multiplies the file's coordinates into metres (0.01 for centimetres).
-    pub scale: f32,
+    /// The file's up axis, `"y"` or `"z"` in JSON; absent: detected.
+    #[serde(with = "up_axis", skip_serializing_if = "Option::is_none")]
+    pub up: Option<UpAxis>,
+    /// Multiplies the file's coordinates into metres (0.01 for centimetres); absent: detected.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub scale: Option<f32>,
 }
 
-impl Default for SceneImport {
-    fn default() -> Self {
-        Self { up: UpAxis::Y, scale: 1.0 }
-    }
-}
-
-/// (De)serialises [`UpAxis`] as `"y"` or `"z"`.
+/// (De)serialises an optional [`UpAxis`] as `"y"` or `"z"` (absent or `null`: none).
 mod up_axis {
     use super::UpAxis;
     use serde::{Deserialize, Deserializer, Serializer, de::Error};
 
-    pub fn serialize<S: Serializer>(up: &UpAxis, s: S) -> Result<S::Ok, S::Error> {
-        s.serialize_str(match up {
-            UpAxis::Y => "y",
-            UpAxis::Z => "z",
-        })
+    pub fn serialize<S: Serializer>(up: &Option<UpAxis>, s: S) -> Result<S::Ok, S::Error> {
+        match up {
+            Some(UpAxis::Y) => s.serialize_str("y"),
+            Some(UpAxis::Z) => s.serialize_str("z"),
+            None => s.serialize_none(),
+        }
     }
 
-    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<UpAxis, D::Error> {
-        let s = String::deserialize(d)?;
-        match s.as_str() {
-            "y" => Ok(UpAxis::Y),
-            "z" => Ok(UpAxis::Z),
-            _ => Err(D::Error::custom(format!("the up axis \"{s}\" is not \"y\" or \"z\""))),
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Option<UpAxis>, D::Error> {
+        let s = Option::<String>::deserialize(d)?;
+        match s.as_deref() {
+            None => Ok(None),
+            Some("y") => Ok(Some(UpAxis::Y)),
+            Some("z") => Ok(Some(UpAxis::Z)),
+            Some(s) => Err(D::Error::custom(format!(
+                "the up axis \"{s}\" is not \"y\" or \"z\" (leave it out to detect it)"
+            ))),
         }
     }
 }
@@ -122,7 +122,8 @@ pub struct Project {
 }
 
 impl Project {
-    /// An empty project on a scene file, imported with the default options (y-up, metres).
+    /// An empty project on a scene file, imported with the default options (its up axis and
+    /// units detected).
     pub fn new(scene: impl Into<PathBuf>) -> Project {
         Project {
             version: PROJECT_VERSION,
@@ -221,8 +222,9 @@ impl Project {
         self.labels.len() != before
     }
 
-    /// The options to import the scene with: the project's up axis and scale, the bundled label
-    /// synonyms and the default triangle limit.
+    /// The options to import the scene with: the project's up axis and scale (each detected
+    /// where the project leaves it out), the bundled label synonyms and the default triangle
+    /// limit.
     pub fn import_options(&self) -> ImportOptions {
         ImportOptions { up: self.import.up, scale: self.import.scale, ..ImportOptions::default() }
     }

@@ -123,8 +123,9 @@ impl Project {
                 "the body_model path is empty (leave the field out for the default body)".into()
             );
         }
-        let scale = self.import.scale;
-        if !(scale.is_finite() && scale > 0.0) {
+        if let Some(scale) = self.import.scale
+            && !(scale.is_finite() && scale > 0.0)
+        {
             return Err(format!("import.scale is {scale}: it must be a finite number above zero"));
         }
         let mut fixed: HashMap<&str, usize> = HashMap::new();

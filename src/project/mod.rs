@@ -39,9 +39,10 @@
 //!   separators) whenever the two share a folder below the filesystem root, so that a project
 //!   moved together with its scene still opens; otherwise absolute. Read relative to the project
 //!   file's folder.
-//! - `import` (optional, default `{"up": "y", "scale": 1.0}`): how the scene is read. `up` is
-//!   `"y"` or `"z"` (the file's up axis), `scale` multiplies the file's coordinates into metres
-//!   (0.01 for centimetres; finite and above zero).
+//! - `import` (optional, default `{}`): how the scene is read. `up` is `"y"` or `"z"` (the
+//!   file's up axis), `scale` multiplies the file's coordinates into metres (0.01 for
+//!   centimetres; finite and above zero). Each left out (or `null`) is detected from the scene's
+//!   geometry at every import ([`crate::scene::detect`]); files that give them keep them.
 //! - `labels` (optional, default `[]`): classes fixed by hand. `part` is a part's display name
 //!   ([`crate::scene::Part::name`]; every part of that name gets the class), `class` one of the
 //!   MPCAT40 names of [`crate::scene::labels::CLASSES`]. A part is fixed at most once.

@@ -1,5 +1,6 @@
 //! glTF 2.0 and GLB through the `gltf` crate: the node hierarchy with its transforms, each
-//! triangle primitive a part named by its node, mesh and material, base colours from the
+//! triangle primitive a part named by its node, mesh and material (the nodes above it kept as
+//! its groups), base colours from the
 //! materials. Compressed geometry (Draco, meshopt) is refused with a clear error; images are not
 //! decoded (only geometry and colours are needed).
 //!
@@ -191,17 +192,26 @@ fn read_checked(path: &Path, bytes: &[u8], _options: &ImportOptions) -> Result<R
             let mat = prim.material();
             let mut names: Vec<String> = Vec::new();
             names.extend(node.name().map(String::from));
+            let mut material_names = 0;
             if extra_names.is_empty() {
                 names.extend(mesh.name().map(String::from));
-                names.extend(mat.name().map(String::from));
+                names.retain(|n| !n.trim().is_empty());
+                if let Some(m) = mat.name().filter(|n| !n.trim().is_empty()) {
+                    names.push(m.to_string());
+                    material_names = 1;
+                }
             } else {
-                // the names the part was exported with, after the node's own (perhaps renamed)
+                // the names the part was exported with, after the node's own (perhaps renamed);
+                // which of them were materials' is not kept: importers put a material's name
+                // last, so the last of several is read as one
                 let same_first = extra_names.first().map(String::as_str) == node.name();
                 names.extend(extra_names.iter().skip(usize::from(same_first)).cloned());
+                names.retain(|n| !n.trim().is_empty());
+                material_names = usize::from(names.len() >= 2);
             }
-            names.retain(|n| !n.trim().is_empty());
             parts.push(RawPart {
                 names,
+                material_names,
                 groups: groups.clone(),
                 base_color: mat.pbr_metallic_roughness().base_color_factor(),
                 vertices,

@@ -1,18 +1,26 @@
 //! Scenes: one triangle soup in the world frame, split into named parts, each part carrying the
 //! names it came with (node, mesh, group, material), a semantic class and a base colour.
 //!
-//! Import converts once into the world frame (+Y up, metres): `--up z` turns z-up files,
-//! `--scale 0.01` centimetre files, and a check warns when a scene looks z-up or in centimetres.
+//! Import converts once into the world frame (+Y up, metres). The file's up axis and units are
+//! detected from its geometry unless given ([`detect`]: most level area faces along the up axis,
+//! with a floor at the bottom; extents of hundreds of units are centimetres, of thousands
+//! millimetres); what was applied is kept in [`Scene::frame`] and said in a warning.
+//!
+//! Each part's class comes from its names ([`labels`]: own names, then material names, then the
+//! enclosing groups'), else from its shape ([`ceiling`] over names, [`shape_labels`] where the
+//! names say nothing), else it is unlabeled.
 
 pub mod ceiling;
+pub mod detect;
 mod gltf_check;
 pub mod gltf_import;
 pub mod labels;
 pub mod obj;
 pub mod ply;
+pub mod shape_labels;
 
 use glam::Vec3;
-use labels::{CLASSES, LabelMap, UNLABELED};
+use labels::{CLASSES, LabelMap, PartNames, UNLABELED};
 use std::path::{Path, PathBuf};
 
 /// An error importing a scene; every variant names the file.
@@ -57,10 +65,11 @@ pub enum UpAxis {
 /// How to read a scene.
 #[derive(Debug, Clone)]
 pub struct ImportOptions {
-    /// The file's up axis.
-    pub up: UpAxis,
-    /// Multiplies coordinates into metres (0.01 for centimetres).
-    pub scale: f32,
+    /// The file's up axis; `None` detects it from the geometry ([`detect`]).
+    pub up: Option<UpAxis>,
+    /// Multiplies coordinates into metres (0.01 for centimetres); `None` detects it from the
+    /// extents ([`detect::unit_scale`]).
+    pub scale: Option<f32>,
     /// Name-to-class synonyms.
     pub labels: LabelMap,
     /// The most triangles accepted (a guard against running out of memory).
@@ -69,7 +78,28 @@ pub struct ImportOptions {
 
 impl Default for ImportOptions {
     fn default() -> Self {
-        Self { up: UpAxis::Y, scale: 1.0, labels: LabelMap::bundled(), max_triangles: 20_000_000 }
+        Self { up: None, scale: None, labels: LabelMap::bundled(), max_triangles: 20_000_000 }
+    }
+}
+
+/// The conversion an import applied: the up axis and scale, and whether each was detected
+/// (else given in [`ImportOptions`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FrameApplied {
+    /// The up axis the file was read with.
+    pub up: UpAxis,
+    /// The factor its coordinates were multiplied by.
+    pub scale: f32,
+    /// Whether `up` was detected from the geometry.
+    pub up_detected: bool,
+    /// Whether `scale` was detected from the extents.
+    pub scale_detected: bool,
+}
+
+impl Default for FrameApplied {
+    /// Y-up metres, as given.
+    fn default() -> Self {
+        Self { up: UpAxis::Y, scale: 1.0, up_detected: false, scale_detected: false }
     }
 }
 
@@ -87,7 +117,8 @@ pub enum LabelSource {
     Override,
     /// No name matched.
     Unlabeled,
-    /// Decided by the part's shape (a ceiling, [`ceiling`]), over what its names said.
+    /// Decided by the part's shape: a ceiling ([`ceiling`], over what its names said), or a
+    /// floor or wall where no name said anything ([`shape_labels`]).
     Shape {
         /// The rule that decided it.
         rule: String,
@@ -125,13 +156,19 @@ pub struct Scene {
     pub triangle_part: Vec<u32>,
     /// The parts.
     pub parts: Vec<Part>,
-    /// Problems that did not stop the import (missing MTL, degenerate triangles, unlabeled parts).
+    /// Problems that did not stop the import (missing MTL, degenerate triangles, unlabeled parts),
+    /// and the up axis or units detected.
     pub warnings: Vec<String>,
+    /// The up axis and scale the file was read with.
+    pub frame: FrameApplied,
 }
 
 /// A part's geometry as importers collect it, before merging.
 pub(crate) struct RawPart {
+    /// Every name, most specific first; the last `material_names` of them are material names.
     pub names: Vec<String>,
+    /// How many of `names` (at the end) are material names, weaker evidence of the class.
+    pub material_names: usize,
     pub groups: Vec<String>,
     pub base_color: [f32; 4],
     pub vertices: Vec<Vec3>,
@@ -174,11 +211,15 @@ impl Scene {
         options: &ImportOptions,
     ) -> Result<Scene, SceneError> {
         let content = |problem: String| SceneError::Content { path: path.into(), problem };
-        if !(options.scale.is_finite() && options.scale > 0.0) {
-            return Err(content(format!("scale {} is not a positive number", options.scale)));
+        if let Some(scale) = options.scale
+            && !(scale.is_finite() && scale > 0.0)
+        {
+            return Err(content(format!("scale {scale} is not a positive number")));
         }
-        let mut scene = Scene { path: path.into(), ..Default::default() };
+        let (frame, frame_notes) = detect::frame(&raw, options.up, options.scale);
+        let mut scene = Scene { path: path.into(), frame, ..Default::default() };
         let mut degenerate = 0usize;
+        let mut near_spellings = Vec::new();
         for part in raw {
             let base = scene.vertices.len() as u32;
             let p = scene.parts.len() as u32;
@@ -189,8 +230,8 @@ impl Scene {
                         part.names.first().map(String::as_str).unwrap_or("?")
                     )));
                 }
-                let v = *v * options.scale;
-                scene.vertices.push(match options.up {
+                let v = *v * frame.scale;
+                scene.vertices.push(match frame.up {
                     UpAxis::Y => v,
                     UpAxis::Z => crate::frame::z_up_to_world(v),
                 });
@@ -222,26 +263,32 @@ impl Scene {
                 .copied()
                 .flatten()
                 .filter(|&id| (id as usize) < CLASSES.len());
-            let (label, label_source) = match hand_set {
-                Some(id) => (id, LabelSource::Override),
-                None => match options.labels.classify(part.names.iter().map(String::as_str)) {
-                    Some((id, synonym)) => {
-                        let name = part
-                            .names
-                            .iter()
-                            .find(|n| options.labels.classify_name(n).is_some())
-                            .cloned()
-                            .unwrap_or_default();
-                        (id, LabelSource::Name { name, synonym })
-                    }
-                    None => (UNLABELED, LabelSource::Unlabeled),
-                },
-            };
             let name = part
                 .names
                 .first()
                 .cloned()
                 .unwrap_or_else(|| format!("part_{}", scene.parts.len()));
+            let (label, label_source) = match hand_set {
+                Some(id) => (id, LabelSource::Override),
+                None => {
+                    let own = part.names.len() - part.material_names.min(part.names.len());
+                    let names = PartNames {
+                        own: &part.names[..own],
+                        materials: &part.names[own..],
+                        groups: &part.groups,
+                    };
+                    match options.labels.classify_part(names) {
+                        Some(m) => {
+                            if m.fuzzy {
+                                near_spellings
+                                    .push(format!("{name} (`{}` read as {})", m.words, m.synonym));
+                            }
+                            (m.class, LabelSource::Name { name: m.name, synonym: m.synonym })
+                        }
+                        None => (UNLABELED, LabelSource::Unlabeled),
+                    }
+                }
+            };
             scene.parts.push(Part {
                 name,
                 names: part.names,
@@ -254,10 +301,19 @@ impl Scene {
         if scene.triangles.is_empty() {
             return Err(content("the scene has no triangles".into()));
         }
+        warnings.extend(frame_notes);
         if degenerate > 0 {
             warnings.push(format!("{degenerate} degenerate (zero-area) triangles dropped"));
         }
+        if !near_spellings.is_empty() {
+            warnings.push(format!(
+                "{} part(s) labelled from a near spelling: {}",
+                near_spellings.len(),
+                near_spellings.join(", ")
+            ));
+        }
         warnings.extend(ceiling::relabel_ceilings(&mut scene));
+        warnings.extend(shape_labels::label_by_shape(&mut scene));
         let unlabeled: Vec<&str> =
             scene.parts.iter().filter(|p| p.label == UNLABELED).map(|p| p.name.as_str()).collect();
         if !unlabeled.is_empty() {
@@ -267,13 +323,14 @@ impl Scene {
                 unlabeled.join(", ")
             ));
         }
-        warnings.extend(scene.frame_warnings(options));
+        warnings.extend(scene.frame_warnings());
         scene.warnings = warnings;
         Ok(scene)
     }
 
-    /// Warnings when the scene looks z-up or in centimetres after the conversion.
-    fn frame_warnings(&self, options: &ImportOptions) -> Vec<String> {
+    /// Warnings when the scene, read as it was, still looks z-up or in centimetres: the up axis
+    /// or scale was given, or detection found no plausible reading.
+    fn frame_warnings(&self) -> Vec<String> {
         let mut out = Vec::new();
         let (lo, hi) = self.bounds();
         let ext = hi - lo;
@@ -290,7 +347,7 @@ impl Scene {
             area += (b - a).cross(c - a).abs();
         }
         if area.z > 1.5 * area.y && area.z > 1.5 * area.x {
-            let hint = if options.up == UpAxis::Y { "--up z" } else { "--up y" };
+            let hint = if self.frame.up == UpAxis::Y { "--up z" } else { "--up y" };
             out.push(format!(
                 "most surfaces face along Z, so the scene looks z-up in this frame: import with {hint}"
             ));

@@ -1,5 +1,6 @@
-//! Wavefront OBJ (+MTL) through tobj: each object or group becomes a part named by it and by its
-//! material; a missing MTL is a warning, not an error.
+//! Wavefront OBJ (+MTL) through tobj: each object or group becomes a part named by it, by the
+//! object it lies in (a `g` after an `o`) and by its material (the `usemtl` name, whether or not
+//! the MTL file loaded); a missing MTL is a warning, not an error.
 
 use super::{ImportOptions, RawPart, SceneError};
 use glam::Vec3;
@@ -9,10 +10,11 @@ pub(crate) fn read(
     path: &Path,
     options: &ImportOptions,
 ) -> Result<(Vec<RawPart>, Vec<String>), SceneError> {
-    let faces = count_faces(path).map_err(|e| SceneError::Parse {
+    let scan = scan(path).map_err(|e| SceneError::Parse {
         path: path.into(),
         problem: format!("cannot read: {e}"),
     })?;
+    let faces = scan.faces;
     if faces > options.max_triangles {
         return Err(SceneError::Content {
             path: path.into(),
@@ -38,8 +40,15 @@ pub(crate) fn read(
             Vec::new()
         }
     };
+    // the names of each model, from the lines tobj read them from (tobj keeps only the last
+    // `o` or `g` name, and a material's name only when its MTL loaded); where the replay does
+    // not give as many models as tobj did, tobj's names alone
+    let known: std::collections::HashSet<&str> =
+        materials.iter().map(|m| m.name.as_str()).collect();
+    let replayed = scan.model_names(&known);
+    let replayed = (replayed.len() == models.len()).then_some(replayed);
     let mut parts = Vec::new();
-    for m in models {
+    for (k, m) in models.into_iter().enumerate() {
         let mesh = &m.mesh;
         if !mesh.positions.len().is_multiple_of(3) || !mesh.indices.len().is_multiple_of(3) {
             return Err(SceneError::Parse {
@@ -51,40 +60,198 @@ pub(crate) fn read(
             mesh.positions.chunks_exact(3).map(|p| Vec3::new(p[0], p[1], p[2])).collect();
         let triangles = mesh.indices.chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect();
         let mut names = vec![m.name.clone()];
+        let mut mats = Vec::new();
         let mut base_color = [0.7, 0.7, 0.7, 1.0];
-        if let Some(mat) = mesh.material_id.and_then(|i| materials.get(i)) {
-            names.push(mat.name.clone());
+        let material = mesh.material_id.and_then(|i| materials.get(i));
+        if let Some(mat) = material {
+            mats.push(mat.name.clone());
             if let Some(d) = mat.diffuse {
                 base_color = [d[0], d[1], d[2], mat.dissolve.unwrap_or(1.0)];
             }
         }
-        names.retain(|n| !n.trim().is_empty() && n != "unnamed_object");
-        parts.push(RawPart { names, groups: Vec::new(), base_color, vertices, triangles });
+        if let Some(r) = replayed.as_ref().map(|r| &r[k]) {
+            names.extend(r.own.iter().filter(|n| **n != m.name).cloned());
+            mats.extend(
+                r.materials.iter().filter(|n| material.is_none_or(|mat| mat.name != **n)).cloned(),
+            );
+        }
+        let keep = |n: &String| !n.trim().is_empty() && n != "unnamed_object";
+        names.retain(keep);
+        mats.retain(keep);
+        let material_names = mats.len();
+        names.extend(mats);
+        parts.push(RawPart {
+            names,
+            material_names,
+            groups: Vec::new(),
+            base_color,
+            vertices,
+            triangles,
+        });
     }
     Ok((parts, warnings))
 }
 
-/// Counts the face lines (`f ...`) of an OBJ in one streaming pass (about 1 GB/s), so that a
-/// huge file is refused before tobj parses it into memory; every face is at least a triangle.
-fn count_faces(path: &Path) -> std::io::Result<usize> {
+/// What one streaming pass over an OBJ finds before tobj parses it: the face lines (`f ...`,
+/// every face at least a triangle), so that a huge file is refused before it is parsed into
+/// memory, and the lines that name models.
+struct Scan {
+    faces: usize,
+    events: Vec<Event>,
+}
+
+/// An OBJ line that bears on how tobj splits the file into models and names them.
+enum Event {
+    /// `o name` (`object: true`) or `g name`.
+    Name { object: bool, name: String },
+    /// `usemtl name`.
+    UseMaterial(String),
+    /// `mtllib ...`: the materials named after it can be known.
+    Library,
+    /// One or more face lines (`f`, `l`) in a row.
+    Faces,
+}
+
+/// The names of one model of a replayed file.
+#[derive(Debug, Default)]
+struct ModelNames {
+    /// The last `o`/`g` name (tobj's name), then the object's if a group's came after it.
+    own: Vec<String>,
+    /// The materials its faces were drawn with.
+    materials: Vec<String>,
+}
+
+impl Scan {
+    /// Replays tobj's splitting of the file into models (a new one at `o` or `g`, or at a
+    /// `usemtl` of another known material, after faces; and one at the end) with the names of
+    /// each; `known` holds the materials the MTL files gave.
+    fn model_names(&self, known: &std::collections::HashSet<&str>) -> Vec<ModelNames> {
+        let mut out = Vec::new();
+        let (mut current, mut object, mut group) = (None::<String>, None::<String>, None::<String>);
+        let mut material: Option<String> = None;
+        let mut key: Option<String> = None; // the material tobj knows, which splits models
+        let mut libraries = false;
+        let mut faces = false;
+        let mut used: Vec<String> = Vec::new();
+        let emit = |current: &Option<String>,
+                    object: &Option<String>,
+                    group: &Option<String>,
+                    used: &mut Vec<String>,
+                    out: &mut Vec<ModelNames>| {
+            let mut own: Vec<String> = Vec::new();
+            for n in [current, group, object].into_iter().flatten() {
+                if !own.contains(n) {
+                    own.push(n.clone());
+                }
+            }
+            out.push(ModelNames { own, materials: std::mem::take(used) });
+        };
+        for e in &self.events {
+            match e {
+                Event::Name { object: is_object, name } => {
+                    if faces {
+                        emit(&current, &object, &group, &mut used, &mut out);
+                        faces = false;
+                    }
+                    if *is_object {
+                        object = Some(name.clone());
+                        group = None;
+                    } else {
+                        group = Some(name.clone());
+                    }
+                    current = Some(name.clone());
+                }
+                Event::UseMaterial(name) => {
+                    let new_key =
+                        (libraries && known.contains(name.as_str())).then(|| name.clone());
+                    if new_key != key && faces {
+                        emit(&current, &object, &group, &mut used, &mut out);
+                        faces = false;
+                    }
+                    key = new_key;
+                    material = Some(name.clone());
+                }
+                Event::Library => libraries = true,
+                Event::Faces => {
+                    faces = true;
+                    if let Some(m) = &material
+                        && !used.contains(m)
+                    {
+                        used.push(m.clone());
+                    }
+                }
+            }
+        }
+        emit(&current, &object, &group, &mut used, &mut out);
+        out
+    }
+}
+
+/// Scans an OBJ line by line in one streaming pass (the face count at about 1 GB/s).
+fn scan(path: &Path) -> std::io::Result<Scan> {
     use std::io::Read;
     let mut file = std::fs::File::open(path)?;
     let mut buf = vec![0u8; 1 << 20];
-    let mut count = 0;
-    // the two bytes before the chunk's start; a line start counts as after a newline
-    let (mut prev2, mut prev1) = (b'\n', b'\n');
+    let mut scan = Scan { faces: 0, events: Vec::new() };
+    let mut line: Vec<u8> = Vec::new(); // a line cut by the end of a chunk
     loop {
         let n = file.read(&mut buf)?;
         if n == 0 {
             break;
         }
-        for &b in &buf[..n] {
-            if prev2 == b'\n' && prev1 == b'f' && (b == b' ' || b == b'\t') {
-                count += 1;
+        let mut rest = &buf[..n];
+        while let Some(end) = rest.iter().position(|&b| b == b'\n') {
+            if line.is_empty() {
+                scan.line(&rest[..end]);
+            } else {
+                line.extend_from_slice(&rest[..end]);
+                scan.line(&std::mem::take(&mut line));
             }
-            prev2 = prev1;
-            prev1 = b;
+            rest = &rest[end + 1..];
+        }
+        line.extend_from_slice(rest);
+    }
+    if !line.is_empty() {
+        scan.line(&line);
+    }
+    Ok(scan)
+}
+
+impl Scan {
+    /// Reads one line (without its newline), as tobj would: its first whitespace-separated word
+    /// says what it is.
+    fn line(&mut self, line: &[u8]) {
+        if line.len() > 1 && line[0] == b'f' && (line[1] == b' ' || line[1] == b'\t') {
+            self.faces += 1;
+        }
+        let start = line.iter().position(|b| !b.is_ascii_whitespace()).unwrap_or(line.len());
+        let word_end = line[start..]
+            .iter()
+            .position(|b| b.is_ascii_whitespace())
+            .map_or(line.len(), |e| start + e);
+        let text = |line: &[u8]| String::from_utf8_lossy(line).trim().to_string();
+        match &line[start..word_end] {
+            // one event for a run of face lines
+            b"f" | b"l" if matches!(self.events.last(), Some(Event::Faces)) => {}
+            b"f" | b"l" => self.events.push(Event::Faces),
+            // tobj's name: the line after its first character, trimmed
+            w @ (b"o" | b"g") => {
+                let mut name = text(&line[1..]);
+                if name.is_empty() {
+                    name = "unnamed_object".into();
+                }
+                self.events.push(Event::Name { object: w == b"o", name });
+            }
+            b"usemtl" => {
+                let after =
+                    line.iter().position(|&b| b == b' ').map_or(&[][..], |i| &line[i + 1..]);
+                let name = text(after);
+                if !name.is_empty() {
+                    self.events.push(Event::UseMaterial(name));
+                }
+            }
+            b"mtllib" => self.events.push(Event::Library),
+            _ => {}
         }
     }
-    Ok(count)
 }

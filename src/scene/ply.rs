@@ -190,6 +190,7 @@ pub(crate) fn read(
             }
             RawPart {
                 names: part_names,
+                material_names: 0,
                 groups: Vec::new(),
                 base_color: [0.7, 0.7, 0.7, 1.0],
                 vertices: Vec::new(),
