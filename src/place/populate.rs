@@ -17,7 +17,7 @@ use super::pose_refine::{PoseSettings, refine_pose};
 use super::posture::{Category, Joints};
 use super::refusal::Refusal;
 use super::search::{
-    NearSettings, Ranking, SearchSettings, grid_starts, refine_near, search_starts,
+    NearSettings, Ranking, SearchSettings, Support, grid_starts, refine_near, search_starts,
 };
 pub use super::world::World;
 use crate::body::{Body, BodyParams, PosedBody};
@@ -299,9 +299,22 @@ fn place_one_in(
 ) -> Result<Outcome, PlaceError> {
     let t0 = Instant::now();
     let mut refusal = None;
-    for attempt in 0..MAP_ATTEMPTS {
-        let map_seed = if attempt == 0 { seed } else { body_seed(seed, RETRY_SALT + attempt) };
-        match place_with_maps(placer, room, request, others, map_seed, progress)? {
+    // the suited surfaces with every map first; then, for a lier none of whose placements
+    // passed the check there (the beds already full), the open floor once, which the judge
+    // reports as such (a sitter is better not placed than put on a table)
+    let lier = Category::of(
+        &placer.body.pose(&request.params).map_err(|e| PlaceError::Input(e.to_string()))?,
+    ) == Category::Lie;
+    let attempts =
+        MAP_ATTEMPTS + usize::from(lier && placer.settings.search.support == Support::Suited);
+    for attempt in 0..attempts {
+        let on_floor = attempt == MAP_ATTEMPTS;
+        let map_seed = match attempt {
+            0 => seed,
+            _ if on_floor => seed,
+            _ => body_seed(seed, RETRY_SALT + attempt),
+        };
+        match place_with_maps(placer, room, request, others, map_seed, on_floor, progress)? {
             Ok(mut placed) => {
                 placed.timing.total_ms = t0.elapsed().as_secs_f64() * 1e3;
                 return Ok(Outcome::Placed(placed));
@@ -335,6 +348,7 @@ fn place_with_maps(
     request: &Request,
     others: &[Occupant],
     seed: u64,
+    on_floor: bool,
     progress: &(dyn Fn(f32) -> bool + Sync),
 ) -> Result<Result<Box<Placed>, Refusal>, PlaceError> {
     let &Placer { ref world, body, model, settings } = placer;
@@ -348,7 +362,8 @@ fn place_with_maps(
     let category = Category::of(&prep.posed);
     let shape = BodyShape::of(&prep.posed);
     let s = &settings.search;
-    let anchored = anchored_starts(room, category, s.support, &shape, s.region, s.yaws);
+    let support = if on_floor { Support::Floor } else { s.support };
+    let anchored = anchored_starts(room, category, support, &shape, s.region, s.yaws);
     let judged =
         if s.support == super::search::Support::Floor { Category::Floor } else { category };
     let posed_joints = Joints::of(&prep.posed);
