@@ -53,8 +53,16 @@ fn load(id: &str) -> Loaded {
     Loaded { scene, bvh, sdf }
 }
 
+fn floats(v: &Value) -> Vec<f32> {
+    v.as_array().unwrap().iter().map(|x| x.as_f64().unwrap() as f32).collect()
+}
+
+fn v3(v: &Value) -> Vec3 {
+    Vec3::from_slice(&floats(v))
+}
+
 fn v2(v: &Value) -> Vec2 {
-    let a: Vec<f32> = v.as_array().unwrap().iter().map(|x| x.as_f64().unwrap() as f32).collect();
+    let a = floats(v);
     // directions are (x, y, z) in the manifest, positions (x, z)
     if a.len() == 3 { Vec2::new(a[0], a[2]) } else { Vec2::new(a[0], a[1]) }
 }
@@ -92,22 +100,7 @@ fn what_the_rooms_afford_agrees_with_their_manifest() {
         assert!(room.floor.is_some_and(|f| f.abs() < 0.03), "{id}: floor {:?}", room.floor);
         for piece in entry(id)["pieces"].as_array().unwrap() {
             let cat = piece["category"].as_str().unwrap();
-            let lo = Vec3::from_slice(
-                &piece["bbox_min_m"]
-                    .as_array()
-                    .unwrap()
-                    .iter()
-                    .map(|x| x.as_f64().unwrap() as f32)
-                    .collect::<Vec<_>>(),
-            );
-            let hi = Vec3::from_slice(
-                &piece["bbox_max_m"]
-                    .as_array()
-                    .unwrap()
-                    .iter()
-                    .map(|x| x.as_f64().unwrap() as f32)
-                    .collect::<Vec<_>>(),
-            );
+            let (lo, hi) = (v3(&piece["bbox_min_m"]), v3(&piece["bbox_max_m"]));
             let inside = |s: &Surface| {
                 s.centre[0] > lo.x && s.centre[0] < hi.x && s.centre[1] > lo.z && s.centre[1] < hi.z
             };
