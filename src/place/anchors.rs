@@ -87,7 +87,7 @@ pub fn starts(
     match (support, category) {
         (Support::Anywhere, _) => {}
         (_, Category::Sit) => {
-            for (i, s) in room.of_kind(Kind::Seat) {
+            for (_, s) in room.of_kind(Kind::Seat) {
                 let g = heights.len() as u32;
                 heights.push(SupportHeight { height: s.y, area: s.area });
                 for (slot, facing) in s.seat_slots() {
@@ -120,15 +120,13 @@ pub fn starts(
                         }
                     }
                 }
-                let _ = i;
             }
         }
         (_, Category::Lie) => {
-            for (_, s) in room
+            for s in room
                 .surfaces
                 .iter()
-                .enumerate()
-                .filter(|(_, s)| s.kind == Kind::Bed || (s.kind == Kind::Seat && s.lie_able))
+                .filter(|s| s.kind == Kind::Bed || (s.kind == Kind::Seat && s.lie_able))
             {
                 let g = heights.len() as u32;
                 heights.push(SupportHeight { height: s.y, area: s.area });

@@ -177,8 +177,7 @@ impl Affordances {
         };
         let mut surfaces: Vec<Surface> = regions
             .iter()
-            .enumerate()
-            .map(|(i, r)| {
+            .map(|r| {
                 let class = class_of(r);
                 let h = r.height - floor.unwrap_or(0.0);
                 let [len, wid] = r.half.map(|x| 2.0 * x);
@@ -215,7 +214,6 @@ impl Affordances {
                 } else {
                     Kind::Other
                 };
-                let _ = i;
                 Surface {
                     kind,
                     height: h,
