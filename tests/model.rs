@@ -123,6 +123,7 @@ fn training_lowers_the_loss_and_resumes_from_its_checkpoint() {
         },
         run: RunDir { dir: dir.path().to_path_buf() },
         resume,
+        init: None,
     };
     let mut batches = 0;
     let first = job(3, false)
@@ -217,6 +218,7 @@ fn bad_training_data_is_refused_with_a_clear_message() {
             settings: TrainSettings { epochs: 1, ..Default::default() },
             run: RunDir { dir: dir.path().to_path_buf() },
             resume: false,
+            init: None,
         }
         .run(&device, &mut |_| true)
     };
@@ -284,6 +286,7 @@ fn a_loss_that_turns_nan_stops_training_and_keeps_the_last_good_checkpoint() {
         },
         run: RunDir { dir: dir.path().to_path_buf() },
         resume: true,
+        init: None,
     };
     job(1, 1e-3).run(&device, &mut |_| true).unwrap();
     // an absurd learning rate blows the weights up within a few steps of epoch 2
@@ -680,6 +683,7 @@ fn a_topology_of_smplx_size_builds_trains_and_samples() {
         },
         run: run.clone(),
         resume: false,
+        init: None,
     }
     .run(&device, &mut |_| true)
     .unwrap();

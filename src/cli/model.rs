@@ -51,6 +51,10 @@ pub struct TrainArgs {
     /// Continue from the checkpoint in `--out`.
     #[arg(long)]
     resume: bool,
+    /// Start from these weights (`model.bpk` beside its `model.json`) with a fresh optimiser,
+    /// rather than from random ones: train a model further on new data.
+    #[arg(long, conflicts_with = "resume")]
+    init: Option<PathBuf>,
 }
 
 /// `posa sample`.
@@ -228,6 +232,7 @@ pub fn train(args: &TrainArgs) -> anyhow::Result<()> {
         settings,
         run: RunDir { dir: args.out.clone() },
         resume: args.resume,
+        init: args.init.clone(),
     };
     println!(
         "training on {} examples ({} held out), {} vertices, {} epochs of batch {}",

@@ -5,8 +5,8 @@ use anyhow::Context;
 use posa::body::{Body, DefaultBody};
 use posa::scene::labels::CLASSES;
 use posa::synth::{
-    FAMILIES, Generator, SynthSettings, SynthStats, VertexSelection, frames_from_z_up,
-    import_frames, read_frames,
+    FAMILIES, Furniture, Generator, LAYOUTS, SynthSettings, SynthStats, VertexSelection,
+    frames_from_z_up, import_frames, read_frames,
 };
 use std::path::{Path, PathBuf};
 
@@ -42,6 +42,13 @@ pub struct SynthArgs {
     /// The labelled scene mesh (.obj, .gltf, .glb, .ply) of the frames.
     #[arg(long, requires = "from_frames")]
     scene: Option<PathBuf>,
+    /// A furniture folder (`assets/furniture`: GLB pieces and their manifest.json): part of
+    /// the sitting and lying samples are put on its real seats and beds.
+    #[arg(long)]
+    furniture: Option<PathBuf>,
+    /// With `--furniture`: the share of the sitting and lying samples put on real pieces.
+    #[arg(long, default_value_t = 0.5, requires = "furniture")]
+    real_share: f32,
     /// SDF grid spacing for the scene of imported frames (metres).
     #[arg(long, default_value_t = 0.02)]
     voxel: f32,
@@ -93,9 +100,17 @@ fn synthetic(args: &SynthArgs) -> anyhow::Result<()> {
         seed: args.seed,
         shard_size: args.shard_size,
         held_out_fraction: args.held_out,
+        real_share: if args.furniture.is_some() { args.real_share } else { 0.0 },
         ..Default::default()
     };
-    let generator = Generator::new(&body, selection, settings)?;
+    let mut generator = Generator::new(&body, selection, settings)?;
+    if let Some(dir) = &args.furniture {
+        let s = generator.settings();
+        let furniture = Furniture::load(dir, &s.real_held_out, s.sign_voxel)
+            .with_context(|| format!("reading the furniture in {}", dir.display()))?;
+        println!("furniture: {} seats and beds from {}", furniture.pieces.len(), dir.display());
+        generator = generator.with_furniture(furniture)?;
+    }
     let bar = bar(args.n as u64, "synth");
     let t0 = std::time::Instant::now();
     let progress = |f: f32| {
@@ -159,7 +174,8 @@ fn print_stats(stats: &SynthStats, v: usize) {
     );
 }
 
-/// One sample of each family as `<family>.glb` (the scene and the body coloured by contact
+/// One sample of each family as `<family>.glb` (and of each real-furniture layout as
+/// `<layout>.glb`) (the scene and the body coloured by contact
 /// class) and `<family>.png` (front, side and overview of the body and the scene near it).
 fn preview(generator: &Generator, body: &DefaultBody, dir: &Path) -> anyhow::Result<()> {
     use posa::export::{MeshExport, write_glb};
@@ -167,17 +183,28 @@ fn preview(generator: &Generator, body: &DefaultBody, dir: &Path) -> anyhow::Res
     use posa::render::{ViewDir, linear_to_srgb8, render_views_with};
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     let mut seen = [false; FAMILIES.len()];
-    for index in 0..2000u64 {
-        if seen.iter().all(|s| *s) {
+    // and one of each real layout, when the generator has furniture
+    let real: Vec<&str> =
+        LAYOUTS.iter().filter(|l| l.name.contains("_real")).map(|l| l.name).collect();
+    let mut seen_real = vec![generator.settings().real_share <= 0.0; real.len()];
+    for index in 0..3000u64 {
+        if seen.iter().chain(&seen_real).all(|s| *s) {
             break;
         }
         let g = generator.sample(index)?;
         let fam = g.sample.family as usize;
-        if seen[fam] {
-            continue;
-        }
-        seen[fam] = true;
-        let name = FAMILIES[fam];
+        let layout = LAYOUTS[g.sample.layout as usize].name;
+        let name = match real.iter().position(|l| *l == layout) {
+            Some(k) if !seen_real[k] => {
+                seen_real[k] = true;
+                layout
+            }
+            _ if !seen[fam] => {
+                seen[fam] = true;
+                FAMILIES[fam]
+            }
+            _ => continue,
+        };
         // the body: every vertex takes the class of its nearest stored vertex's contact
         let sel = &generator.selection().indices;
         let nearest: Vec<usize> = g

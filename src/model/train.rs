@@ -249,6 +249,10 @@ pub struct Training<'a> {
     pub run: RunDir,
     /// Continue from `run`'s checkpoint if there is one.
     pub resume: bool,
+    /// Start (when not resuming) from these weights rather than fresh ones, with a fresh
+    /// optimiser: a model trained before, trained further on new data. Its architecture must
+    /// be `header`'s.
+    pub init: Option<PathBuf>,
 }
 
 impl Training<'_> {
@@ -298,7 +302,20 @@ impl Training<'_> {
             self.load_checkpoint(&device)?
         } else {
             device.seed(s.seed);
-            let model = config.init(&device);
+            let model = match &self.init {
+                Some(w) => {
+                    let (model, header) =
+                        store::load(w, &self.header.topology, &config.vertices, &device)?;
+                    if header.config != *config {
+                        return Err(ModelError::File {
+                            path: w.clone(),
+                            why: "its architecture differs from this run's".into(),
+                        });
+                    }
+                    model
+                }
+                None => config.init(&device),
+            };
             (model, AdamConfig::new().init(), Vec::new())
         };
 

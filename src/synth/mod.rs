@@ -28,6 +28,7 @@
 mod build;
 pub mod format;
 mod frames;
+mod real;
 mod regions;
 mod rng;
 mod selection;
@@ -37,6 +38,7 @@ mod variants;
 pub use build::{LAYOUTS, LayoutSpec};
 pub use format::{Dataset, LayoutInfo, Manifest, ShardInfo, VariantInfo};
 pub use frames::{Frame, Imported, frames_from_z_up, import_frames, read_frames};
+pub use real::{Furniture, Piece, Use as PieceUse};
 pub use regions::{BodyRegions, Region, body_regions};
 pub use selection::VertexSelection;
 pub(crate) use selection::selection_hash;
@@ -148,6 +150,18 @@ pub struct SynthSettings {
     pub sign_voxel: f32,
     /// Attempts per sample before giving up.
     pub max_attempts: u32,
+    /// The share of the samples of a pose that real furniture suits (sitting, lying) put on a
+    /// real piece rather than a built one, when the generator has a furniture folder
+    /// ([`Generator::with_furniture`]).
+    #[serde(default)]
+    pub real_share: f32,
+    /// Real pieces whose id starts with one of these are held out (the `*_unseen` layouts).
+    #[serde(default = "default_real_held_out")]
+    pub real_held_out: Vec<String>,
+}
+
+fn default_real_held_out() -> Vec<String> {
+    vec!["kenney_".to_string()]
 }
 
 impl Default for SynthSettings {
@@ -174,6 +188,8 @@ impl Default for SynthSettings {
             distractors: [2, 5],
             sign_voxel: 0.025,
             max_attempts: 24,
+            real_share: 0.0,
+            real_held_out: default_real_held_out(),
         }
     }
 }
@@ -207,6 +223,9 @@ impl SynthSettings {
         }
         if !(0.005..=0.1).contains(&self.sign_voxel) {
             return bad(format!("sign_voxel {} m is not in 0.005..=0.1", self.sign_voxel));
+        }
+        if !(0.0..=1.0).contains(&self.real_share) {
+            return bad(format!("real_share {} is not in 0..=1", self.real_share));
         }
         if self.max_attempts == 0 {
             return bad("max_attempts must be at least 1".into());
@@ -259,6 +278,8 @@ pub struct Generator<'a> {
     family_weights: Vec<f32>,
     /// Per family: `[train, held out]`, each a list of (variant, compatible layouts).
     combos: Vec<[Combos; 2]>,
+    /// Real seats and beds, if the generator has a furniture folder.
+    furniture: Option<Furniture>,
 }
 
 /// Pose variants with their compatible layouts.
@@ -291,32 +312,7 @@ impl<'a> Generator<'a> {
         let selected_regions =
             selection.indices.iter().map(|&i| regions.region[i as usize]).collect();
         let variants = variants(&PoseLibrary::bundled()?);
-        let mut combos = Vec::new();
-        let mut family_weights = Vec::new();
-        for family in FAMILIES {
-            let mut split: [Combos; 2] = [Vec::new(), Vec::new()];
-            for (vi, v) in variants.iter().enumerate().filter(|(_, v)| v.family == family) {
-                let mut by_split: [Vec<u8>; 2] = [Vec::new(), Vec::new()];
-                for (li, l) in LAYOUTS.iter().enumerate() {
-                    if l.family != family || (needs_backrest(v) && !l.backrest) {
-                        continue;
-                    }
-                    by_split[(v.held_out || l.held_out) as usize].push(li as u8);
-                }
-                for (s, layouts) in by_split.into_iter().enumerate() {
-                    if !layouts.is_empty() {
-                        split[s].push((vi as u16, layouts));
-                    }
-                }
-            }
-            let any = !split[0].is_empty() || !split[1].is_empty();
-            let w = settings.family_weights.get(family).copied().unwrap_or(0.0);
-            family_weights.push(if any { w } else { 0.0 });
-            combos.push(split);
-        }
-        if family_weights.iter().sum::<f32>() <= 0.0 {
-            return Err(SynthError::Settings("no family with a weight has poses".into()));
-        }
+        let (combos, family_weights) = combos(&variants, &settings, None)?;
         Ok(Self {
             body,
             selection,
@@ -326,7 +322,19 @@ impl<'a> Generator<'a> {
             variants,
             family_weights,
             combos,
+            furniture: None,
         })
+    }
+
+    /// The generator with real furniture: [`SynthSettings::real_share`] of the sitting and
+    /// lying samples are put on its seats and beds (the `sit_real` and `lie_real` layouts; the
+    /// held-out pieces make the `*_unseen` ones).
+    pub fn with_furniture(mut self, furniture: Furniture) -> Result<Self, SynthError> {
+        let (combos, family_weights) = combos(&self.variants, &self.settings, Some(&furniture))?;
+        self.combos = combos;
+        self.family_weights = family_weights;
+        self.furniture = Some(furniture);
+        Ok(self)
     }
 
     /// The pose variants, in id order.
@@ -361,7 +369,16 @@ impl<'a> Generator<'a> {
         let split = if (want_held && !held.is_empty()) || train.is_empty() { 1 } else { 0 };
         let list = if split == 1 { held } else { train };
         let (variant, layouts) = &list[rng.index(list.len())];
-        Plan { family, variant: *variant, layout: layouts[rng.index(layouts.len())], split }
+        let (real, built): (Vec<u8>, Vec<u8>) =
+            layouts.iter().partition(|l| build::is_real(&LAYOUTS[**l as usize]));
+        let layout = if real.is_empty() || built.is_empty() {
+            layouts[rng.index(layouts.len())]
+        } else if rng.chance(self.settings.real_share) {
+            real[rng.index(real.len())]
+        } else {
+            built[rng.index(built.len())]
+        };
+        Plan { family, variant: *variant, layout, split }
     }
 
     /// Generates sample `index` (redrawing refused attempts), with its scene.
@@ -425,12 +442,44 @@ impl<'a> Generator<'a> {
             params.global_orient = axis_angle(tilt * Quat::from_scaled_axis(params.global_orient));
             posed = self.body.pose(&params)?;
         }
-        let view = BodyView::new(&posed.vertices, &self.regions, &posed.body_joints);
-        let mut built: Built =
+        let mut piece: Option<&Piece> = None;
+        let mut built: Built = if build::is_real(spec) {
+            let furniture = self.furniture.as_ref().ok_or_else(|| {
+                SynthError::Settings(format!("layout `{}` needs a furniture folder", spec.name))
+            })?;
+            let usage = if family == "lying" { PieceUse::Bed } else { PieceUse::Seat };
+            let pool = furniture.pool(usage, spec.held_out, needs_backrest(variant));
+            if pool.is_empty() {
+                return Ok(Err("no real piece suits the pose"));
+            }
+            let p = &furniture.pieces[pool[rng.index(pool.len())]];
+            let request = real::Request {
+                body: self.body,
+                regions: &self.regions,
+                family,
+                needs_backrest: needs_backrest(variant),
+            };
+            let rested = match real::rest_on(&request, &mut params, &mut posed, p, rng)? {
+                Ok(r) => r,
+                Err(r) => return Ok(Err(r)),
+            };
+            piece = Some(p);
+            Built {
+                solids: Vec::new(),
+                floor_y: 0.0,
+                expect: rested.expect,
+                wall: rested.wall,
+                rest_class: build::CLASS.floor,
+                keep_clear: vec![(p.lo, p.hi)],
+            }
+        } else {
+            let view = BodyView::new(&posed.vertices, &self.regions, &posed.body_joints);
             match build::build(spec.kind, family, &view, rng, needs_backrest(variant)) {
                 Ok(b) => b,
                 Err(r) => return Ok(Err(r)),
-            };
+            }
+        };
+        let view = BodyView::new(&posed.vertices, &self.regions, &posed.body_joints);
         let [lo, hi] = self.settings.distractors;
         let count = lo as usize + rng.index((hi - lo + 1) as usize);
         build::furnish(&mut built, &view, rng, count);
@@ -443,19 +492,23 @@ impl<'a> Generator<'a> {
         for s in &mut built.solids {
             s.center += shift;
         }
-        for v in posed.vertices.iter_mut().chain(&mut posed.joints).chain(&mut posed.body_joints) {
-            *v += shift;
-        }
-        for t in &mut posed.transforms {
-            t.translation += glam::Vec3A::from(shift);
-        }
-        params.transl += shift;
+        real::translate(&mut posed, &mut params, shift);
 
-        let scene = build::scene_of(&built.solids);
+        let mut scene = build::scene_of(&built.solids);
+        if let Some(p) = piece {
+            p.append_to(&mut scene, shift);
+        }
         let bvh = TriangleBvh::build(&scene.vertices, &scene.triangles);
         let selected: Vec<Vec3> =
             self.selection.indices.iter().map(|&i| posed.vertices[i as usize]).collect();
-        let sdf = build::sign_field(&built.solids, &selected, self.settings.sign_voxel);
+        let piece_field = piece.map(|p| {
+            move |x: Vec3| {
+                let local = x - shift;
+                (p.sdf.value(local), p.sdf.label(local))
+            }
+        });
+        let extra = piece_field.as_ref().map(|f| f as &dyn Fn(Vec3) -> (f32, u8));
+        let sdf = build::sign_field(&built.solids, &selected, self.settings.sign_voxel, extra);
         let features = exact(&selected, &scene, &bvh, &sdf);
         if let Err(r) = check(&built, family, &features, &self.selected_regions) {
             return Ok(Err(r));
@@ -550,11 +603,62 @@ impl<'a> Generator<'a> {
             variants,
             layouts,
             split_rule: SPLIT_RULE.to_string(),
-            generator: serde_json::json!({ "source": "synthetic", "settings": self.settings }),
+            generator: serde_json::json!({
+                "source": "synthetic",
+                "settings": self.settings,
+                "furniture": self.furniture.as_ref().map(|f| {
+                    f.pieces.iter().map(|p| (p.id.clone(), p.held_out)).collect::<Vec<_>>()
+                }),
+            }),
             stats: serde_json::to_value(&stats).unwrap_or_default(),
         })?;
         Ok(stats)
     }
+}
+
+/// Per family, the (variant, layouts) combinations of each split, and the family weights (0
+/// for a family with no combination). Real layouts count where `furniture` has pieces for them
+/// and the settings give them a share.
+fn combos(
+    variants: &[Variant],
+    settings: &SynthSettings,
+    furniture: Option<&Furniture>,
+) -> Result<(Vec<[Combos; 2]>, Vec<f32>), SynthError> {
+    let mut combos = Vec::new();
+    let mut family_weights = Vec::new();
+    let real_ok = |l: &LayoutSpec, backrest: bool| {
+        let Some(f) = furniture.filter(|_| settings.real_share > 0.0) else { return false };
+        let usage = if l.family == "lying" { PieceUse::Bed } else { PieceUse::Seat };
+        !f.pool(usage, l.held_out, backrest).is_empty()
+    };
+    for family in FAMILIES {
+        let mut split: [Combos; 2] = [Vec::new(), Vec::new()];
+        for (vi, v) in variants.iter().enumerate().filter(|(_, v)| v.family == family) {
+            let mut by_split: [Vec<u8>; 2] = [Vec::new(), Vec::new()];
+            for (li, l) in LAYOUTS.iter().enumerate() {
+                if l.family != family || (needs_backrest(v) && !l.backrest) {
+                    continue;
+                }
+                if build::is_real(l) && !real_ok(l, needs_backrest(v)) {
+                    continue;
+                }
+                by_split[(v.held_out || l.held_out) as usize].push(li as u8);
+            }
+            for (s, layouts) in by_split.into_iter().enumerate() {
+                if !layouts.is_empty() {
+                    split[s].push((vi as u16, layouts));
+                }
+            }
+        }
+        let any = !split[0].is_empty() || !split[1].is_empty();
+        let w = settings.family_weights.get(family).copied().unwrap_or(0.0);
+        family_weights.push(if any { w } else { 0.0 });
+        combos.push(split);
+    }
+    if family_weights.iter().sum::<f32>() <= 0.0 {
+        return Err(SynthError::Settings("no family with a weight has poses".into()));
+    }
+    Ok((combos, family_weights))
 }
 
 /// The split rule recorded in synthetic manifests.

@@ -11,8 +11,7 @@ use glam::{Quat, Vec3};
 pub(crate) fn furnish(built: &mut Built, b: &BodyView, rng: &mut Rng, count: usize) {
     let fy = built.floor_y;
     let mut occ = (b.lo, b.hi);
-    for s in &built.solids {
-        let (lo, hi) = s.aabb();
+    for (lo, hi) in built.solids.iter().map(Solid::aabb).chain(built.keep_clear.iter().copied()) {
         occ = (occ.0.min(lo), occ.1.max(hi));
     }
     let mut margin = || rng.range(0.35, 2.0);
@@ -79,6 +78,7 @@ pub(crate) fn furnish(built: &mut Built, b: &BodyView, rng: &mut Rng, count: usi
         .iter()
         .filter(|s| s.role == Role::Support && s.class != CLASS.wall && s.class != CLASS.door)
         .map(|s| s.aabb())
+        .chain(built.keep_clear.iter().copied())
         .collect();
     let mut placed = 0;
     for _ in 0..count * 8 {

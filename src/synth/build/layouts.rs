@@ -23,6 +23,15 @@ pub(crate) enum Kind {
     Bench,
     LieBed,
     LieSofa,
+    /// A real seat from a furniture folder (`synth::real`).
+    RealSeat,
+    /// A real bed from a furniture folder.
+    RealBed,
+}
+
+/// Whether a layout puts the body on real furniture (and so needs a furniture folder).
+pub(crate) fn is_real(spec: &LayoutSpec) -> bool {
+    matches!(spec.kind, Kind::RealSeat | Kind::RealBed)
 }
 
 /// A scene layout template: a support set for one family.
@@ -53,7 +62,7 @@ const fn layout(
 }
 
 /// The layout templates, in id order (the `layout` ids of a dataset).
-pub const LAYOUTS: [LayoutSpec; 26] = [
+pub const LAYOUTS: [LayoutSpec; 30] = [
     layout("stand_floor", "standing", Kind::Floor, false, false, "floor under the feet"),
     layout("stand_rug", "standing", Kind::Rug, false, false, "a rug (1-2.5 cm) under the feet"),
     layout(
@@ -136,4 +145,29 @@ pub const LAYOUTS: [LayoutSpec; 26] = [
     layout("lie_bed", "lying", Kind::LieBed, false, false, "a bed: mattress, frame, headboard"),
     layout("lie_sofa", "lying", Kind::LieSofa, true, true, "a sofa with backrest and armrests"),
     layout("lie_floor", "lying", Kind::Floor, false, false, "the floor"),
+    layout(
+        "sit_real",
+        "sitting",
+        Kind::RealSeat,
+        false,
+        true,
+        "a real chair, armchair, sofa, stool, bench or toilet from the furniture folder",
+    ),
+    layout(
+        "sit_real_unseen",
+        "sitting",
+        Kind::RealSeat,
+        true,
+        true,
+        "a real seat from the held-out pieces (by source)",
+    ),
+    layout("lie_real", "lying", Kind::RealBed, false, false, "a real bed, head on its pillows"),
+    layout(
+        "lie_real_unseen",
+        "lying",
+        Kind::RealBed,
+        true,
+        false,
+        "a real bed from the held-out pieces (by source)",
+    ),
 ];

@@ -24,6 +24,7 @@ mod supports;
 
 pub(crate) use furnishing::furnish;
 pub(crate) use layouts::Kind;
+pub(crate) use layouts::is_real;
 pub use layouts::{LAYOUTS, LayoutSpec};
 pub(crate) use solids::{Role, Solid, scene_of, sign_field};
 pub(crate) use supports::build;
@@ -186,10 +187,13 @@ pub(crate) struct Built {
     pub wall: Option<RoomWall>,
     /// The class of what the body rests on (lying) or the floor's.
     pub rest_class: u8,
+    /// Boxes the room must hold and distractors keep clear of: real pieces, which are not
+    /// solids.
+    pub keep_clear: Vec<(Vec3, Vec3)>,
 }
 
 /// Support jitter: `N(0, 1 cm)` clamped to 2 cm; positive is a gap, negative a sink.
-fn jit(rng: &mut Rng) -> f32 {
+pub(crate) fn jit(rng: &mut Rng) -> f32 {
     rng.gauss(0.01, 0.02)
 }
 

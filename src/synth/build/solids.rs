@@ -126,8 +126,14 @@ pub(crate) fn scene_of(solids: &[Solid]) -> Scene {
 /// this is what [`Sdf::build`]'s connectivity rule gives (their insides are enclosed, the floor is
 /// ground), without building a room-sized grid per sample. Only the grid points whose cells hold
 /// one of `points` are evaluated (the field is sampled there and nowhere else); the others read
-/// +1 m.
-pub(crate) fn sign_field(solids: &[Solid], points: &[Vec3], voxel: f32) -> Sdf {
+/// +1 m. `extra` adds a field of its own (a real piece: its distance and class at a point); the
+/// union takes the least distance.
+pub(crate) fn sign_field(
+    solids: &[Solid],
+    points: &[Vec3],
+    voxel: f32,
+    extra: Option<&dyn Fn(Vec3) -> (f32, u8)>,
+) -> Sdf {
     let (lo, hi) = points.iter().fold((Vec3::MAX, Vec3::MIN), |(l, h), v| (l.min(*v), h.max(*v)));
     let origin = lo - Vec3::splat(voxel);
     let dims = (((hi - lo) / voxel).ceil().as_uvec3() + UVec3::splat(3)).max(UVec3::splat(2));
@@ -156,6 +162,12 @@ pub(crate) fn sign_field(solids: &[Solid], points: &[Vec3], voxel: f32) -> Sdf {
                     values[k] = d;
                     labels[k] = s.class;
                 }
+            }
+            if let Some((d, class)) = extra.map(|f| f(x))
+                && d < values[k]
+            {
+                values[k] = d;
+                labels[k] = class;
             }
         }
     }

@@ -40,6 +40,7 @@ pub(crate) fn build(
         expect: Vec::new(),
         wall: None,
         rest_class: CLASS.floor,
+        keep_clear: Vec::new(),
     };
     match kind {
         Kind::Floor => {}
@@ -58,6 +59,8 @@ pub(crate) fn build(
         | Kind::Bench => seat(kind, b, rng, needs_backrest, &mut out)?,
         Kind::LieBed => lie_bed(b, rng, &mut out)?,
         Kind::LieSofa => lie_sofa(b, rng, &mut out)?,
+        // real pieces are put in place by `synth::real`, not built
+        Kind::RealSeat | Kind::RealBed => return Err("real furniture is not built"),
     }
     match family {
         "sitting_floor" => out.expect.push(expect(
