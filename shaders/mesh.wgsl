@@ -1,6 +1,8 @@
 // The mesh renderer: the scene and the bodies, lit, with per-vertex base colours (scene
 // materials, contact ramps, class palettes), a rim highlight for the selection and a tint on
 // the scene part under the cursor. Two-sided: real rooms come with flipped normals.
+// `fs_textured` also multiplies the base colour by the vertex's texture layer (bind group 2),
+// for a scene with textures; `fs_main` never samples, so a scene without pays nothing.
 
 // Bind group 1: one object.
 struct Object {
@@ -12,12 +14,23 @@ struct Object {
 };
 @group(1) @binding(0) var<uniform> object: Object;
 
+// Bind group 2 (`fs_textured` only): the scene's textures, one layer each, with mips, and a
+// trilinear sampler that repeats (clamping and mirroring are done here, per vertex).
+@group(2) @binding(0) var base_colors: texture_2d_array<f32>;
+@group(2) @binding(1) var base_sampler: sampler;
+
+// `texture` of an untextured vertex; else the layer in bits 0-15 and the wrap modes along u
+// and v in bits 16-17 and 18-19 (0 repeat, 1 clamp to edge, 2 mirrored repeat).
+const NO_TEXTURE: u32 = 0xffffffffu;
+
 struct VertexIn {
     @location(0) position: vec3<f32>,
     @location(1) normal: vec3<f32>,
     // sRGB-encoded base colour
     @location(2) color: vec4<f32>,
     @location(3) part: u32,
+    @location(4) uv: vec2<f32>,
+    @location(5) texture: u32,
 };
 
 struct VertexOut {
@@ -26,6 +39,8 @@ struct VertexOut {
     @location(1) normal: vec3<f32>,
     @location(2) color: vec4<f32>,
     @location(3) @interpolate(flat) part: u32,
+    @location(4) uv: vec2<f32>,
+    @location(5) @interpolate(flat) texture: u32,
 };
 
 @vertex
@@ -38,6 +53,8 @@ fn vs_main(v: VertexIn) -> VertexOut {
     // decoded here, once a vertex, not once a fragment (and interpolated in linear space)
     out.color = vec4<f32>(srgb_to_linear(v.color.rgb), v.color.a);
     out.part = v.part;
+    out.uv = v.uv;
+    out.texture = v.texture;
     // the cutaway: a wall surface with the camera on one side and the room's centre on the
     // other would hide the room, so it is not drawn. Decided per vertex, which is per face on
     // a planar part: its vertices all go beyond the far plane and the triangle is clipped.
@@ -55,7 +72,44 @@ fn vs_main(v: VertexIn) -> VertexOut {
 }
 
 @fragment
-fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
+fn fs_main(in: VertexOut) -> @location(0) vec4<f32> {
+    return shade(in, in.color.rgb);
+}
+
+// A coordinate folded as the wrap mode says (the sampler repeats): clamped half a texel
+// inside the edge, or mirrored.
+fn wrap(t: f32, mode: u32, size: f32) -> f32 {
+    if mode == 1u {
+        let h = 0.5 / size;
+        return clamp(t, h, 1.0 - h);
+    }
+    if mode == 2u {
+        return 1.0 - abs(fract(t * 0.5) * 2.0 - 1.0);
+    }
+    return t;
+}
+
+@fragment
+fn fs_textured(in: VertexOut) -> @location(0) vec4<f32> {
+    // derivatives of the unwrapped coordinate, in uniform control flow: the mip level does
+    // not jump where a mirrored or clamped coordinate folds
+    let ddx = dpdx(in.uv);
+    let ddy = dpdy(in.uv);
+    var base = in.color.rgb;
+    if in.texture != NO_TEXTURE {
+        let size = f32(textureDimensions(base_colors).x);
+        let uv = vec2<f32>(
+            wrap(in.uv.x, (in.texture >> 16u) & 3u, size),
+            wrap(in.uv.y, (in.texture >> 18u) & 3u, size),
+        );
+        let layer = in.texture & 0xffffu;
+        base *= textureSampleGrad(base_colors, base_sampler, uv, layer, ddx, ddy).rgb;
+    }
+    return shade(in, base);
+}
+
+// Lights a fragment of base colour `base` (linear) and encodes it.
+fn shade(in: VertexOut, base: vec3<f32>) -> vec4<f32> {
     let len = length(in.normal);
     var n = vec3<f32>(0.0, 1.0, 0.0);
     if len > 1e-8 {
@@ -67,7 +121,6 @@ fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> @location(0) ve
     if dot(n, v) < 0.0 {
         n = -n;
     }
-    let base = in.color.rgb;
     let l = normalize(frame.light.xyz);
     let key = max(dot(n, l), 0.0);
     let sky = mix(0.28, 0.5, 0.5 + 0.5 * n.y);

@@ -37,3 +37,4 @@ pub mod scene;
 pub mod sdf;
 pub mod seed;
 pub mod synth;
+pub mod texture;

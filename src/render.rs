@@ -1,11 +1,43 @@
 //! A small software rasteriser for previews: orthographic views of a mesh, z-buffered, with
-//! headlight Lambert shading and optional per-vertex colours, into an RGB image.
+//! headlight Lambert shading, optional per-vertex colours and textures, into an RGB image.
+//!
+//! A textured face ([`FaceTextures`]) samples its texture bilinearly at the interpolated texture
+//! coordinate (the projection is orthographic, so screen-space interpolation is exact) and
+//! multiplies it by the vertex colours: with both sRGB-encoded by a power curve, the product of
+//! encoded values is the encoding of the product, the material's factor times the texture.
 //!
 //! It exists so that the CLI can show a pose or a feature map without a GPU or a window (the
 //! editor draws with wgpu); it is not a hot path.
 
+use crate::texture::Texture;
 use glam::{Vec2, Vec3};
 use image::{Rgb, RgbImage};
+
+/// Textures of a mesh for [`render_mesh`].
+#[derive(Debug, Clone, Copy)]
+pub struct FaceTextures<'a> {
+    /// Texture coordinates, one per vertex (glTF's convention).
+    pub uvs: &'a [Vec2],
+    /// Per face, the index into `textures` of the texture it samples (`None`: untextured). A
+    /// face past the end of the list is untextured.
+    pub face_texture: &'a [Option<u32>],
+    /// The textures.
+    pub textures: &'a [&'a Texture],
+}
+
+/// A mesh to render: vertices, faces, optional colours (sRGB, one per vertex; a light grey
+/// where absent) and optional textures.
+#[derive(Debug, Clone, Copy)]
+pub struct PreviewMesh<'a> {
+    /// Vertex positions.
+    pub vertices: &'a [Vec3],
+    /// Triangles.
+    pub faces: &'a [[u32; 3]],
+    /// Per-vertex colours; a textured face's multiply its texture.
+    pub colors: Option<&'a [[u8; 3]]>,
+    /// Per-face textures.
+    pub textures: Option<FaceTextures<'a>>,
+}
 
 /// A linear RGBA colour (a material's base colour) as 8-bit sRGB for pictures (gamma 2.2).
 pub fn linear_to_srgb8(c: [f32; 4]) -> [u8; 3] {
@@ -63,6 +95,20 @@ pub fn render_views_with(
     size: u32,
     cull_back_faces: bool,
 ) -> RgbImage {
+    let mesh = PreviewMesh { vertices, faces, colors, textures: None };
+    render_mesh(&mesh, views, size, cull_back_faces)
+}
+
+/// [`render_views_with`] of a mesh that may be textured.
+pub fn render_mesh(
+    mesh: &PreviewMesh,
+    views: &[ViewDir],
+    size: u32,
+    cull_back_faces: bool,
+) -> RgbImage {
+    let PreviewMesh { vertices, faces, colors, textures } = *mesh;
+    // a texture set whose coordinates are not one per vertex is left out
+    let textures = textures.filter(|t| t.uvs.len() == vertices.len());
     let mut img = RgbImage::from_pixel(size * views.len() as u32, size, Rgb([245, 245, 248]));
     if vertices.is_empty() {
         return img;
@@ -84,7 +130,7 @@ pub fn render_views_with(
                 size as f32 * 0.5 - d.dot(up) * scale,
             )
         };
-        for f in faces {
+        for (face, f) in faces.iter().enumerate() {
             let [a, b, c] = f.map(|i| vertices[i as usize]);
             let n = (b - a).cross(c - a);
             let len = n.length();
@@ -94,6 +140,10 @@ pub fn render_views_with(
             let shade = 0.25 + 0.75 * (n / len).dot(toward).abs();
             let color = |i: u32| colors.map_or([200, 200, 205], |c| c[i as usize]);
             let cs = f.map(|i| Vec3::from(color(i).map(|x| x as f32)));
+            let texture = textures.and_then(|t| {
+                let k = t.face_texture.get(face).copied().flatten()?;
+                Some((*t.textures.get(k as usize)?, f.map(|i| t.uvs[i as usize])))
+            });
             let (pa, pb, pc) = (project(a), project(b), project(c));
             let (da, db, dc) = (a.dot(toward), b.dot(toward), c.dot(toward));
             let min = pa.min(pb).min(pc).max(Vec2::ZERO);
@@ -115,7 +165,11 @@ pub fn render_views_with(
                     let slot = &mut depth[(y * size + x) as usize];
                     if z > *slot {
                         *slot = z;
-                        let c = (cs[0] * w0 + cs[1] * w1 + cs[2] * w2) * shade;
+                        let mut c = (cs[0] * w0 + cs[1] * w1 + cs[2] * w2) * shade;
+                        if let Some((t, uv)) = texture {
+                            let [r, g, b, _] = t.sample(uv[0] * w0 + uv[1] * w1 + uv[2] * w2);
+                            c *= Vec3::new(r as f32, g as f32, b as f32) / 255.0;
+                        }
                         img.put_pixel(
                             k as u32 * size + x,
                             y,

@@ -7,7 +7,7 @@ use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use posa::body::{Body, DefaultBody, SmplxBody};
 use posa::bvh::TriangleBvh;
-use posa::export::{MeshExport, Populated, scene_meshes, write_populated};
+use posa::export::{MeshExport, Populated, scene_part_meshes, write_populated};
 use posa::features::contact_probability_color;
 use posa::model::PosaModel;
 use posa::place::UseScore;
@@ -510,11 +510,14 @@ pub fn populate_cmd(args: &PopulateArgs) -> anyhow::Result<()> {
 }
 
 /// A picture of the scene with its bodies: an overview and a top view, walls facing away
-/// culled so that the views look into the room.
+/// culled so that the views look into the room; textured parts show their textures.
 fn preview(scene: &Scene, bodies: &[MeshExport], png: &Path) -> anyhow::Result<()> {
-    use posa::render::{ViewDir, linear_to_srgb8, render_views_with};
+    use posa::render::{FaceTextures, PreviewMesh, ViewDir, linear_to_srgb8, render_mesh};
     let (mut v, mut f, mut c) = (Vec::new(), Vec::new(), Vec::new());
-    for m in scene_meshes(scene).iter().chain(bodies) {
+    let (mut uvs, mut face_texture, mut textures) = (Vec::new(), Vec::new(), Vec::new());
+    let parts = scene_part_meshes(scene);
+    let meshes = parts.iter().map(|p| (&p.mesh, p.texture.as_ref()));
+    for (m, texture) in meshes.chain(bodies.iter().map(|b| (b, None))) {
         let base = v.len() as u32;
         v.extend_from_slice(&m.positions);
         f.extend(m.triangles.iter().map(|t| t.map(|i| i + base)));
@@ -522,8 +525,30 @@ fn preview(scene: &Scene, bodies: &[MeshExport], png: &Path) -> anyhow::Result<(
             Some(cs) => c.extend_from_slice(cs),
             None => c.extend(std::iter::repeat_n(linear_to_srgb8(m.base_color), m.positions.len())),
         }
+        match texture {
+            Some(t) => {
+                uvs.extend_from_slice(&t.uvs);
+                face_texture
+                    .extend(std::iter::repeat_n(Some(textures.len() as u32), m.triangles.len()));
+                textures.push(&*t.texture);
+            }
+            None => {
+                uvs.extend(std::iter::repeat_n(glam::Vec2::ZERO, m.positions.len()));
+                face_texture.extend(std::iter::repeat_n(None, m.triangles.len()));
+            }
+        }
     }
-    let img = render_views_with(&v, &f, Some(&c), &[ViewDir::Iso, ViewDir::Top], 700, true);
+    let mesh = PreviewMesh {
+        vertices: &v,
+        faces: &f,
+        colors: Some(&c),
+        textures: Some(FaceTextures {
+            uvs: &uvs,
+            face_texture: &face_texture,
+            textures: &textures,
+        }),
+    };
+    let img = render_mesh(&mesh, &[ViewDir::Iso, ViewDir::Top], 700, true);
     img.save(png).with_context(|| format!("writing {}", png.display()))?;
     println!("wrote {}", png.display());
     Ok(())

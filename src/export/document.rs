@@ -1,7 +1,10 @@
 //! The glTF document both containers share: a JSON root and one binary buffer, built node by
-//! node, then packed as a GLB or written as `.gltf` + `.bin`.
+//! node, then packed as a GLB or written as `.gltf` + `.bin`. Base colour textures go into
+//! the same buffer (an image in a buffer view, as a GLB holds them), each image once however
+//! many parts use it.
 
-use super::{ExportError, MeshExport, vertex_normals};
+use super::{ExportError, MeshExport, PartTexture, vertex_normals};
+use crate::texture::Wrap;
 use glam::Vec3;
 use gltf::json;
 use json::validation::Checked::Valid;
@@ -16,6 +19,11 @@ pub(super) struct Builder {
     root: json::Root,
     bin: Vec<u8>,
     path: PathBuf,
+    /// The images written, by the address of what they were written from (the file's bytes,
+    /// else the texture).
+    images: std::collections::HashMap<usize, json::Index<json::Image>>,
+    /// The textures written, by image and wrap modes.
+    textures: std::collections::HashMap<(u32, [Wrap; 2]), json::Index<json::Texture>>,
 }
 
 impl Builder {
@@ -28,17 +36,24 @@ impl Builder {
             },
             ..Default::default()
         };
-        Self { root, bin: Vec::new(), path: path.to_path_buf() }
+        Self {
+            root,
+            bin: Vec::new(),
+            path: path.to_path_buf(),
+            images: Default::default(),
+            textures: Default::default(),
+        }
     }
 
     fn invalid(&self, problem: String) -> ExportError {
         ExportError::Invalid { path: self.path.clone(), problem }
     }
 
+    /// Adds `bytes` as a buffer view; `target` is what it holds (none for an image).
     fn view(
         &mut self,
         bytes: &[u8],
-        target: json::buffer::Target,
+        target: Option<json::buffer::Target>,
     ) -> json::Index<json::buffer::View> {
         while !self.bin.len().is_multiple_of(4) {
             self.bin.push(0);
@@ -53,14 +68,14 @@ impl Builder {
             extensions: Default::default(),
             extras: Default::default(),
             name: None,
-            target: Some(Valid(target)),
+            target: target.map(Valid),
         })
     }
 
     /// Adds `bytes` as a buffer view and an accessor over it, laid out as `layout` says.
     fn accessor(&mut self, bytes: &[u8], layout: Layout) -> json::Index<json::Accessor> {
         let Layout { target, count, component, type_, normalized, bounds } = layout;
-        let view = self.view(bytes, target);
+        let view = self.view(bytes, Some(target));
         self.root.push(json::Accessor {
             buffer_view: Some(view),
             byte_offset: None,
@@ -90,13 +105,79 @@ impl Builder {
         }
     }
 
+    /// The texture of `t`'s image with its wrap modes, written on first use (the image in a
+    /// buffer view, a sampler that filters linearly with mipmaps).
+    fn texture(&mut self, t: &PartTexture) -> Result<json::Index<json::Texture>, ExportError> {
+        let key = match &t.texture.encoded {
+            Some(e) => e.bytes.as_ptr() as usize,
+            None => std::sync::Arc::as_ptr(&t.texture) as usize,
+        };
+        let image = match self.images.get(&key) {
+            Some(i) => *i,
+            None => {
+                let file = t.texture.file_bytes().map_err(|e| self.invalid(e.to_string()))?;
+                let view = self.view(&file.bytes, None);
+                let i = self.root.push(json::Image {
+                    buffer_view: Some(view),
+                    mime_type: Some(json::image::MimeType(file.mime_type.to_string())),
+                    name: None,
+                    uri: None,
+                    extensions: Default::default(),
+                    extras: Default::default(),
+                });
+                self.images.insert(key, i);
+                i
+            }
+        };
+        let modes = t.texture.wrap;
+        if let Some(i) = self.textures.get(&(image.value() as u32, modes)) {
+            return Ok(*i);
+        }
+        let wrap = |w: Wrap| {
+            Valid(match w {
+                Wrap::Repeat => json::texture::WrappingMode::Repeat,
+                Wrap::ClampToEdge => json::texture::WrappingMode::ClampToEdge,
+                Wrap::MirroredRepeat => json::texture::WrappingMode::MirroredRepeat,
+            })
+        };
+        let sampler = self.root.push(json::texture::Sampler {
+            mag_filter: Some(Valid(json::texture::MagFilter::Linear)),
+            min_filter: Some(Valid(json::texture::MinFilter::LinearMipmapLinear)),
+            name: None,
+            wrap_s: wrap(modes[0]),
+            wrap_t: wrap(modes[1]),
+            extensions: Default::default(),
+            extras: Default::default(),
+        });
+        let texture = self.root.push(json::Texture {
+            name: None,
+            sampler: Some(sampler),
+            source: image,
+            extensions: Default::default(),
+            extras: Default::default(),
+        });
+        self.textures.insert((image.value() as u32, modes), texture);
+        Ok(texture)
+    }
+
     /// Adds a mesh as a node (positions, normals, optional `COLOR_0`, indices, a material with
-    /// its base colour, its `extras` on the node) and returns the node, not yet placed.
+    /// its base colour, its `extras` on the node) and returns the node, not yet placed. With
+    /// `texture`, the material's `baseColorTexture` is its image and the mesh has its texture
+    /// coordinates as `TEXCOORD_0`.
     pub(super) fn mesh_node(
         &mut self,
         m: &MeshExport,
+        texture: Option<&PartTexture>,
     ) -> Result<json::Index<json::Node>, ExportError> {
         super::check_mesh(m, &self.path)?;
+        if let Some(t) = texture
+            && (t.uvs.len() != m.positions.len() || t.uvs.iter().any(|uv| !uv.is_finite()))
+        {
+            return Err(self.invalid(format!(
+                "mesh `{}`: its texture needs one finite texture coordinate per vertex",
+                m.name
+            )));
+        }
         use json::accessor::{ComponentType as C, Type as T};
         use json::buffer::Target::{ArrayBuffer, ElementArrayBuffer};
         let bounds =
@@ -126,6 +207,27 @@ impl Builder {
             );
             attributes.insert(Valid(json::mesh::Semantic::Colors(0)), acc);
         }
+        let mut base_color_texture = None;
+        if let Some(t) = texture {
+            let acc = self.accessor(
+                bytemuck::cast_slice(&t.uvs),
+                Layout {
+                    target: ArrayBuffer,
+                    count: n,
+                    component: C::F32,
+                    type_: T::Vec2,
+                    normalized: false,
+                    bounds: None,
+                },
+            );
+            attributes.insert(Valid(json::mesh::Semantic::TexCoords(0)), acc);
+            base_color_texture = Some(json::texture::Info {
+                index: self.texture(t)?,
+                tex_coord: 0,
+                extensions: Default::default(),
+                extras: Default::default(),
+            });
+        }
         let indices = self.accessor(
             bytemuck::cast_slice(&m.triangles),
             Layout {
@@ -144,6 +246,7 @@ impl Builder {
                 base_color_factor: json::material::PbrBaseColorFactor(
                     m.base_color.map(|c| c.clamp(0.0, 1.0)),
                 ),
+                base_color_texture,
                 metallic_factor: json::material::StrengthFactor(0.0),
                 roughness_factor: json::material::StrengthFactor(0.8),
                 ..Default::default()

@@ -3,6 +3,8 @@
 //!
 //! Every mesh becomes one named node with positions, normals, optional vertex colours
 //! (`COLOR_0`) and its parameters in `extras`, so that a file can be read back and edited again.
+//! A populated scene's textured parts keep their base colour texture: the image embedded in the
+//! file's buffer (for `.gltf` too, in its `.bin`) and the texture coordinates as `TEXCOORD_0`.
 //! The world frame is glTF's, so nothing is converted on the way out; vertices are written in
 //! world coordinates and node transforms are the identity.
 //!
@@ -20,7 +22,9 @@ mod readback;
 pub use crate::meshes::{
     KIND_BODY, KIND_GROUP, KIND_PEOPLE, KIND_SCENE, KIND_SCENE_PART, MeshExport,
 };
-pub use populated::{Populated, scene_meshes, write_populated};
+pub use populated::{
+    PartMesh, PartTexture, Populated, scene_meshes, scene_part_meshes, write_populated,
+};
 pub use readback::{Exported, ExportedNode, read_exported};
 
 use crate::atomic::{WriteError, write_atomic};
@@ -76,7 +80,7 @@ pub fn vertex_normals(positions: &[Vec3], triangles: &[[u32; 3]]) -> Vec<Vec3> {
 /// Builds a GLB in memory: one node per mesh under one scene.
 pub fn glb_bytes(meshes: &[MeshExport], path_for_errors: &Path) -> Result<Vec<u8>, ExportError> {
     let mut doc = Builder::new(path_for_errors);
-    let nodes = meshes.iter().map(|m| doc.mesh_node(m)).collect::<Result<Vec<_>, _>>()?;
+    let nodes = meshes.iter().map(|m| doc.mesh_node(m, None)).collect::<Result<Vec<_>, _>>()?;
     doc.glb(nodes)
 }
 
@@ -91,7 +95,7 @@ pub fn write_glb(path: &Path, meshes: &[MeshExport]) -> Result<(), ExportError> 
 /// mesh; both atomically, the `.bin` first.
 pub fn write_gltf(path: &Path, meshes: &[MeshExport]) -> Result<(), ExportError> {
     let mut doc = Builder::new(path);
-    let nodes = meshes.iter().map(|m| doc.mesh_node(m)).collect::<Result<Vec<_>, _>>()?;
+    let nodes = meshes.iter().map(|m| doc.mesh_node(m, None)).collect::<Result<Vec<_>, _>>()?;
     write_gltf_document(path, doc, nodes)
 }
 

@@ -21,7 +21,29 @@ use super::{
 use crate::atomic::write_atomic;
 use crate::scene::labels::CLASSES;
 use crate::scene::{LabelSource, Scene};
+use crate::texture::Texture;
+use glam::Vec2;
 use std::path::Path;
+use std::sync::Arc;
+
+/// A scene part's base colour texture as written: the image and one texture coordinate per
+/// vertex of the part's mesh (glTF's convention).
+#[derive(Debug, Clone)]
+pub struct PartTexture {
+    /// Texture coordinates, one per vertex of the mesh.
+    pub uvs: Vec<Vec2>,
+    /// The image and its wrap modes.
+    pub texture: Arc<Texture>,
+}
+
+/// A scene part as written: its mesh and, where it has one, its texture.
+#[derive(Debug, Clone)]
+pub struct PartMesh {
+    /// The mesh ([`scene_meshes`] gives these alone).
+    pub mesh: MeshExport,
+    /// The base colour texture, which `mesh.base_color` multiplies.
+    pub texture: Option<PartTexture>,
+}
 
 /// What a populated-scene file holds.
 #[derive(Debug, Clone, Copy)]
@@ -48,6 +70,11 @@ fn label_source_name(source: &LabelSource) -> &'static str {
 /// "label_source": "override" | "name" | "unlabeled", "names": [<every name it came with>]}}`.
 /// Parts without triangles are left out (a glTF mesh cannot be empty).
 pub fn scene_meshes(scene: &Scene) -> Vec<MeshExport> {
+    scene_part_meshes(scene).into_iter().map(|p| p.mesh).collect()
+}
+
+/// [`scene_meshes`] with each part's texture and its texture coordinates, where it has one.
+pub fn scene_part_meshes(scene: &Scene) -> Vec<PartMesh> {
     let mut per_part: Vec<Vec<[u32; 3]>> = vec![Vec::new(); scene.parts.len()];
     let nv = scene.vertices.len();
     for (t, &p) in scene.triangles.iter().zip(&scene.triangle_part) {
@@ -59,7 +86,7 @@ pub fn scene_meshes(scene: &Scene) -> Vec<MeshExport> {
     }
     let mut remap = vec![u32::MAX; nv];
     let mut out = Vec::new();
-    for (part, tris) in scene.parts.iter().zip(per_part) {
+    for (k, (part, tris)) in scene.parts.iter().zip(per_part).enumerate() {
         if tris.is_empty() {
             continue;
         }
@@ -79,11 +106,16 @@ pub fn scene_meshes(scene: &Scene) -> Vec<MeshExport> {
                 })
             })
             .collect();
-        for i in used {
+        for &i in &used {
             remap[i as usize] = u32::MAX;
         }
+        let positions_of = used;
         let label = CLASSES.get(part.label as usize).copied().unwrap_or("unlabeled");
-        out.push(MeshExport {
+        let texture = scene.part_texture(k).map(|t| PartTexture {
+            uvs: positions_of.iter().map(|&i| scene.uvs[i as usize]).collect(),
+            texture: t.clone(),
+        });
+        let mesh = MeshExport {
             name: part.name.clone(),
             positions,
             triangles,
@@ -95,7 +127,8 @@ pub fn scene_meshes(scene: &Scene) -> Vec<MeshExport> {
                 "label_source": label_source_name(&part.label_source),
                 "names": part.names,
             }})),
-        });
+        };
+        out.push(PartMesh { mesh, texture });
     }
     out
 }
@@ -152,10 +185,10 @@ pub fn write_populated(path: &Path, p: &Populated) -> Result<(), ExportError> {
             .filter(|(_, n)| **n > 0)
             .map(|(part, _)| part.groups.as_slice())
             .collect();
-        let leaves = scene_meshes(scene)
+        let leaves = scene_part_meshes(scene)
             .iter()
             .zip(groups)
-            .map(|(m, g)| Ok((g, doc.mesh_node(m)?)))
+            .map(|(m, g)| Ok((g, doc.mesh_node(&m.mesh, m.texture.as_ref())?)))
             .collect::<Result<Vec<_>, ExportError>>()?;
         let parts = nest(&mut doc, &leaves, 0)?;
         let stem = scene
@@ -169,7 +202,8 @@ pub fn write_populated(path: &Path, p: &Populated) -> Result<(), ExportError> {
         roots.push(doc.group_node(&stem, parts, Some(&extras))?);
     }
     if !p.bodies.is_empty() {
-        let bodies = p.bodies.iter().map(|m| doc.mesh_node(m)).collect::<Result<Vec<_>, _>>()?;
+        let bodies =
+            p.bodies.iter().map(|m| doc.mesh_node(m, None)).collect::<Result<Vec<_>, _>>()?;
         let extras = serde_json::json!({ "posa": { "kind": KIND_PEOPLE } });
         roots.push(doc.group_node("people", bodies, Some(&extras))?);
     }

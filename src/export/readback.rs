@@ -1,10 +1,13 @@
 //! Reading an export back: every node carrying `posa` extras with its name, kind, extras, world
-//! transform and vertices; this is how the editor reopens a populated scene.
+//! transform, vertices and base colour texture; this is how the editor reopens a populated
+//! scene.
 
 use super::{ExportError, KIND_BODY, KIND_SCENE_PART};
-use crate::scene::gltf_import::{check_buffer_uris, posa_extras};
-use glam::{Mat4, Vec3};
+use crate::scene::gltf_import::{Images, check_buffer_uris, posa_extras};
+use crate::texture::Texture;
+use glam::{Mat4, Vec2, Vec3};
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 /// A node of an export that carries `{"posa": {"kind": ...}}` in its extras.
 #[derive(Debug, Clone)]
@@ -21,6 +24,12 @@ pub struct ExportedNode {
     pub transform: Mat4,
     /// The vertex positions in world coordinates (`transform` applied), primitives in order.
     pub positions: Vec<Vec3>,
+    /// The base colour texture of its first textured primitive, decoded.
+    pub texture: Option<Arc<Texture>>,
+    /// That primitive's texture coordinates, one per vertex of it (empty without a texture).
+    pub uvs: Vec<Vec2>,
+    /// Problems reading the texture (an image that does not decode), for the user.
+    pub warnings: Vec<String>,
 }
 
 /// What [`read_exported`] found.
@@ -58,6 +67,7 @@ pub fn read_exported(path: &Path) -> Result<Exported, ExportError> {
         return Err(err("the file has no scene".into()));
     };
     let mut out = Exported { path: path.to_path_buf(), nodes: Vec::new() };
+    let mut images = Images::new(path, base);
     let mut stack: Vec<(gltf::Node, Mat4)> = scene.nodes().map(|n| (n, Mat4::IDENTITY)).collect();
     stack.reverse();
     let mut visited = 0usize;
@@ -76,11 +86,20 @@ pub fn read_exported(path: &Path) -> Result<Exported, ExportError> {
             continue;
         };
         let mut positions = Vec::new();
+        let (mut texture, mut uvs, mut warnings) = (None, Vec::new(), Vec::new());
         if let Some(mesh) = node.mesh() {
             for prim in mesh.primitives().filter(|p| p.mode() == gltf::mesh::Mode::Triangles) {
                 let reader = prim.reader(|b| buffers.get(b.index()).map(|d| &d.0[..]));
                 if let Some(p) = reader.read_positions() {
                     positions.extend(p.map(|p| world.transform_point3(Vec3::from(p))));
+                }
+                let info = prim.material().pbr_metallic_roughness().base_color_texture();
+                if let Some(info) = info.filter(|_| texture.is_none()) {
+                    texture = images.texture(&info.texture(), &buffers, &mut warnings);
+                    uvs = reader
+                        .read_tex_coords(info.tex_coord())
+                        .map(|t| t.into_f32().map(Vec2::from).collect())
+                        .unwrap_or_default();
                 }
             }
         }
@@ -97,6 +116,9 @@ pub fn read_exported(path: &Path) -> Result<Exported, ExportError> {
             vertex_count: positions.len(),
             transform: world,
             positions,
+            texture,
+            uvs,
+            warnings,
         });
     }
     Ok(out)

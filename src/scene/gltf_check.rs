@@ -128,6 +128,14 @@ pub(crate) fn check_document(root: &Value) -> Result<(), String> {
                     if name == "POSITION" && accessor_of(a as usize) != (5126, "VEC3") {
                         return Err(format!("{what}: POSITION is not 3 floats per vertex"));
                     }
+                    // the reader knows floats and normalised bytes and shorts, and nothing else
+                    if name.starts_with("TEXCOORD_")
+                        && !matches!(accessor_of(a as usize), (5126 | 5121 | 5123, "VEC2"))
+                    {
+                        return Err(format!(
+                            "{what}: {name} is not 2 floats, bytes or shorts per vertex"
+                        ));
+                    }
                 }
             }
             for target in array(prim, "targets") {
@@ -155,6 +163,7 @@ pub(crate) fn check_document(root: &Value) -> Result<(), String> {
             }
         }
     }
+    check_textures(root, views.len())?;
     let parent = check_node_graph(nodes, meshes.len())?;
     for (s, scene) in array(root, "scenes").iter().enumerate() {
         for n in array(scene, "nodes") {
@@ -167,6 +176,72 @@ pub(crate) fn check_document(root: &Value) -> Result<(), String> {
     }
     if let Some(s) = index(root, "scene", "the document")? {
         within(s, array(root, "scenes").len(), "the document's `scene`", "scene")?;
+    }
+    Ok(())
+}
+
+/// The references a base colour texture follows, each in range, and the enums the reader
+/// unwraps: a material's `baseColorTexture`, a texture's image and sampler, an image's buffer
+/// view (with its MIME type) or URI, a sampler's wrap modes.
+fn check_textures(root: &Value, views: usize) -> Result<(), String> {
+    let (textures, images, samplers) =
+        (array(root, "textures"), array(root, "images"), array(root, "samplers"));
+    for (m, mat) in array(root, "materials").iter().enumerate() {
+        let what = format!("material {m}");
+        if let Some(info) = mat.get("pbrMetallicRoughness").and_then(|p| p.get("baseColorTexture"))
+        {
+            let t = index(info, "index", &what)?
+                .ok_or(format!("{what}: its baseColorTexture names no texture"))?;
+            within(t, textures.len(), &what, "texture")?;
+            if let Some(set) = index(info, "texCoord", &what)?
+                && set > 255
+            {
+                return Err(format!("{what}: texCoord {set} is not a texture coordinate set"));
+            }
+        }
+    }
+    for (t, texture) in textures.iter().enumerate() {
+        let what = format!("texture {t}");
+        if let Some(i) = index(texture, "source", &what)? {
+            within(i, images.len(), &what, "image")?;
+        }
+        if let Some(sm) = index(texture, "sampler", &what)? {
+            within(sm, samplers.len(), &what, "sampler")?;
+        }
+    }
+    for (i, image) in images.iter().enumerate() {
+        let what = format!("image {i}");
+        match index(image, "bufferView", &what)? {
+            Some(v) => {
+                within(v, views, &what, "bufferView")?;
+                if !image.get("mimeType").is_some_and(Value::is_string) {
+                    return Err(format!("{what} is in a buffer view but has no mimeType"));
+                }
+            }
+            None if !image.get("uri").is_some_and(Value::is_string) => {
+                return Err(format!("{what} has neither a uri nor a bufferView"));
+            }
+            None => {}
+        }
+    }
+    for (i, sampler) in samplers.iter().enumerate() {
+        for key in ["wrapS", "wrapT"] {
+            if let Some(w) = sampler.get(key)
+                && !matches!(w.as_u64(), Some(33071 | 33648 | 10497))
+            {
+                return Err(format!("sampler {i}: unknown {key} {w}"));
+            }
+        }
+        for (key, known) in [
+            ("magFilter", &[9728, 9729][..]),
+            ("minFilter", &[9728, 9729, 9984, 9985, 9986, 9987][..]),
+        ] {
+            if let Some(f) = sampler.get(key)
+                && !f.as_u64().is_some_and(|f| known.contains(&f))
+            {
+                return Err(format!("sampler {i}: unknown {key} {f}"));
+            }
+        }
     }
     Ok(())
 }

@@ -1,8 +1,13 @@
 //! glTF 2.0 and GLB through the `gltf` crate: the node hierarchy with its transforms, each
 //! triangle primitive a part named by its node, mesh and material (the nodes above it kept as
 //! its groups), base colours from the
-//! materials. Compressed geometry (Draco, meshopt) is refused with a clear error; images are not
-//! decoded (only geometry and colours are needed).
+//! materials. Compressed geometry (Draco, meshopt) is refused with a clear error.
+//!
+//! A material's `baseColorTexture` is decoded with its sampler's wrap modes and the primitive's
+//! texture coordinates (the set the texture names, `TEXCOORD_0` by default): images in buffer
+//! views (GLB), in `data:` URIs or in files beside the scene. Each image is decoded once
+//! however many primitives use it. One that cannot be read or decoded is a warning naming it,
+//! and its parts keep their base colour factor.
 //!
 //! posa's own exports (`crate::export`) mark their nodes with `{"posa": {"kind": ...}}` extras:
 //! nodes of kind `"body"` are skipped with their subtree, so that reopening a populated scene
@@ -10,8 +15,11 @@
 
 use super::labels::class_id;
 use super::{ImportOptions, RawPart, SceneError};
-use glam::{Mat4, Vec3};
+use crate::texture::{MAX_SIZE, Texture, Wrap};
+use glam::{Mat4, Vec2, Vec3};
+use std::collections::HashMap;
 use std::path::Path;
+use std::sync::Arc;
 
 const REFUSED: [&str; 2] = ["KHR_draco_mesh_compression", "EXT_meshopt_compression"];
 
@@ -23,6 +31,31 @@ pub(crate) fn posa_extras(node: &gltf::Node) -> Option<(serde_json::Value, serde
     Some((extras, posa))
 }
 
+/// A URI's percent-encoding decoded (`%20` is a space; a `%` without two hex digits stays).
+fn percent_decode(uri: &str) -> Vec<u8> {
+    let bytes = uri.as_bytes();
+    let mut decoded = Vec::with_capacity(bytes.len());
+    let mut i = 0;
+    while i < bytes.len() {
+        let hex = |c: u8| (c as char).to_digit(16);
+        match (
+            bytes[i],
+            bytes.get(i + 1).and_then(|&c| hex(c)),
+            bytes.get(i + 2).and_then(|&c| hex(c)),
+        ) {
+            (b'%', Some(h), Some(l)) => {
+                decoded.push((h * 16 + l) as u8);
+                i += 3;
+            }
+            (c, _, _) => {
+                decoded.push(c);
+                i += 1;
+            }
+        }
+    }
+    decoded
+}
+
 /// Refuses buffer URIs the `gltf` crate cannot decode (it would panic on a percent-encoding
 /// that is not UTF-8).
 pub(crate) fn check_buffer_uris(doc: &gltf::Document) -> Result<(), String> {
@@ -30,26 +63,7 @@ pub(crate) fn check_buffer_uris(doc: &gltf::Document) -> Result<(), String> {
         if let gltf::buffer::Source::Uri(uri) = b.source()
             && !uri.contains(':')
         {
-            let bytes = uri.as_bytes();
-            let mut decoded = Vec::with_capacity(bytes.len());
-            let mut i = 0;
-            while i < bytes.len() {
-                let hex = |c: u8| (c as char).to_digit(16);
-                match (
-                    bytes[i],
-                    bytes.get(i + 1).and_then(|&c| hex(c)),
-                    bytes.get(i + 2).and_then(|&c| hex(c)),
-                ) {
-                    (b'%', Some(h), Some(l)) => {
-                        decoded.push((h * 16 + l) as u8);
-                        i += 3;
-                    }
-                    (c, _, _) => {
-                        decoded.push(c);
-                        i += 1;
-                    }
-                }
-            }
+            let decoded = percent_decode(uri);
             if std::str::from_utf8(&decoded).is_err() {
                 return Err(format!(
                     "buffer {}: the uri {uri:?} is not UTF-8 once decoded",
@@ -115,6 +129,12 @@ fn read_checked(path: &Path, bytes: &[u8], _options: &ImportOptions) -> Result<R
     let mut parts = Vec::new();
     let mut overrides = Vec::new();
     let mut warnings = Vec::new();
+    let mut images = Images::new(path, base);
+    if gltf.document.extensions_used().any(|e| e == "KHR_texture_transform") {
+        warnings.push(
+            "KHR_texture_transform is not applied: transformed textures may be misplaced".into(),
+        );
+    }
     let scene = gltf.document.default_scene().or_else(|| gltf.document.scenes().next());
     let Some(scene) = scene else {
         return Err(SceneError::Content {
@@ -190,6 +210,17 @@ fn read_checked(path: &Path, bytes: &[u8], _options: &ImportOptions) -> Result<R
                 .map(|t| if flip { [t[0], t[2], t[1]] } else { [t[0], t[1], t[2]] })
                 .collect();
             let mat = prim.material();
+            let (uvs, texture) = match mat.pbr_metallic_roughness().base_color_texture() {
+                Some(info) => {
+                    let uvs: Vec<Vec2> = reader
+                        .read_tex_coords(info.tex_coord())
+                        .map(|t| t.into_f32().map(Vec2::from).collect())
+                        .unwrap_or_default();
+                    let texture = images.texture(&info.texture(), &buffers, &mut warnings);
+                    (uvs, texture)
+                }
+                None => (Vec::new(), None),
+            };
             let mut names: Vec<String> = Vec::new();
             names.extend(node.name().map(String::from));
             let mut material_names = 0;
@@ -216,6 +247,8 @@ fn read_checked(path: &Path, bytes: &[u8], _options: &ImportOptions) -> Result<R
                 base_color: mat.pbr_metallic_roughness().base_color_factor(),
                 vertices,
                 triangles,
+                uvs,
+                texture,
             });
             overrides.push(label_override);
         }
@@ -249,5 +282,123 @@ fn scene_part_extras(
             ));
             (None, names)
         }
+    }
+}
+
+/// The images of one glTF file, decoded on first use.
+pub(crate) struct Images<'a> {
+    /// The file (its name is in messages).
+    path: &'a Path,
+    /// Where relative URIs point.
+    base: &'a Path,
+    /// Decoded images by index (`None`: it failed, and said so once).
+    decoded: HashMap<usize, Option<Arc<Texture>>>,
+    /// The textures made of them, by image and wrap modes.
+    textures: HashMap<(usize, [Wrap; 2]), Arc<Texture>>,
+}
+
+impl<'a> Images<'a> {
+    /// No image decoded yet; `base` is the folder of `path`.
+    pub(crate) fn new(path: &'a Path, base: &'a Path) -> Self {
+        Self { path, base, decoded: HashMap::new(), textures: HashMap::new() }
+    }
+
+    /// `texture`'s image with its sampler's wrap modes; a warning and `None` when the image
+    /// cannot be had.
+    pub(crate) fn texture(
+        &mut self,
+        texture: &gltf::Texture,
+        buffers: &[gltf::buffer::Data],
+        warnings: &mut Vec<String>,
+    ) -> Option<Arc<Texture>> {
+        let image = texture.source();
+        let sampler = texture.sampler();
+        let wrap = |w: gltf::texture::WrappingMode| match w {
+            gltf::texture::WrappingMode::Repeat => Wrap::Repeat,
+            gltf::texture::WrappingMode::ClampToEdge => Wrap::ClampToEdge,
+            gltf::texture::WrappingMode::MirroredRepeat => Wrap::MirroredRepeat,
+        };
+        let modes = [wrap(sampler.wrap_s()), wrap(sampler.wrap_t())];
+        if let Some(t) = self.textures.get(&(image.index(), modes)) {
+            return Some(t.clone());
+        }
+        let decoded = match self.decoded.get(&image.index()) {
+            Some(d) => d.clone(),
+            None => {
+                let d = match self.decode(&image, buffers) {
+                    Ok(t) => Some(Arc::new(t)),
+                    Err(problem) => {
+                        warnings.push(format!(
+                            "{}: texture not loaded ({problem}); its parts are drawn in their base colour",
+                            self.path.display()
+                        ));
+                        None
+                    }
+                };
+                self.decoded.insert(image.index(), d.clone());
+                d
+            }
+        }?;
+        let t = if decoded.wrap == modes {
+            decoded
+        } else {
+            Arc::new(Texture { wrap: modes, ..(*decoded).clone() })
+        };
+        self.textures.insert((image.index(), modes), t.clone());
+        Some(t)
+    }
+
+    /// Reads and decodes one image; the error names it.
+    fn decode(
+        &self,
+        image: &gltf::Image,
+        buffers: &[gltf::buffer::Data],
+    ) -> Result<Texture, String> {
+        let file =
+            self.path.file_name().map(|f| f.to_string_lossy().into_owned()).unwrap_or_default();
+        let label = match image.name() {
+            Some(n) if !n.is_empty() => format!("image {} (`{n}`) of {file}", image.index()),
+            _ => format!("image {} of {file}", image.index()),
+        };
+        match image.source() {
+            gltf::image::Source::View { view, .. } => {
+                let data = buffers
+                    .get(view.buffer().index())
+                    .ok_or_else(|| format!("{label}: its buffer is not loaded"))?;
+                let bytes = data
+                    .0
+                    .get(view.offset()..view.offset().saturating_add(view.length()))
+                    .ok_or_else(|| format!("{label}: its buffer view is past its buffer"))?;
+                Texture::decode(bytes, &label, MAX_SIZE).map_err(|e| e.to_string())
+            }
+            gltf::image::Source::Uri { uri, .. } => {
+                if let Some(data) = uri.strip_prefix("data:") {
+                    let bytes = data_uri_bytes(data).map_err(|e| format!("{label}: {e}"))?;
+                    return Texture::decode(&bytes, &label, MAX_SIZE).map_err(|e| e.to_string());
+                }
+                if uri.contains("://") {
+                    return Err(format!("{label}: {uri:?} is not a local file"));
+                }
+                let name = String::from_utf8(percent_decode(uri))
+                    .map_err(|_| format!("{label}: the uri {uri:?} is not UTF-8 once decoded"))?;
+                let file = self.base.join(name);
+                Texture::read(&file, MAX_SIZE).map_err(|e| e.to_string())
+            }
+        }
+    }
+}
+
+/// The bytes of a `data:` URI's payload (what follows `data:`): base64 after `;base64,`,
+/// else percent-encoded.
+fn data_uri_bytes(data: &str) -> Result<Vec<u8>, String> {
+    use base64::Engine;
+    let (header, payload) =
+        data.split_once(',').ok_or_else(|| "a data: uri without a comma".to_string())?;
+    if header.ends_with(";base64") {
+        base64::engine::general_purpose::STANDARD
+            .decode(payload.trim())
+            .map_err(|e| format!("its data: uri is not valid base64 ({e})"))
+    } else {
+        Ok(percent_decode(payload))
     }
 }

@@ -6,6 +6,11 @@
 //! with a floor at the bottom; extents of hundreds of units are centimetres, of thousands
 //! millimetres); what was applied is kept in [`Scene::frame`] and said in a warning.
 //!
+//! Parts may carry a base colour texture ([`Scene::part_textures`], with per-vertex texture
+//! coordinates in [`Scene::uvs`]): glTF's `baseColorTexture`, embedded or in a file beside the
+//! scene, and MTL's `map_Kd`. The part's base colour multiplies it. A texture that cannot be
+//! read is a warning naming its file; the part is then drawn in its base colour.
+//!
 //! Each part's class comes from its names ([`labels`]: own names, then material names, then the
 //! enclosing groups'), else from its shape ([`ceiling`] over names, [`shape_labels`] where the
 //! names say nothing), else it is unlabeled.
@@ -19,9 +24,11 @@ pub mod obj;
 pub mod ply;
 pub mod shape_labels;
 
-use glam::Vec3;
+use crate::texture::Texture;
+use glam::{Vec2, Vec3};
 use labels::{CLASSES, LabelMap, PartNames, UNLABELED};
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 /// An error importing a scene; every variant names the file.
 #[derive(Debug, thiserror::Error)]
@@ -150,6 +157,12 @@ pub struct Scene {
     pub path: PathBuf,
     /// Vertex positions (metres, +Y up).
     pub vertices: Vec<Vec3>,
+    /// Texture coordinates, one per vertex (glTF's convention: `u` right, `v` down from the
+    /// image's first row), or empty when no part has any.
+    pub uvs: Vec<Vec2>,
+    /// The base colour texture of each part, indexed like `parts` (a missing entry is `None`),
+    /// multiplied by the part's `base_color`; parts that share an image share the `Arc`.
+    pub part_textures: Vec<Option<Arc<Texture>>>,
     /// Triangles as vertex indices.
     pub triangles: Vec<[u32; 3]>,
     /// The part of each triangle.
@@ -173,6 +186,10 @@ pub(crate) struct RawPart {
     pub base_color: [f32; 4],
     pub vertices: Vec<Vec3>,
     pub triangles: Vec<[u32; 3]>,
+    /// Texture coordinates, one per vertex, or empty.
+    pub uvs: Vec<Vec2>,
+    /// The base colour texture (used only with `uvs`).
+    pub texture: Option<Arc<Texture>>,
 }
 
 impl Scene {
@@ -220,9 +237,28 @@ impl Scene {
         let mut scene = Scene { path: path.into(), frame, ..Default::default() };
         let mut degenerate = 0usize;
         let mut near_spellings = Vec::new();
-        for part in raw {
+        let textured = raw.iter().any(|p| p.texture.is_some() && p.uvs.len() == p.vertices.len());
+        for mut part in raw {
             let base = scene.vertices.len() as u32;
             let p = scene.parts.len() as u32;
+            if textured {
+                if part.uvs.len() == part.vertices.len() {
+                    scene.uvs.extend_from_slice(&part.uvs);
+                } else {
+                    scene.uvs.resize(scene.uvs.len() + part.vertices.len(), Vec2::ZERO);
+                }
+            }
+            if part.texture.is_some() && part.uvs.len() != part.vertices.len() {
+                warnings.push(format!(
+                    "part `{}` has a texture but no texture coordinates; it is drawn in its base colour",
+                    part.names.first().map(String::as_str).unwrap_or("?")
+                ));
+                part.texture = None;
+            }
+            if let Some(t) = part.texture.take() {
+                scene.part_textures.resize(p as usize, None);
+                scene.part_textures.push(Some(t));
+            }
             for v in &part.vertices {
                 if !v.is_finite() {
                     return Err(content(format!(
@@ -395,6 +431,15 @@ impl Scene {
             }
         }
         present
+    }
+
+    /// The base colour texture of `part`, when it has one and the scene has texture
+    /// coordinates ([`Scene::uvs`], one per vertex).
+    pub fn part_texture(&self, part: usize) -> Option<&Arc<Texture>> {
+        self.part_textures
+            .get(part)
+            .and_then(Option::as_ref)
+            .filter(|_| self.uvs.len() == self.vertices.len())
     }
 
     /// Triangle counts per part.

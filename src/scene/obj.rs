@@ -1,10 +1,19 @@
 //! Wavefront OBJ (+MTL) through tobj: each object or group becomes a part named by it, by the
 //! object it lies in (a `g` after an `o`) and by its material (the `usemtl` name, whether or not
 //! the MTL file loaded); a missing MTL is a warning, not an error.
+//!
+//! A material's `map_Kd` (any case of the keyword) is its base colour texture: the file name
+//! after any options (`-s 1 1 1`, `-clamp on`, ...), spaces kept, backslashes read as `/`, found
+//! beside the MTL file or the OBJ, in the name's case or another. Texture coordinates are the
+//! `vt` lines with `v` flipped into glTF's convention (OBJ's `v` runs up the image). A texture
+//! that cannot be read is a warning naming the file.
 
 use super::{ImportOptions, RawPart, SceneError};
-use glam::Vec3;
-use std::path::Path;
+use crate::texture::{MAX_SIZE, Texture, Wrap};
+use glam::{Vec2, Vec3};
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 pub(crate) fn read(
     path: &Path,
@@ -47,6 +56,8 @@ pub(crate) fn read(
         materials.iter().map(|m| m.name.as_str()).collect();
     let replayed = scan.model_names(&known);
     let replayed = (replayed.len() == models.len()).then_some(replayed);
+    let dirs = texture_dirs(path, &scan.libraries);
+    let mut textures = Textures::default();
     let mut parts = Vec::new();
     for (k, m) in models.into_iter().enumerate() {
         let mesh = &m.mesh;
@@ -62,13 +73,27 @@ pub(crate) fn read(
         let mut names = vec![m.name.clone()];
         let mut mats = Vec::new();
         let mut base_color = [0.7, 0.7, 0.7, 1.0];
+        let mut texture = None;
         let material = mesh.material_id.and_then(|i| materials.get(i));
         if let Some(mat) = material {
             mats.push(mat.name.clone());
             if let Some(d) = mat.diffuse {
                 base_color = [d[0], d[1], d[2], mat.dissolve.unwrap_or(1.0)];
             }
+            if let Some(map) = diffuse_map(mat) {
+                texture = textures.get(&map, &dirs, &mut warnings);
+                // a `map_Kd` without `Kd`: the texture alone gives the colour
+                if texture.is_some() && mat.diffuse.is_none() {
+                    base_color = [1.0, 1.0, 1.0, mat.dissolve.unwrap_or(1.0)];
+                }
+            }
         }
+        // OBJ's v runs up the image, glTF's down
+        let uvs: Vec<Vec2> = if mesh.texcoords.len() == 2 * vertices.len() {
+            mesh.texcoords.chunks_exact(2).map(|t| Vec2::new(t[0], 1.0 - t[1])).collect()
+        } else {
+            Vec::new()
+        };
         if let Some(r) = replayed.as_ref().map(|r| &r[k]) {
             names.extend(r.own.iter().filter(|n| **n != m.name).cloned());
             mats.extend(
@@ -87,9 +112,151 @@ pub(crate) fn read(
             base_color,
             vertices,
             triangles,
+            uvs,
+            texture,
         });
     }
     Ok((parts, warnings))
+}
+
+/// A material's `map_Kd` line, parsed: the file name and whether `-clamp on` was given.
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+struct DiffuseMap {
+    file: String,
+    clamp: bool,
+}
+
+/// The material's `map_Kd` (tobj keeps the exact keyword; other cases land among its unknown
+/// parameters), options parsed off.
+fn diffuse_map(mat: &tobj::Material) -> Option<DiffuseMap> {
+    let line = mat.diffuse_texture.clone().or_else(|| {
+        mat.unknown_param
+            .iter()
+            .find(|(k, _)| k.eq_ignore_ascii_case("map_kd"))
+            .map(|(_, v)| v.clone())
+    })?;
+    parse_map(&line)
+}
+
+/// Splits `-option args... file name` (the MTL texture options, each with its argument count)
+/// into the file name, spaces inside it kept, and whether `-clamp on` was among them.
+fn parse_map(line: &str) -> Option<DiffuseMap> {
+    let mut rest = line.trim();
+    let mut clamp = false;
+    // the next whitespace-separated word of `rest`, and what follows it
+    let word = |s: &str| -> (String, usize) {
+        let end = s.find(char::is_whitespace).unwrap_or(s.len());
+        (s[..end].to_string(), end)
+    };
+    while rest.starts_with('-') {
+        let (option, end) = word(rest);
+        // how many arguments an option takes: fixed, or up to three numbers
+        let (fixed, numbers) = match option.to_ascii_lowercase().as_str() {
+            "-blendu" | "-blendv" | "-cc" | "-clamp" | "-imfchan" | "-texres" | "-type"
+            | "-boost" | "-bm" => (1, 0),
+            "-mm" => (2, 0),
+            "-o" | "-s" | "-t" => (0, 3),
+            _ => break, // a file name that starts with '-'
+        };
+        rest = rest[end..].trim_start();
+        for _ in 0..fixed {
+            let (arg, end) = word(rest);
+            if option.eq_ignore_ascii_case("-clamp") {
+                clamp = arg.eq_ignore_ascii_case("on");
+            }
+            rest = rest[end..].trim_start();
+        }
+        for _ in 0..numbers {
+            let (arg, end) = word(rest);
+            if arg.parse::<f32>().is_err() {
+                break;
+            }
+            rest = rest[end..].trim_start();
+        }
+    }
+    let file = rest.trim().trim_matches('"').replace('\\', "/");
+    (!file.is_empty()).then_some(DiffuseMap { file, clamp })
+}
+
+/// The folders a texture's relative name is looked up in: each MTL file's, then the OBJ's.
+fn texture_dirs(obj: &Path, libraries: &[String]) -> Vec<PathBuf> {
+    let base = obj.parent().map(Path::to_path_buf).unwrap_or_default();
+    let mut dirs: Vec<PathBuf> = libraries
+        .iter()
+        .filter_map(|l| base.join(l.replace('\\', "/")).parent().map(Path::to_path_buf))
+        .collect();
+    dirs.push(base);
+    dirs.dedup();
+    dirs
+}
+
+/// `name` in `dir`: as written, else a file of the same name in another case (an export made
+/// on a case-insensitive file system), else its bare file name there.
+fn find_file(dir: &Path, name: &str) -> Option<PathBuf> {
+    let exact = dir.join(name);
+    if exact.is_file() {
+        return Some(exact);
+    }
+    let path = Path::new(name);
+    let (folder, file) = (dir.join(path.parent().unwrap_or(Path::new(""))), path.file_name()?);
+    let same_case = |d: &Path| {
+        std::fs::read_dir(d).ok()?.flatten().map(|e| e.path()).find(|p| {
+            p.is_file()
+                && p.file_name().is_some_and(|n| {
+                    n.to_string_lossy().eq_ignore_ascii_case(&file.to_string_lossy())
+                })
+        })
+    };
+    same_case(&folder).or_else(|| same_case(dir))
+}
+
+/// Textures read so far, by map: each file is decoded once however many materials use it.
+#[derive(Default)]
+struct Textures {
+    read: HashMap<DiffuseMap, Option<Arc<Texture>>>,
+}
+
+impl Textures {
+    /// The texture of `map`, read and decoded on first use; a file that is missing or does not
+    /// decode is a warning (once) and `None`.
+    fn get(
+        &mut self,
+        map: &DiffuseMap,
+        dirs: &[PathBuf],
+        warnings: &mut Vec<String>,
+    ) -> Option<Arc<Texture>> {
+        if let Some(t) = self.read.get(map) {
+            return t.clone();
+        }
+        let found = dirs.iter().find_map(|d| find_file(d, &map.file));
+        let texture = match found {
+            None => {
+                let looked: Vec<String> = dirs.iter().map(|d| d.display().to_string()).collect();
+                warnings.push(format!(
+                    "texture `{}` not found (looked in {}); its parts are drawn in their base colour",
+                    map.file,
+                    looked.join(", ")
+                ));
+                None
+            }
+            Some(file) => match Texture::read(&file, MAX_SIZE) {
+                Ok(mut t) => {
+                    if map.clamp {
+                        t.wrap = [Wrap::ClampToEdge; 2];
+                    }
+                    Some(Arc::new(t))
+                }
+                Err(e) => {
+                    warnings.push(format!(
+                        "texture not loaded ({e}); its parts are drawn in their base colour"
+                    ));
+                    None
+                }
+            },
+        };
+        self.read.insert(map.clone(), texture.clone());
+        texture
+    }
 }
 
 /// What one streaming pass over an OBJ finds before tobj parses it: the face lines (`f ...`,
@@ -98,6 +265,8 @@ pub(crate) fn read(
 struct Scan {
     faces: usize,
     events: Vec<Event>,
+    /// The `mtllib` file names, as written.
+    libraries: Vec<String>,
 }
 
 /// An OBJ line that bears on how tobj splits the file into models and names them.
@@ -192,7 +361,7 @@ fn scan(path: &Path) -> std::io::Result<Scan> {
     use std::io::Read;
     let mut file = std::fs::File::open(path)?;
     let mut buf = vec![0u8; 1 << 20];
-    let mut scan = Scan { faces: 0, events: Vec::new() };
+    let mut scan = Scan { faces: 0, events: Vec::new(), libraries: Vec::new() };
     let mut line: Vec<u8> = Vec::new(); // a line cut by the end of a chunk
     loop {
         let n = file.read(&mut buf)?;
@@ -250,8 +419,33 @@ impl Scan {
                     self.events.push(Event::UseMaterial(name));
                 }
             }
-            b"mtllib" => self.events.push(Event::Library),
+            b"mtllib" => {
+                self.events.push(Event::Library);
+                // tobj's reading: the rest of the line after the first space
+                let after =
+                    line.iter().position(|&b| b == b' ').map_or(&[][..], |i| &line[i + 1..]);
+                let name = text(after);
+                if !name.is_empty() {
+                    self.libraries.push(name);
+                }
+            }
             _ => {}
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn map_options_are_parsed_off_and_spaces_kept() {
+        let map = |s: &str| parse_map(s).map(|m| (m.file, m.clamp));
+        assert_eq!(map("wood.png"), Some(("wood.png".into(), false)));
+        assert_eq!(map("-s 1 1 1 -o 0.5 0.5 my wood.png"), Some(("my wood.png".into(), false)));
+        assert_eq!(map("-clamp on -bm 0.3 tex\\oak.JPG"), Some(("tex/oak.JPG".into(), true)));
+        assert_eq!(map("-s 2 wood.png"), Some(("wood.png".into(), false)));
+        assert_eq!(map("-mm 0 1 -blendu off -weird.png"), Some(("-weird.png".into(), false)));
+        assert_eq!(map("-s 1 1"), None);
     }
 }

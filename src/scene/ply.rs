@@ -195,6 +195,8 @@ pub(crate) fn read(
                 base_color: [0.7, 0.7, 0.7, 1.0],
                 vertices: Vec::new(),
                 triangles,
+                uvs: Vec::new(),
+                texture: None,
             }
         })
         .collect::<Vec<_>>();

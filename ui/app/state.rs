@@ -192,6 +192,9 @@ pub struct App {
     pub(super) bvh: Option<Arc<TriangleBvh>>,
     /// The scene's mesh for the view.
     pub(super) scene_mesh: Option<Arc<MeshData>>,
+    /// The scene's textures as the view samples them, kept while the scene is coloured by
+    /// class so that going back to materials does not make them again.
+    pub(super) scene_textures: Option<Arc<crate::ui::viewport::textures::TextureLayers>>,
     /// The scene's box, kept with the scene: the view needs it every frame.
     pub(super) scene_bounds: (Vec3, Vec3),
     /// The last generation given to a mesh (a new one is uploaded again).
@@ -360,6 +363,7 @@ impl App {
             scene: None,
             bvh: None,
             scene_mesh: None,
+            scene_textures: None,
             scene_bounds: (Vec3::ZERO, Vec3::ZERO),
             scene_generation: 0,
             original_labels: Vec::new(),

@@ -4,7 +4,7 @@
 
 use super::state::{App, BodyState, BodyView, ColorMode, Drag};
 use crate::ui::viewport::lod::{self, Detail};
-use crate::ui::viewport::mesh::{SceneColors, colored_mesh, scene_mesh};
+use crate::ui::viewport::mesh::{SceneColors, colored_mesh, scene_mesh_with};
 use crate::ui::viewport::{self, MeshData};
 use eframe::egui;
 use glam::{Mat4, Vec3};
@@ -238,8 +238,15 @@ impl App {
     /// Takes a scene from the worker and builds its mesh for the view.
     pub(super) fn set_scene(&mut self, scene: Arc<Scene>) {
         self.scene_generation += 1;
-        self.scene_mesh =
-            Some(Arc::new(scene_mesh(&scene, 1, self.scene_generation, self.scene_colors)));
+        let previous = self.scene_textures.take();
+        let mesh =
+            scene_mesh_with(&scene, 1, self.scene_generation, self.scene_colors, previous.as_ref());
+        // by class the mesh has none: keep the ones made for the materials
+        self.scene_textures = match self.scene_colors {
+            SceneColors::Materials => mesh.textures.clone(),
+            SceneColors::Classes => previous,
+        };
+        self.scene_mesh = Some(Arc::new(mesh));
         self.scene_bounds = scene.bounds();
         self.scene = Some(scene);
     }

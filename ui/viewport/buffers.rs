@@ -1,11 +1,13 @@
 //! The viewport's buffers: the meshes uploaded so far (keyed by mesh id, replaced when their
-//! generation changes, each with its object uniform block) and the merged bodies, plain bodies
-//! drawn as one mesh in world space.
+//! generation changes, each with its object uniform block and, for a textured scene, its
+//! texture array) and the merged bodies, plain bodies drawn as one mesh in world space.
 
 use super::resources::Resources;
 use super::shaders::{ObjectUniform, Vertex};
+use super::textures::TextureLayers;
 use super::{Draw, MeshData, ViewFrame};
 use eframe::wgpu;
+use std::sync::Arc;
 
 /// A mesh on the device.
 pub(super) struct GpuMesh {
@@ -21,6 +23,8 @@ pub(super) struct GpuMesh {
     pub(super) object: wgpu::Buffer,
     /// `object` bound.
     pub(super) bind_group: wgpu::BindGroup,
+    /// The textures its vertices sample, on the device and bound (bind group 2).
+    pub(super) textures: Option<(Arc<TextureLayers>, wgpu::BindGroup)>,
 }
 
 /// Bodies drawn as one mesh (`Resources::merge`): their vertices in world space, in buffers
@@ -146,6 +150,7 @@ impl Resources {
             queue.write_buffer(&m.vertices, 0, bytes);
             queue.write_buffer(&m.indices, 0, index_bytes);
             m.generation = mesh.generation;
+            self.upload_textures(device, queue, mesh);
             return;
         }
         let buffer = |label, usage, contents: &[u8]| {
@@ -169,7 +174,99 @@ impl Resources {
                 index_count: mesh.indices.len() as u32,
                 object,
                 bind_group,
+                textures: None,
             },
         );
+        self.upload_textures(device, queue, mesh);
     }
+
+    /// Puts `mesh`'s textures on the device, unless those there are the same (the scene came
+    /// back with a label changed), or drops them when it has none.
+    fn upload_textures(&mut self, device: &wgpu::Device, queue: &wgpu::Queue, mesh: &MeshData) {
+        let Some(m) = self.meshes.get_mut(&mesh.id) else { return };
+        let same = match (&m.textures, &mesh.textures) {
+            (Some((on_device, _)), Some(new)) => Arc::ptr_eq(on_device, new),
+            (None, None) => true,
+            _ => false,
+        };
+        if same {
+            return;
+        }
+        m.textures = mesh.textures.as_ref().and_then(|layers| {
+            let bind =
+                texture_array(device, queue, layers, &self.texture_layout, &self.texture_sampler)?;
+            Some((layers.clone(), bind))
+        });
+    }
+}
+
+/// `layers` as a 2D array texture with its mips (sRGB), bound with `sampler` on `layout`;
+/// `None` when it has no layers or exceeds the device's limits (the scene is then drawn in its
+/// base colours, and that is said once).
+fn texture_array(
+    device: &wgpu::Device,
+    queue: &wgpu::Queue,
+    layers: &TextureLayers,
+    layout: &wgpu::BindGroupLayout,
+    sampler: &wgpu::Sampler,
+) -> Option<wgpu::BindGroup> {
+    let count = layers.sources.len() as u32;
+    let limits = device.limits();
+    if count == 0
+        || layers.levels.is_empty()
+        || layers.size > limits.max_texture_dimension_2d
+        || count > limits.max_texture_array_layers
+    {
+        super::log_once("the scene's textures exceed this GPU's limits; drawn without them");
+        return None;
+    }
+    let size =
+        wgpu::Extent3d { width: layers.size, height: layers.size, depth_or_array_layers: count };
+    let texture = device.create_texture(&wgpu::TextureDescriptor {
+        label: Some("posa scene textures"),
+        size,
+        mip_level_count: layers.levels.len() as u32,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format: wgpu::TextureFormat::Rgba8UnormSrgb,
+        usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+        view_formats: &[],
+    });
+    for (level, data) in layers.levels.iter().enumerate() {
+        let side = (layers.size >> level).max(1);
+        if data.len() != (side * side * 4 * count) as usize {
+            super::log_once("the scene's texture levels are malformed; drawn without them");
+            return None;
+        }
+        queue.write_texture(
+            wgpu::TexelCopyTextureInfo {
+                texture: &texture,
+                mip_level: level as u32,
+                origin: wgpu::Origin3d::ZERO,
+                aspect: wgpu::TextureAspect::All,
+            },
+            data,
+            wgpu::TexelCopyBufferLayout {
+                offset: 0,
+                bytes_per_row: Some(side * 4),
+                rows_per_image: Some(side),
+            },
+            wgpu::Extent3d { width: side, height: side, depth_or_array_layers: count },
+        );
+    }
+    let view = texture.create_view(&wgpu::TextureViewDescriptor {
+        dimension: Some(wgpu::TextureViewDimension::D2Array),
+        ..Default::default()
+    });
+    Some(device.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: Some("posa scene textures"),
+        layout,
+        entries: &[
+            wgpu::BindGroupEntry {
+                binding: 0,
+                resource: wgpu::BindingResource::TextureView(&view),
+            },
+            wgpu::BindGroupEntry { binding: 1, resource: wgpu::BindingResource::Sampler(sampler) },
+        ],
+    }))
 }

@@ -175,6 +175,7 @@ mod tests {
                 generation: 1,
                 vertices: Vec::new(),
                 indices: Vec::new(),
+                textures: None,
             }),
             object: ObjectUniform {
                 world_from_local: glam::Mat4::from_translation(glam::Vec3::X * x)

@@ -1,9 +1,12 @@
-//! Mesh data for the viewport from the library's objects: the scene coloured by material or by
-//! class, and bodies with per-vertex colours; smooth normals by area-weighted accumulation.
+//! Mesh data for the viewport from the library's objects: the scene coloured by material (with
+//! its textures) or by class, and bodies with per-vertex colours; smooth normals by
+//! area-weighted accumulation.
 
 use super::MeshData;
-use super::shaders::{Vertex, WALL_BIT};
+use super::shaders::{NO_TEXTURE, Vertex, WALL_BIT, texture_slot};
+use super::textures::TextureLayers;
 use posa::scene::labels::CLASSES;
+use std::sync::Arc;
 
 /// Classes the cutaway removes on the camera's side of the room.
 pub const CUTAWAY_CLASSES: [&str; 6] = ["wall", "ceiling", "door", "window", "curtain", "blinds"];
@@ -40,18 +43,52 @@ pub enum SceneColors {
 }
 
 /// The scene as one mesh. Every vertex takes its part's colour (a vertex shared by parts of
-/// different colours takes the last one's; imports keep parts' vertices apart).
+/// different colours takes the last one's; imports keep parts' vertices apart). Textures are
+/// made afresh (the app keeps them across meshes with [`scene_mesh_with`]).
+#[cfg(test)]
 pub fn scene_mesh(scene: &Scene, id: u64, generation: u64, colors: SceneColors) -> MeshData {
+    scene_mesh_with(scene, id, generation, colors, None)
+}
+
+/// [`scene_mesh`]; coloured by material, textured parts sample their layer of the scene's
+/// [`TextureLayers`], which are `previous` when it holds the same textures (made afresh
+/// otherwise). Coloured by class, nothing is textured.
+pub fn scene_mesh_with(
+    scene: &Scene,
+    id: u64,
+    generation: u64,
+    colors: SceneColors,
+    previous: Option<&Arc<TextureLayers>>,
+) -> MeshData {
     let normals = vertex_normals(&scene.vertices, &scene.triangles);
+    let textures = match colors {
+        SceneColors::Materials => TextureLayers::of_scene(scene, previous),
+        SceneColors::Classes => None,
+    };
+    let uvs = (scene.uvs.len() == scene.vertices.len()).then_some(&scene.uvs);
     let mut vertices: Vec<Vertex> = scene
         .vertices
         .iter()
         .zip(&normals)
-        .map(|(p, n)| Vertex {
+        .enumerate()
+        .map(|(i, (p, n))| Vertex {
             position: p.to_array(),
             normal: n.to_array(),
             color: [180, 180, 180, 255],
             part: u32::MAX,
+            uv: uvs.map_or([0.0; 2], |uv| uv[i].to_array()),
+            texture: NO_TEXTURE,
+        })
+        .collect();
+    // each part's texture slot (its layer and wrap modes)
+    let slots: Vec<u32> = (0..scene.parts.len())
+        .map(|p| {
+            let layers = textures.as_ref();
+            let slot = scene.part_texture(p).and_then(|t| {
+                let layer = layers?.layer_of(t)?;
+                Some(texture_slot(layer, t.wrap))
+            });
+            slot.unwrap_or(NO_TEXTURE)
         })
         .collect();
     for (t, tri) in scene.triangles.iter().enumerate() {
@@ -67,6 +104,7 @@ pub fn scene_mesh(scene: &Scene, id: u64, generation: u64, colors: SceneColors) 
             if let Some(v) = vertices.get_mut(i as usize) {
                 v.color = [r, g, b, 255];
                 v.part = tag;
+                v.texture = slots[part as usize];
             }
         }
     }
@@ -75,6 +113,7 @@ pub fn scene_mesh(scene: &Scene, id: u64, generation: u64, colors: SceneColors) 
         generation,
         vertices,
         indices: scene.triangles.iter().flatten().copied().collect(),
+        textures,
     }
 }
 
@@ -98,10 +137,18 @@ pub fn colored_mesh(
                 normal: n.to_array(),
                 color: [r, g, b, 255],
                 part: u32::MAX,
+                uv: [0.0; 2],
+                texture: NO_TEXTURE,
             }
         })
         .collect();
-    MeshData { id, generation, vertices, indices: faces.iter().flatten().copied().collect() }
+    MeshData {
+        id,
+        generation,
+        vertices,
+        indices: faces.iter().flatten().copied().collect(),
+        textures: None,
+    }
 }
 
 #[cfg(test)]

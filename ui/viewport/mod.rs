@@ -20,6 +20,7 @@ mod render_tests;
 pub mod resources;
 pub mod shaders;
 mod target;
+pub mod textures;
 
 use eframe::egui;
 use eframe::egui_wgpu::{self, wgpu};
@@ -39,6 +40,8 @@ pub struct MeshData {
     pub vertices: Vec<Vertex>,
     /// Triangle list.
     pub indices: Vec<u32>,
+    /// The textures its vertices sample (the scene coloured by material), uploaded with it.
+    pub textures: Option<Arc<textures::TextureLayers>>,
 }
 
 /// One mesh placed in the frame.

@@ -178,16 +178,25 @@ impl Resources {
                 return;
             }
             pass.set_bind_group(1, &m.bind_group, &[]);
+            if let Some((_, textures)) = &m.textures {
+                pass.set_bind_group(2, textures, &[]);
+            }
             pass.set_vertex_buffer(0, m.vertices.slice(..));
             pass.set_index_buffer(m.indices.slice(..), wgpu::IndexFormat::Uint32);
             pass.draw_indexed(0..m.index_count, 0, 0..1);
         };
         let draws = || which.iter().map(|&i| &view.draws[i]);
         let scene = |d: &&Draw| d.is_scene();
+        let textured = |d: &&Draw| self.meshes[&d.mesh.id].textures.is_some();
         let opaque = |d: &&Draw| d.is_opaque();
-        // opaque first, the see-through ones last (the scene is always opaque)
-        let groups: [(&wgpu::RenderPipeline, Vec<&Draw>); 3] = [
-            (&self.mesh_pipelines.scene, draws().filter(scene).collect()),
+        // opaque first, the see-through ones last (the scene is always opaque); a scene
+        // without textures on the pipeline that never samples
+        let groups: [(&wgpu::RenderPipeline, Vec<&Draw>); 4] = [
+            (&self.mesh_pipelines.scene, draws().filter(|d| scene(d) && !textured(d)).collect()),
+            (
+                &self.mesh_pipelines.scene_textured,
+                draws().filter(|d| scene(d) && textured(d)).collect(),
+            ),
             (&self.mesh_pipelines.body, draws().filter(|d| !scene(d) && opaque(d)).collect()),
             (
                 &self.mesh_pipelines.see_through,
@@ -196,7 +205,7 @@ impl Resources {
         ];
         let merged = merged.and_then(|k| self.merged[k].as_ref()).filter(|m| m.index_count > 0);
         for (k, (pipeline, group)) in groups.into_iter().enumerate() {
-            let with_merged = k == 1 && merged.is_some();
+            let with_merged = k == 2 && merged.is_some();
             if group.is_empty() && !with_merged {
                 continue;
             }

@@ -1,6 +1,6 @@
-//! The viewport's render pipelines: the three mesh pipelines (the scene two-sided, bodies
-//! culled at the back, opaque or see-through), the grid's, and the blit that copies the
-//! offscreen target into egui's pass.
+//! The viewport's render pipelines: the mesh pipelines (the scene two-sided, untextured or
+//! textured, bodies culled at the back, opaque or see-through), the grid's, and the blit that
+//! copies the offscreen target into egui's pass.
 
 use super::shaders::{self, Vertex};
 use super::target::{COLOR_FORMAT, DEPTH_FORMAT};
@@ -11,6 +11,8 @@ use eframe::wgpu;
 pub(super) struct MeshPipelines {
     /// The scene: two-sided, opaque.
     pub(super) scene: wgpu::RenderPipeline,
+    /// The scene with textures (`fs_textured`, bind group 2): two-sided, opaque.
+    pub(super) scene_textured: wgpu::RenderPipeline,
     /// Opaque bodies, culled at the back.
     pub(super) body: wgpu::RenderPipeline,
     /// See-through bodies (being dragged), culled at the back, blended.
@@ -29,8 +31,10 @@ pub(super) struct Pipelines {
 struct PipelineSpec<'a> {
     /// Its label.
     label: &'a str,
-    /// The shader module (`vs_main`, `fs_main`).
+    /// The shader module (`vs_main`, `fragment`).
     module: &'a wgpu::ShaderModule,
+    /// The fragment entry point.
+    fragment: &'a str,
     /// Its vertex buffers.
     buffers: &'a [Option<wgpu::VertexBufferLayout<'a>>],
     /// Whether it writes depth.
@@ -53,8 +57,16 @@ struct PipelineMaker<'a> {
 impl PipelineMaker<'_> {
     /// The pipeline `spec` describes.
     fn make(&self, spec: PipelineSpec<'_>) -> wgpu::RenderPipeline {
-        let PipelineSpec { label, module, buffers, depth_write, depth_compare, cull_mode, blend } =
-            spec;
+        let PipelineSpec {
+            label,
+            module,
+            fragment,
+            buffers,
+            depth_write,
+            depth_compare,
+            cull_mode,
+            blend,
+        } = spec;
         self.device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
             label: Some(label),
             layout: Some(self.layout),
@@ -75,7 +87,7 @@ impl PipelineMaker<'_> {
             multisample: self.multisample,
             fragment: Some(wgpu::FragmentState {
                 module,
-                entry_point: Some("fs_main"),
+                entry_point: Some(fragment),
                 compilation_options: Default::default(),
                 targets: &[Some(wgpu::ColorTargetState {
                     format: COLOR_FORMAT,
@@ -90,17 +102,22 @@ impl PipelineMaker<'_> {
 }
 
 impl Pipelines {
-    /// The pipelines for `samples` per pixel, on the frame's and the objects' bind group
-    /// layouts.
+    /// The pipelines for `samples` per pixel, on the frame's, the objects' and the textures'
+    /// bind group layouts (`layouts`, in that order).
     pub(super) fn new(
         device: &wgpu::Device,
-        frame_layout: &wgpu::BindGroupLayout,
-        object_layout: &wgpu::BindGroupLayout,
+        layouts: [&wgpu::BindGroupLayout; 3],
         samples: u32,
     ) -> Self {
+        let [frame_layout, object_layout, texture_layout] = layouts;
         let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some("posa viewport"),
             bind_group_layouts: &[Some(frame_layout), Some(object_layout)],
+            immediate_size: 0,
+        });
+        let textured_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("posa viewport textured"),
+            bind_group_layouts: &[Some(frame_layout), Some(object_layout), Some(texture_layout)],
             immediate_size: 0,
         });
         let multisample = wgpu::MultisampleState { count: samples, ..Default::default() };
@@ -117,7 +134,8 @@ impl Pipelines {
             array_stride: std::mem::size_of::<Vertex>() as u64,
             step_mode: wgpu::VertexStepMode::Vertex,
             attributes: &wgpu::vertex_attr_array![
-                0 => Float32x3, 1 => Float32x3, 2 => Unorm8x4, 3 => Uint32
+                0 => Float32x3, 1 => Float32x3, 2 => Unorm8x4, 3 => Uint32, 4 => Float32x2,
+                5 => Uint32
             ],
         })];
         let less = wgpu::CompareFunction::Less;
@@ -125,6 +143,7 @@ impl Pipelines {
         let mesh = |label: &'static str, cull_mode, blend| PipelineSpec {
             label,
             module: &mesh_module,
+            fragment: "fs_main",
             buffers: &vertex_layout,
             depth_write: true,
             depth_compare: less,
@@ -135,8 +154,13 @@ impl Pipelines {
         // back and a culled triangle is cheaper than a drawn one (bodies cost ~40% less culled):
         // the scene two-sided (real rooms come with flipped normals) and opaque; bodies, closed
         // and outward-facing, culled at the back, opaque or see-through (while dragged).
+        let textured = PipelineMaker { device, layout: &textured_layout, multisample };
         let mesh_pipelines = MeshPipelines {
             scene: maker.make(mesh("posa scene", None, None)),
+            scene_textured: textured.make(PipelineSpec {
+                fragment: "fs_textured",
+                ..mesh("posa textured scene", None, None)
+            }),
             body: maker.make(mesh("posa body", Some(wgpu::Face::Back), None)),
             see_through: maker.make(mesh("posa see-through body", Some(wgpu::Face::Back), alpha)),
         };
@@ -144,6 +168,7 @@ impl Pipelines {
         let grid = maker.make(PipelineSpec {
             label: "posa grid",
             module: &grid_module,
+            fragment: "fs_main",
             buffers: &[],
             depth_write: false,
             depth_compare: wgpu::CompareFunction::LessEqual,
@@ -214,6 +239,45 @@ impl Blit {
         });
         Self { pipeline, layout }
     }
+}
+
+/// The layout of the scene's textures (`mesh.wgsl`'s bind group 2): the array and its sampler.
+pub(super) fn texture_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
+    device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        label: Some("posa textures"),
+        entries: &[
+            wgpu::BindGroupLayoutEntry {
+                binding: 0,
+                visibility: wgpu::ShaderStages::FRAGMENT,
+                ty: wgpu::BindingType::Texture {
+                    sample_type: wgpu::TextureSampleType::Float { filterable: true },
+                    view_dimension: wgpu::TextureViewDimension::D2Array,
+                    multisampled: false,
+                },
+                count: None,
+            },
+            wgpu::BindGroupLayoutEntry {
+                binding: 1,
+                visibility: wgpu::ShaderStages::FRAGMENT,
+                ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
+                count: None,
+            },
+        ],
+    })
+}
+
+/// The sampler of the scene's textures: trilinear, repeating (`mesh.wgsl` clamps and mirrors
+/// coordinates itself, per vertex).
+pub(super) fn texture_sampler(device: &wgpu::Device) -> wgpu::Sampler {
+    device.create_sampler(&wgpu::SamplerDescriptor {
+        label: Some("posa textures"),
+        address_mode_u: wgpu::AddressMode::Repeat,
+        address_mode_v: wgpu::AddressMode::Repeat,
+        mag_filter: wgpu::FilterMode::Linear,
+        min_filter: wgpu::FilterMode::Linear,
+        mipmap_filter: wgpu::MipmapFilterMode::Linear,
+        ..Default::default()
+    })
 }
 
 /// The layout of a bind group of one uniform buffer (the frame's, an object's).

@@ -251,3 +251,91 @@ fn bodies_drawn_as_one_mesh_look_as_drawn_one_by_one() {
         "the bodies are in view"
     );
 }
+
+/// A floor quad two metres wide textured with a red and blue checker of 2 x 2 texels, repeated
+/// twice across it; `wrap` is the texture's along both axes.
+fn checker_floor(wrap: posa::texture::Wrap) -> posa::scene::Scene {
+    use posa::scene::{LabelSource, Part, Scene};
+    let (red, blue) = ([255, 0, 0, 255], [0, 0, 255, 255]);
+    let mut checker =
+        posa::texture::Texture::from_rgba("checker", 2, 2, [red, blue, blue, red].concat())
+            .unwrap();
+    checker.wrap = [wrap; 2];
+    Scene {
+        path: "checker.glb".into(),
+        vertices: vec![
+            Vec3::new(-1.0, 0.0, -1.0),
+            Vec3::new(1.0, 0.0, -1.0),
+            Vec3::new(1.0, 0.0, 1.0),
+            Vec3::new(-1.0, 0.0, 1.0),
+        ],
+        uvs: vec![
+            glam::Vec2::new(0.0, 0.0),
+            glam::Vec2::new(2.0, 0.0),
+            glam::Vec2::new(2.0, 2.0),
+            glam::Vec2::new(0.0, 2.0),
+        ],
+        part_textures: vec![Some(Arc::new(checker))],
+        triangles: vec![[0, 2, 1], [0, 3, 2]],
+        triangle_part: vec![0, 0],
+        parts: vec![Part {
+            name: "floor".into(),
+            names: vec!["floor".into()],
+            label: 0,
+            label_source: LabelSource::Override,
+            base_color: [1.0; 4],
+            groups: Vec::new(),
+        }],
+        ..Default::default()
+    }
+}
+
+#[test]
+fn a_textured_floor_renders_its_texture_and_by_class_it_does_not() {
+    use super::mesh::{SceneColors, scene_mesh};
+    let rs = egui_kittest::wgpu::create_render_state(
+        egui_kittest::wgpu::default_wgpu_setup(),
+        eframe::egui_wgpu::RendererOptions::PREDICTABLE,
+    );
+    let frame = looking_at(Vec3::new(0.0, 2.5, 1.5), 4.0 / 3.0);
+    let view = |mesh: &Arc<MeshData>| ViewFrame {
+        frame,
+        draws: vec![scene_draw(mesh)],
+        grid: GridUniform { center: [0.0, 0.002, 0.0, 3.0] },
+        show_grid: false,
+        background: [0.17, 0.18, 0.2],
+    };
+    let count = |picture: &[u8]| {
+        let red = picture.chunks(4).filter(|p| p[0] > 150 && p[2] < 60).count();
+        let blue = picture.chunks(4).filter(|p| p[2] > 150 && p[0] < 60).count();
+        (red, blue)
+    };
+    for wrap in [posa::texture::Wrap::Repeat, posa::texture::Wrap::MirroredRepeat] {
+        let scene = checker_floor(wrap);
+        let textured = Arc::new(scene_mesh(&scene, 1, 1, SceneColors::Materials));
+        assert!(textured.textures.is_some());
+        let (picture, _) = picture(&rs, &[], &view(&textured));
+        let (red, blue) = count(&picture);
+        // the quad covers thousands of pixels, half of each colour
+        assert!(red > 1500 && blue > 1500, "{wrap:?}: {red} red, {blue} blue pixels");
+        assert!(red.abs_diff(blue) * 3 < red + blue, "{wrap:?}: {red} red, {blue} blue");
+    }
+    // clamped, the coordinates beyond 1 read the edge texels: the far half of the quad (v > 1)
+    // is the bottom row of the texture, blue then red
+    let clamped = Arc::new(scene_mesh(
+        &checker_floor(posa::texture::Wrap::ClampToEdge),
+        1,
+        1,
+        SceneColors::Materials,
+    ));
+    let (picture, _) = picture(&rs, &[], &view(&clamped));
+    let (red, blue) = count(&picture);
+    assert!(red > 1000 && blue > 1000, "clamped: {red} red, {blue} blue pixels");
+    // coloured by class: the class colour, no texture
+    let scene = checker_floor(posa::texture::Wrap::Repeat);
+    let by_class = Arc::new(scene_mesh(&scene, 1, 2, SceneColors::Classes));
+    assert!(by_class.textures.is_none());
+    let (picture, _) = picture(&rs, &[], &view(&by_class));
+    let (red, blue) = count(&picture);
+    assert!(red.min(blue) < 50, "by class: {red} red, {blue} blue pixels");
+}

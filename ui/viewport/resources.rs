@@ -5,7 +5,9 @@
 
 use super::buffers::{GpuMesh, MERGED_SLOTS, Merged, bind, uniform_buffer};
 use super::layer::Motion;
-use super::pipelines::{Blit, MeshPipelines, Pipelines, uniform_layout};
+use super::pipelines::{
+    Blit, MeshPipelines, Pipelines, texture_layout, texture_sampler, uniform_layout,
+};
 use super::shaders::{FrameUniform, GridUniform, ObjectUniform};
 use super::target::{COLOR_FORMAT, DEPTH_FORMAT, Target};
 use eframe::wgpu;
@@ -58,6 +60,10 @@ pub struct Resources {
     pub(super) grid_pipeline: wgpu::RenderPipeline,
     /// The layout of an object's uniform block (each mesh has one).
     pub(super) object_layout: wgpu::BindGroupLayout,
+    /// The layout of a textured scene's textures.
+    pub(super) texture_layout: wgpu::BindGroupLayout,
+    /// The sampler of the scene's textures.
+    pub(super) texture_sampler: wgpu::Sampler,
     /// The frame's globals.
     pub(super) frame_buffer: wgpu::Buffer,
     /// `frame_buffer` bound.
@@ -116,8 +122,9 @@ impl Resources {
     ) -> Self {
         let frame_layout = uniform_layout(device, "posa frame");
         let object_layout = uniform_layout(device, "posa object");
+        let texture_layout = texture_layout(device);
         let Pipelines { mesh: mesh_pipelines, grid: grid_pipeline } =
-            Pipelines::new(device, &frame_layout, &object_layout, samples);
+            Pipelines::new(device, [&frame_layout, &object_layout, &texture_layout], samples);
         let frame_buffer =
             uniform_buffer(device, "posa frame", std::mem::size_of::<FrameUniform>());
         let frame_group = bind(device, &frame_layout, &frame_buffer);
@@ -140,6 +147,8 @@ impl Resources {
             mesh_pipelines,
             grid_pipeline,
             object_layout,
+            texture_layout,
+            texture_sampler: texture_sampler(device),
             frame_buffer,
             frame_group,
             grid_buffer,

@@ -83,8 +83,28 @@ pub struct Vertex {
     pub color: [u8; 4],
     /// Scene part index (`u32::MAX` for bodies).
     pub part: u32,
+    /// Texture coordinate (glTF's convention), read where `texture` names a layer.
+    pub uv: [f32; 2],
+    /// The texture layer and its wrap modes ([`texture_slot`]), or [`NO_TEXTURE`].
+    pub texture: u32,
 }
-const _: () = assert!(std::mem::size_of::<Vertex>() == 32);
+const _: () = assert!(std::mem::size_of::<Vertex>() == 44);
+
+/// `Vertex::texture` of an untextured vertex (`NO_TEXTURE` in `mesh.wgsl`).
+pub const NO_TEXTURE: u32 = u32::MAX;
+
+/// `Vertex::texture` of a vertex that samples `layer` with the given wrap modes: the layer in
+/// the low 16 bits, the wrap modes along u and v in bits 16-17 and 18-19 (0 repeat, 1 clamp to
+/// edge, 2 mirrored repeat), as `mesh.wgsl` unpacks it.
+pub fn texture_slot(layer: u32, wrap: [posa::texture::Wrap; 2]) -> u32 {
+    use posa::texture::Wrap;
+    let code = |w: Wrap| match w {
+        Wrap::Repeat => 0,
+        Wrap::ClampToEdge => 1,
+        Wrap::MirroredRepeat => 2,
+    };
+    (layer & 0xffff) | code(wrap[0]) << 16 | code(wrap[1]) << 18
+}
 
 #[cfg(test)]
 mod tests {
