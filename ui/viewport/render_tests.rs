@@ -252,14 +252,14 @@ fn bodies_drawn_as_one_mesh_look_as_drawn_one_by_one() {
     );
 }
 
-/// A floor quad two metres wide textured with a red and blue checker of 2 x 2 texels, repeated
-/// twice across it; `wrap` is the texture's along both axes.
+/// A floor quad two metres wide textured with a red and blue checker of 2 x 2 squares of 4 x 4
+/// texels, repeated twice across it; `wrap` is the texture's along both axes.
 fn checker_floor(wrap: posa::texture::Wrap) -> posa::scene::Scene {
     use posa::scene::{LabelSource, Part, Scene};
     let (red, blue) = ([255, 0, 0, 255], [0, 0, 255, 255]);
-    let mut checker =
-        posa::texture::Texture::from_rgba("checker", 2, 2, [red, blue, blue, red].concat())
-            .unwrap();
+    let pixels: Vec<u8> =
+        (0..64).flat_map(|i| if (i % 8 < 4) == (i / 8 < 4) { red } else { blue }).collect();
+    let mut checker = posa::texture::Texture::from_rgba("checker", 8, 8, pixels).unwrap();
     checker.wrap = [wrap; 2];
     Scene {
         path: "checker.glb".into(),
