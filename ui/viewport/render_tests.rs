@@ -314,8 +314,8 @@ fn a_textured_floor_renders_its_texture_and_by_class_it_does_not() {
         let scene = checker_floor(wrap);
         let textured = Arc::new(scene_mesh(&scene, 1, 1, SceneColors::Materials));
         assert!(textured.textures.is_some());
-        let (picture, _) = picture(&rs, &[], &view(&textured));
-        let (red, blue) = count(&picture);
+        let (shown, _) = picture(&rs, &[], &view(&textured));
+        let (red, blue) = count(&shown);
         // the quad covers thousands of pixels, half of each colour
         assert!(red > 1500 && blue > 1500, "{wrap:?}: {red} red, {blue} blue pixels");
         assert!(red.abs_diff(blue) * 3 < red + blue, "{wrap:?}: {red} red, {blue} blue");
@@ -328,14 +328,14 @@ fn a_textured_floor_renders_its_texture_and_by_class_it_does_not() {
         1,
         SceneColors::Materials,
     ));
-    let (picture, _) = picture(&rs, &[], &view(&clamped));
-    let (red, blue) = count(&picture);
+    let (shown, _) = picture(&rs, &[], &view(&clamped));
+    let (red, blue) = count(&shown);
     assert!(red > 1000 && blue > 1000, "clamped: {red} red, {blue} blue pixels");
     // coloured by class: the class colour, no texture
     let scene = checker_floor(posa::texture::Wrap::Repeat);
     let by_class = Arc::new(scene_mesh(&scene, 1, 2, SceneColors::Classes));
     assert!(by_class.textures.is_none());
-    let (picture, _) = picture(&rs, &[], &view(&by_class));
-    let (red, blue) = count(&picture);
+    let (shown, _) = picture(&rs, &[], &view(&by_class));
+    let (red, blue) = count(&shown);
     assert!(red.min(blue) < 50, "by class: {red} red, {blue} blue pixels");
 }
