@@ -12,6 +12,10 @@
 //! two roots, `"group"` for the scene's own group nodes, `"scene_part"` for a part (with its class, where the class came from and its
 //! names, so that a re-import labels it the same way) and whatever the caller gave a body (by
 //! convention `"body"` with its parameters).
+//!
+//! A textured part ([`Scene::part_texture`]) is written with its texture coordinates as
+//! `TEXCOORD_0` and its material's `baseColorTexture`; each image is embedded once, as the file
+//! it came from where it was not downscaled, else as PNG.
 
 use super::document::Builder;
 use super::{

@@ -144,4 +144,24 @@ fn render_costs() {
             a.0, a.1, b.0, b.1
         );
     }
+    // a textured room (the bedroom: its furniture samples one texture) drawn textured, then
+    // coloured by class (the same triangles on the pipeline that never samples)
+    let path = std::path::Path::new("assets/rooms/bedroom.glb");
+    let bedroom = posa::scene::Scene::import(path, &Default::default()).unwrap();
+    for (name, colors) in [
+        ("the bedroom, textured", SceneColors::Materials),
+        ("the bedroom, by class", SceneColors::Classes),
+    ] {
+        let mesh = Arc::new(scene_mesh(&bedroom, 1, 1, colors));
+        let views: Vec<ViewFrame> = (0..40)
+            .map(|k| {
+                let mut v = view(false, &far, 0, 0, 0.0);
+                v.draws = vec![draw(&mesh, 0.0)];
+                v.frame.eye[3] = 1.0 + 1e-3 * k as f32;
+                v
+            })
+            .collect();
+        let t = times(&rs, &views, 8, true);
+        eprintln!("{name}: min {:.1} ms, median {:.1} ms", t[0], t[t.len() / 2]);
+    }
 }
