@@ -263,6 +263,31 @@ fn a_panic_in_the_worker_is_reported_and_the_app_keeps_running() {
     step_until(&mut h, "a refinement after the panic", |a| a.refinements >= 1);
 }
 
+/// A real textured room (OBJ + MTL with JPEG and PNG textures) opens with its textures, and
+/// the picture shows them; coloured by class and back, the textures are the same ones.
+#[test]
+fn a_textured_room_is_drawn_with_its_textures() {
+    let room = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("assets/rooms/living_room.obj");
+    let mut h = harness(ScriptedPicker::default(), Some(room));
+    step_until(&mut h, "the field", |a| a.field == FieldState::Ready && a.scene.is_some());
+    let scene = h.state().scene.clone().unwrap();
+    let textured = (0..scene.parts.len()).filter(|&p| scene.part_texture(p).is_some()).count();
+    assert!(textured >= 3, "{textured} textured parts");
+    assert!(!scene.warnings.iter().any(|w| w.contains("texture")), "{:?}", scene.warnings);
+    use super::viewport::mesh::SceneColors;
+    h.state_mut().set_scene_colors(SceneColors::Classes);
+    h.step();
+    h.state_mut().set_scene_colors(SceneColors::Materials);
+    h.state_mut().messages.clear();
+    h.state_mut().frame_selected();
+    let app = h.state_mut();
+    app.camera.yaw = 0.6;
+    app.camera.pitch = 0.5;
+    h.step();
+    h.step();
+    h.snapshot("textured_living_room");
+}
+
 #[test]
 fn a_bad_scene_is_reported_in_the_ui() {
     let dir = tempfile::tempdir().unwrap();
