@@ -373,4 +373,12 @@ fn populate_previews_and_exports_a_textured_room() {
     let back = import(&out);
     assert!(back.part_texture(part(&back, "floor")).is_some());
     validate(&[out]);
+    // `scene info` says what was textured and names what was not
+    let o = Command::new(env!("CARGO_BIN_EXE_posa"))
+        .args(["scene", "info", room.to_str().unwrap()])
+        .output()
+        .expect("runs");
+    let (stdout, stderr) = (String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+    assert!(stdout.contains("textures:  1 image(s) on 1 part(s)"), "{stdout}");
+    assert!(stderr.contains("nowhere.png") && stderr.contains("broken.png"), "{stderr}");
 }

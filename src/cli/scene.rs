@@ -191,6 +191,14 @@ pub fn run(cmd: SceneCommand) -> anyhow::Result<()> {
                 how(f.scale_detected)
             );
             println!("parts:     {}", s.parts.len());
+            let textured: Vec<_> = (0..s.parts.len()).filter_map(|p| s.part_texture(p)).collect();
+            let mut images: Vec<&std::sync::Arc<posa::texture::Texture>> = Vec::new();
+            for t in &textured {
+                if !images.iter().any(|i| std::sync::Arc::ptr_eq(i, t)) {
+                    images.push(t);
+                }
+            }
+            println!("textures:  {} image(s) on {} part(s)", images.len(), textured.len());
             let counts = s.part_triangle_counts();
             for (p, n) in s.parts.iter().zip(counts) {
                 let why = match &p.label_source {
