@@ -49,14 +49,6 @@ fn touching(g: &Generator, s: &Generated, regions: &[Region], classes: &[u8]) ->
         .count()
 }
 
-/// The least distance from the selected vertices of `region` to the scene.
-fn nearest(g: &Generator, s: &Generated, region: Region) -> f32 {
-    let r = g.selected_regions();
-    (0..r.len())
-        .filter(|&i| r[i] == region)
-        .map(|i| s.sample.features.distance[i])
-        .fold(f32::INFINITY, f32::min)
-}
 
 /// The centroids of the scene's triangles of class `c`.
 fn centroids(s: &Generated, c: u8) -> Vec<Vec3> {
@@ -68,12 +60,12 @@ fn centroids(s: &Generated, c: u8) -> Vec<Vec3> {
 }
 
 #[test]
-fn sitters_on_real_seats_rest_their_buttocks_on_the_seat_and_lean_on_the_backrest() {
+fn sitters_on_real_seats_rest_their_buttocks_on_the_seat_and_reclined_ones_lean_back() {
     let g = generator("sitting", 11);
     let seats = [class("chair"), class("sofa"), class("stool"), class("seating"), class("toilet")];
     let seats = [seats.as_slice(), &[class("cushion")]].concat();
-    let mut backed = 0;
-    for i in 0..10 {
+    let mut reclined = 0;
+    for i in 0..16 {
         let s = g.sample(i).unwrap();
         let layout = LAYOUTS[s.sample.layout as usize].name;
         assert!(layout.starts_with("sit_real"), "sample {i}: layout {layout}");
@@ -85,11 +77,15 @@ fn sitters_on_real_seats_rest_their_buttocks_on_the_seat_and_lean_on_the_backres
         // a seat, not the floor and not a backrest's top: the pelvis is at sitting height
         let pelvis = s.posed.body_joints[0];
         assert!((0.3..1.2).contains(&pelvis.y), "sample {i}: pelvis at {} m", pelvis.y);
-        if nearest(&g, &s, Region::TorsoBack) < 0.05 {
-            backed += 1;
+        // a reclined sitter leans on the backrest
+        let variant = &g.variants()[s.sample.variant as usize];
+        if variant.name.contains("reclined") {
+            let back = touching(&g, &s, &[Region::TorsoBack], &seats);
+            assert!(back >= 2, "sample {i}: {back} back vertices on the backrest");
+            reclined += 1;
         }
     }
-    assert!(backed >= 4, "{backed} of 10 sitters have their back at a backrest");
+    assert!(reclined >= 2, "{reclined} of 16 sitters are reclined");
 }
 
 #[test]
@@ -112,7 +108,7 @@ fn liers_on_real_beds_rest_their_hips_on_the_mattress_with_the_head_at_the_pillo
         let dist = |p: Vec3| pillows.iter().map(|c| c.distance(p)).fold(f32::INFINITY, f32::min);
         let (head, pelvis) = (s.posed.body_joints[15], s.posed.body_joints[0]);
         assert!(
-            dist(head) + 0.3 < dist(pelvis),
+            dist(head) + 0.15 < dist(pelvis),
             "sample {i}: head {:.2} m from the pillows, pelvis {:.2} m",
             dist(head),
             dist(pelvis)

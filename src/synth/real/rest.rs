@@ -4,8 +4,9 @@
 //!   a place across the seat, and lowered from above the piece until it first touches something
 //!   (downward rays from its vertices). Lowered like that at every depth from the back of the
 //!   piece to its front, 1.5 cm apart, the places where the buttocks or thighs are what touches
-//!   a seat top, with the feet on the floor, are the ones a person sits at; the back-most of
-//!   them has the back at the backrest. A third of the upright sitters sit a little forward of
+//!   a seat top, with the feet on the floor or hanging at most 10 cm above it (any height on a
+//!   bar stool), are the ones a person sits at; the back-most of them has the back at the
+//!   backrest. A third of the upright sitters sit a little forward of
 //!   it; a reclined one never does.
 //! - **Lying**: the body is turned head to the bed's head end, set at a place across the bed,
 //!   and lowered in the same way at every place along it. A place is lain at when the hips
@@ -42,6 +43,9 @@ const SCAN_EVERY: usize = 8;
 const LOWEST_SUPPORT: f32 = 0.2;
 /// What a lying body's hips are: they rest on the mattress, whatever rests on the pillows.
 const HIPS: [Region; 3] = [Region::Buttocks, Region::PelvisFront, Region::Thigh];
+/// How far above the floor a sitter's feet may hang on a seat lower than [`HIGH_SEAT`]
+/// (metres): a short person sat back on a chair of 45-48 cm.
+const FEET_HANG: f32 = 0.1;
 /// A seat this high lets the feet hang.
 const HIGH_SEAT: f32 = 0.6;
 
@@ -51,8 +55,9 @@ struct Drop {
     by: f32,
     /// The gap under each scanned vertex once down (infinite where nothing is below).
     gap: Vec<f32>,
-    /// The height and whether it is the piece (not the ground) of what is under each.
-    under: Vec<(f32, bool, u8)>,
+    /// Where the ray under each meets the piece, whether that is the piece (not the ground),
+    /// and its class.
+    under: Vec<(Vec3, bool, u8)>,
 }
 
 /// How far a head sinks into a pillow (metres): pillows are soft.
@@ -85,11 +90,11 @@ fn lowered(
                     _ => 0.0,
                 };
                 t.push(h.t + give);
-                under.push((h.point.y, !piece.is_ground(h.triangle), class));
+                under.push((h.point, !piece.is_ground(h.triangle), class));
             }
             None => {
                 t.push(f32::INFINITY);
-                under.push((f32::NEG_INFINITY, false, crate::scene::labels::VOID));
+                under.push((Vec3::NEG_INFINITY, false, crate::scene::labels::VOID));
             }
         }
     }
@@ -111,8 +116,8 @@ fn support_gap(
         .enumerate()
         .filter(|(_, i)| want.contains(&regions.region[**i]))
         .filter(|(k, _)| {
-            let (y, on_piece, c) = d.under[*k];
-            on_piece && y >= LOWEST_SUPPORT && class.is_none_or(|w| w == c)
+            let (at, on_piece, c) = d.under[*k];
+            on_piece && at.y >= LOWEST_SUPPORT && class.is_none_or(|w| w == c)
         })
         .map(|(k, _)| d.gap[k])
         .fold(f32::INFINITY, f32::min)
@@ -130,13 +135,13 @@ fn seat_top(
 ) -> Option<f32> {
     let (mut top, mut lo, mut hi) = (f32::NEG_INFINITY, f32::INFINITY, f32::NEG_INFINITY);
     for (k, i) in idx.iter().enumerate() {
-        let (y, on_piece, _) = d.under[k];
+        let (at, on_piece, _) = d.under[k];
         if Region::SEAT.contains(&regions.region[*i])
             && on_piece
-            && y >= LOWEST_SUPPORT
+            && at.y >= LOWEST_SUPPORT
             && d.gap[k] < 0.03
         {
-            top = top.max(y);
+            top = top.max(at.y);
             let along = v[*i].dot(forward);
             lo = lo.min(along);
             hi = hi.max(along);
@@ -145,17 +150,21 @@ fn seat_top(
     (hi - lo >= 0.10).then_some(top)
 }
 
-/// The least gap under the hips where what is under them is the mattress (within 5 cm below
-/// and 8 cm above its top: sheets and covers).
-fn hips_gap(d: &Drop, idx: &[usize], regions: &BodyRegions, mattress: Option<f32>) -> f32 {
-    let Some(top) = mattress else { return f32::INFINITY };
+/// The least gap under the hips where what is under them is the mattress: within 5 cm below
+/// and 8 cm above its top (sheets and covers), no pillow, short of the head end's last tenth.
+fn hips_gap(d: &Drop, idx: &[usize], regions: &BodyRegions, piece: &Piece, cushion: u8) -> f32 {
+    let (Some(top), Some(head)) = (piece.mattress, piece.head) else { return f32::INFINITY };
+    let mid = (piece.lo + piece.hi) * 0.5;
+    let half_along = ((piece.hi - piece.lo) * 0.5).dot(head.abs()).max(1e-3);
     idx.iter()
         .enumerate()
         .filter(|(k, i)| {
-            let (y, on_piece, _) = d.under[*k];
+            let (at, on_piece, class) = d.under[*k];
             HIPS.contains(&regions.region[**i])
                 && on_piece
-                && (top - 0.05..=top + 0.08).contains(&y)
+                && class != cushion
+                && (top - 0.05..=top + 0.08).contains(&at.y)
+                && (at - mid).dot(head) / half_along < 0.8
         })
         .map(|(k, _)| d.gap[k])
         .fold(f32::INFINITY, f32::min)
@@ -165,7 +174,7 @@ fn region_gap(d: &Drop, idx: &[usize], regions: &BodyRegions, want: Region) -> (
     let mut best = (f32::INFINITY, 0.0);
     for (k, i) in idx.iter().enumerate() {
         if regions.region[*i] == want && d.gap[k] < best.0 {
-            best = (d.gap[k], d.under[k].0);
+            best = (d.gap[k], d.under[k].0.y);
         }
     }
     best
@@ -291,7 +300,7 @@ pub(crate) fn rest_on(
             }
             if lying {
                 // the hips rest on the mattress (the shoulders alone on a pillow is no lying)
-                if hips_gap(&d, &idx, r.regions, piece.mattress) > 0.03 {
+                if hips_gap(&d, &idx, r.regions, piece, cushion) > 0.03 {
                     continue;
                 }
                 if ti == 0 {
@@ -310,7 +319,7 @@ pub(crate) fn rest_on(
                     continue;
                 };
                 let (feet, _) = region_gap(&d, &idx, r.regions, Region::Foot);
-                if seat_top < HIGH_SEAT && feet > 0.03 {
+                if seat_top < HIGH_SEAT && feet > FEET_HANG {
                     continue;
                 }
                 seated.push((s, offset));
