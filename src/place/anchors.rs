@@ -3,8 +3,15 @@
 //! [`SEAT_WIDTH`](super::affordance::SEAT_WIDTH), set back towards the backrest, facing away
 //! from it), liers along every bed and sofa with the head towards the pillows, standers and
 //! floor poses on the open floor. The energy then chooses among them and refines.
+//!
+//! A sitter rests where a body let down onto the seat would: with the buttocks on the seat top
+//! (or on a loose cushion lying there), or with the feet on the floor where the seat is lower
+//! than the body's knees, whichever holds it first; never with the pelvis below the seat top,
+//! which the refinement may not sink past by more than [`SEAT_GIVE`] (a seat higher than the
+//! knees leaves the feet hanging, as on a bar stool). On a seat deeper than the thighs, it also
+//! starts as far forward as its calves need to hang clear of the seat's front.
 
-use super::affordance::{Affordances, Kind};
+use super::affordance::{Affordances, Kind, Surface};
 use super::energy::Rigid;
 use super::posture::Category;
 use super::search::{Start, Support, SupportHeight};
@@ -25,7 +32,22 @@ pub struct BodyShape {
     pub facing: Vec2,
     /// The direction from the pelvis to the head as posed (unit, x-z; lying poses).
     pub head: Vec2,
+    /// How far forward of the pelvis joint (along `facing`, metres) the rearmost point of the
+    /// body lower than the seat top by [`CALF_DEPTH`] lies: a sitter's calves, which hang in
+    /// front of a seat's front edge; `None` when no part of the body is that low.
+    pub calf_reach: Option<f32>,
 }
+
+/// How far a sitter's buttocks may sink below the top of the seat it was started on (metres):
+/// a cushion gives that much, as the full-body check's [`DEEP`](super::check::DEEP) allows.
+pub const SEAT_GIVE: f32 = 0.02;
+
+/// How far below the seat top the body's points count as its lower legs (metres), for
+/// [`BodyShape::calf_reach`].
+pub const CALF_DEPTH: f32 = 0.08;
+
+/// The room left between a sitter's calves and the seat's front edge (metres).
+const CALF_CLEARANCE: f32 = 0.03;
 
 impl BodyShape {
     /// Reads them from the posed body's full vertices and joints.
@@ -41,12 +63,20 @@ impl BodyShape {
             .fold(f32::INFINITY, f32::min);
         let seat_drop = if near.is_finite() { pivot.y - near } else { -lowest };
         let h = Vec3::from(joints.head) - pivot;
+        let facing = Vec2::from(joints.facing);
+        let calf_reach = posed
+            .vertices
+            .iter()
+            .filter(|v| v.y - pivot.y < -seat_drop - CALF_DEPTH)
+            .map(|v| Vec2::new(v.x - pivot.x, v.z - pivot.z).dot(facing))
+            .min_by(f32::total_cmp);
         BodyShape {
             pivot,
             lowest,
             seat_drop,
-            facing: Vec2::from(joints.facing),
+            facing,
             head: Vec2::new(h.x, h.z).normalize_or_zero(),
+            calf_reach,
         }
     }
 }
@@ -80,6 +110,7 @@ pub fn starts(
             out.push(Start {
                 rigid: Rigid::from_yaw(at(p, y), k as f32 * TAU / yaws as f32),
                 group,
+                lowest: None,
             });
         }
     };
@@ -90,31 +121,48 @@ pub fn starts(
             for (_, s) in room.of_kind(Kind::Seat) {
                 let g = heights.len() as u32;
                 heights.push(SupportHeight { height: s.y, area: s.area });
+                let on_top = s.y + body.seat_drop;
                 for (slot, facing) in s.seat_slots() {
-                    let slot = Vec2::from(slot);
-                    if !in_region(slot) {
-                        continue;
-                    }
-                    // the buttocks on the seat top, or the feet on the floor
-                    let mut ys = vec![s.y + body.seat_drop];
-                    if let Some(f) = room.floor {
-                        ys.push(f - body.lowest);
-                    }
-                    for dx in [-0.06f32, 0.0, 0.06] {
-                        for dz in [-0.06f32, 0.0, 0.06] {
-                            let p = slot + Vec2::new(dx, dz);
-                            for &y in &ys {
-                                match facing {
-                                    Some(f) => {
-                                        let yaw = yaw_between(body.facing, Vec2::from(f));
-                                        for d in [-0.25f32, 0.0, 0.25] {
-                                            out.push(Start {
-                                                rigid: Rigid::from_yaw(at(p, y), yaw + d),
-                                                group: g,
-                                            });
+                    for p in seat_depths(s, Vec2::from(slot), body) {
+                        if !in_region(p) {
+                            continue;
+                        }
+                        // the buttocks on the seat top, or on a cushion lying on it; the feet on
+                        // the floor where they reach it first (a seat lower than the knees). Each
+                        // with the least pelvis height: no deeper into what it rests on than
+                        // SEAT_GIVE (the feet's start may sink until the buttocks are seated)
+                        let mut ys = vec![(on_top, on_top)];
+                        for c in room.of_kind(Kind::OnTop).map(|(_, c)| c) {
+                            if (0.02..=0.4).contains(&(c.y - s.y)) && c.contains(p.x, p.y, 0.05) {
+                                ys.push((c.y + body.seat_drop, c.y + body.seat_drop));
+                            }
+                        }
+                        if let Some(f) = room.floor
+                            && f - body.lowest > on_top + 0.01
+                        {
+                            ys.push((f - body.lowest, on_top));
+                        }
+                        for dx in [-0.06f32, 0.0, 0.06] {
+                            for dz in [-0.06f32, 0.0, 0.06] {
+                                let p = p + Vec2::new(dx, dz);
+                                for &(y, least) in &ys {
+                                    let lowest = Some(least - body.pivot.y - SEAT_GIVE);
+                                    let yaws: Vec<f32> = match facing {
+                                        Some(f) => {
+                                            let yaw = yaw_between(body.facing, Vec2::from(f));
+                                            [-0.25f32, 0.0, 0.25].map(|d| yaw + d).to_vec()
                                         }
+                                        None => (0..yaws)
+                                            .map(|k| k as f32 * TAU / yaws as f32)
+                                            .collect(),
+                                    };
+                                    for yaw in yaws {
+                                        out.push(Start {
+                                            rigid: Rigid::from_yaw(at(p, y), yaw),
+                                            group: g,
+                                            lowest,
+                                        });
                                     }
-                                    None => every_yaw(g, p, y, &mut out),
                                 }
                             }
                         }
@@ -153,6 +201,7 @@ pub fn starts(
                                 out.push(Start {
                                     rigid: Rigid::from_yaw(at(p, s.y - body.lowest), yaw + d),
                                     group: g,
+                                    lowest: None,
                                 });
                             }
                         }
@@ -181,4 +230,23 @@ pub fn starts(
         heights.push(SupportHeight { height: f, area });
     }
     (out, heights)
+}
+
+/// The places along a seat's depth a sitter's pelvis starts at, from one of its seating places
+/// (set back towards the backrest): that place, and, where the seat is deeper than the body's
+/// thighs, the place as far back as the calves allow while hanging clear of the seat's front
+/// edge (a solid armchair's base would take them in).
+fn seat_depths(seat: &Surface, slot: Vec2, body: &BodyShape) -> Vec<Vec2> {
+    let mut out = vec![slot];
+    let (Some(back), Some(reach)) = (seat.backrest.map(Vec2::from), body.calf_reach) else {
+        return out;
+    };
+    let depth_half =
+        if back.dot(Vec2::from(seat.axes[0])).abs() > 0.7 { seat.half[0] } else { seat.half[1] };
+    let at = (slot - Vec2::from(seat.centre)).dot(back);
+    let forward = -depth_half + reach.max(0.0) - CALF_CLEARANCE;
+    if forward < at - 0.04 {
+        out.push(slot + back * (forward - at));
+    }
+    out
 }

@@ -44,6 +44,10 @@ pub struct RefineSettings {
     pub max_step: f32,
     /// The largest rotation step (radians).
     pub max_turn: f32,
+    /// The least height the motion's translation may take (metres, +Y), if any: a sitter
+    /// started on a seat top rests on it and does not sink through it, whatever the feet's
+    /// contacts ask (the search's [`Start::lowest`](super::search::Start::lowest)).
+    pub lowest: Option<f32>,
 }
 
 impl Default for RefineSettings {
@@ -55,6 +59,7 @@ impl Default for RefineSettings {
             tolerance: 1e-4,
             max_step: 0.1,
             max_turn: 0.2,
+            lowest: None,
         }
     }
 }
@@ -103,10 +108,11 @@ fn update(rigid: &Rigid, delta: &[f32; 6], settings: &RefineSettings) -> Rigid {
     if w.length() > settings.max_turn {
         w *= settings.max_turn / w.length();
     }
-    Rigid {
-        translation: rigid.translation + t,
-        rotation: (Quat::from_scaled_axis(w) * rigid.rotation).normalize(),
+    let mut translation = rigid.translation + t;
+    if let Some(lowest) = settings.lowest {
+        translation.y = translation.y.max(lowest);
     }
+    Rigid { translation, rotation: (Quat::from_scaled_axis(w) * rigid.rotation).normalize() }
 }
 
 /// Solves the dense system `a x = b` (`n` unknowns, `a` row-major) by Gaussian elimination

@@ -7,7 +7,10 @@
 //!   as the joint lies forward of the buttocks) is a seat, never a table, a ledge
 //!   (an armrest, a back's top) or the floor; where the seat has a backrest, the person faces
 //!   away from it (within 60 degrees) and the pelvis is within 0.45 m of it (sitting back into
-//!   the seat).
+//!   the seat), or, on a seat deeper than the body's legs allow, sits as far back as they do:
+//!   the rearmost point of the lower legs (the body below the seat top by
+//!   [`CALF_DEPTH`](super::anchors::CALF_DEPTH)) hangs within [`CALF_SLACK`] in front of the
+//!   seat's front edge (only [`judge`], which has the vertices, sees the legs).
 //! - **lie**: the surface under the pelvis is a bed, or a seat long enough to lie on (a sofa);
 //!   the head lies over that surface too (within 0.15 m of its outline), and the feet (within
 //!   0.2 m); the trunk runs along its long axis (within 30 degrees, [`LIE_ALIGNMENT`]); and
@@ -27,6 +30,10 @@ use serde::Serialize;
 /// The least cosine between a lier's trunk (pelvis to head, level) and its bed's long axis:
 /// within 30 degrees.
 pub const LIE_ALIGNMENT: f32 = 0.866;
+
+/// How far in front of a deep seat's front edge a sitter's calves may hang and still count as
+/// sat back as far as its legs allow (metres).
+pub const CALF_SLACK: f32 = 0.1;
 
 /// A verdict on one placement.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -70,11 +77,43 @@ pub fn judge(
     vertices: &[Vec3],
 ) -> Verdict {
     let lowest = vertices.iter().map(|v| v.y).fold(f32::INFINITY, f32::min);
-    judge_lowest(room, category, joints, lowest)
+    let verdict = judge_lowest(room, category, joints, lowest);
+    if verdict.plausible || category != Category::Sit {
+        return verdict;
+    }
+    // sat as far back as the legs allow, on a seat deeper than they do
+    let pelvis = Vec3::from(joints.pelvis);
+    let Some(s) = room.near(pelvis, &[Kind::Seat], 0.1, 0.35) else { return verdict };
+    let Some(back) = s.backrest.map(Vec2::from) else { return verdict };
+    if Vec2::from(joints.facing).dot(-back) < 0.5 {
+        return verdict;
+    }
+    let depth_half = seat_depth_half(s, back);
+    let centre = Vec2::from(s.centre);
+    let calves = vertices
+        .iter()
+        .filter(|v| v.y < s.y - super::anchors::CALF_DEPTH)
+        .map(|v| (Vec2::new(v.x, v.z) - centre).dot(back))
+        .max_by(f32::total_cmp);
+    match calves {
+        Some(t) if t >= -depth_half - CALF_SLACK => Verdict {
+            plausible: true,
+            reason: "sits on a seat, as far back as the legs allow".into(),
+            ..verdict
+        },
+        _ => verdict,
+    }
+}
+
+/// Half a seat's depth, from its backrest (unit direction `back`) to its front edge.
+fn seat_depth_half(s: &Surface, back: Vec2) -> f32 {
+    if back.dot(Vec2::from(s.axes[0])).abs() > 0.7 { s.half[0] } else { s.half[1] }
 }
 
 /// [`judge`] with the height of the body's lowest point given instead of its vertices (the
-/// search ranks refined placements with it, before the full body is moved).
+/// search ranks refined placements with it, before the full body is moved). Without the
+/// vertices it cannot see the legs: a sitter on a seat deeper than they allow must be within
+/// 0.45 m of the backrest here.
 pub fn judge_lowest(
     room: &Affordances,
     category: Category,
@@ -114,8 +153,7 @@ pub fn judge_lowest(
                     return verdict(false, "does not face away from the backrest".into());
                 }
                 // the backrest's line: the seat's edge on that side
-                let along_back =
-                    if back.dot(Vec2::from(s.axes[0])).abs() > 0.7 { s.half[0] } else { s.half[1] };
+                let along_back = seat_depth_half(s, back);
                 let p = Vec2::new(pelvis.x, pelvis.z) - Vec2::from(s.centre);
                 let from_back = along_back - p.dot(back);
                 if from_back > 0.45 {

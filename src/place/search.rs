@@ -238,6 +238,9 @@ pub struct Start {
     pub rigid: Rigid,
     /// Its group.
     pub group: u32,
+    /// The least height its refinement may bring the translation to (metres, +Y; see
+    /// [`RefineSettings::lowest`]): a sitter started on a seat top stays on it.
+    pub lowest: Option<f32>,
 }
 
 /// Searches a scene for the best placements of a body, from starts over the whole scene:
@@ -323,6 +326,7 @@ pub fn grid_starts(
                     starts.push(Start {
                         rigid: Rigid::from_yaw(t, k as f32 * TAU / settings.yaws as f32),
                         group: g as u32,
+                        lowest: None,
                     });
                 }
             }
@@ -445,8 +449,9 @@ pub fn search_starts(
     let mut placements: Vec<Placement> = picked
         .par_iter()
         .map(|&(score, start)| {
+            let refine_settings = RefineSettings { lowest: start.lowest, ..settings.refine };
             let start = start.rigid;
-            let r = refine(energy, start, &settings.refine, &mut |_| true);
+            let r = refine(energy, start, &refine_settings, &mut |_| true);
             let d = refined_done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
             let _ = progress(0.6 + 0.4 * d as f32 / n_picked as f32);
             let mut terms = r.terms;
@@ -544,6 +549,10 @@ pub fn refine_near(
                         translation: start.translation + d + Vec3::Y * h,
                         rotation: Quat::from_rotation_y(yaw) * start.rotation,
                     };
+                    // below the refinement's floor (a sitter sunk into its seat): not a start
+                    if settings.refine.lowest.is_some_and(|l| r.translation.y < l - 1e-4) {
+                        continue;
+                    }
                     let s = energy.score_bounded(&r, bound);
                     scored += 1;
                     if s < bound && s.is_finite() {
