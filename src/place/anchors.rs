@@ -46,6 +46,9 @@ pub const SEAT_GIVE: f32 = 0.02;
 /// [`BodyShape::calf_reach`].
 pub const CALF_DEPTH: f32 = 0.08;
 
+/// The most a loose cushion's top lies above the seat it lies on (metres).
+pub const CUSHION_HEIGHT: f32 = 0.2;
+
 /// The room left between a sitter's calves and the seat's front edge (metres).
 const CALF_CLEARANCE: f32 = 0.03;
 
@@ -133,7 +136,7 @@ pub fn starts(
                         // SEAT_GIVE (the feet's start may sink until the buttocks are seated)
                         let mut ys = vec![(on_top, on_top)];
                         for c in room.of_kind(Kind::OnTop).map(|(_, c)| c) {
-                            if (0.02..=0.4).contains(&(c.y - s.y)) && c.contains(p.x, p.y, 0.05) {
+                            if cushion_on(c, s) && c.contains(p.x, p.y, 0.05) {
                                 ys.push((c.y + body.seat_drop, c.y + body.seat_drop));
                             }
                         }
@@ -249,4 +252,17 @@ fn seat_depths(seat: &Surface, slot: Vec2, body: &BodyShape) -> Vec<Vec2> {
         out.push(slot + back * (forward - at));
     }
     out
+}
+
+/// Whether `c` is a loose cushion lying on the seat `s`: a little above its top
+/// ([`CUSHION_HEIGHT`] at most) and inside its outline (every corner, 5 cm of slack), not the
+/// ring of a sofa's back and arms around it.
+fn cushion_on(c: &Surface, s: &Surface) -> bool {
+    let [a, b] = c.axes.map(Vec2::from);
+    let centre = Vec2::from(c.centre);
+    (0.02..=CUSHION_HEIGHT).contains(&(c.y - s.y))
+        && [(1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0)].iter().all(|&(u, v)| {
+            let q = centre + a * (u * c.half[0]) + b * (v * c.half[1]);
+            s.contains(q.x, q.y, 0.05)
+        })
 }
