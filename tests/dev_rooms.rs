@@ -211,9 +211,89 @@ fn library_poses_use_the_development_rooms_plausibly() {
             }
         }
         eprintln!("{id}: plausible use {:.2}", score.share());
-        assert!(score.share() >= 0.8, "{id}: plausible use {:.2}", score.share());
+        assert!(score.share() >= 0.95, "{id}: plausible use {:.2}", score.share());
         all.judged += score.judged;
         all.plausible += score.plausible;
     }
-    assert!(all.share() >= 0.9, "over all rooms: plausible use {:.3}", all.share());
+    assert!(all.share() >= 0.97, "over all rooms: plausible use {:.3}", all.share());
+}
+
+fn piece(id: &str, name: &str) -> &'static Value {
+    entry(id)["pieces"].as_array().unwrap().iter().find(|p| p["piece"] == name).unwrap()
+}
+
+/// `pose` placed with `seed` on what lies within 0.5 m of a manifest piece (the search's
+/// region around it).
+fn place_near(r: &Loaded, pose: &str, seed: u64, at: Vec2) -> Box<Placed> {
+    let body = DefaultBody::bundled().unwrap();
+    let model = PosaModel::bundled().unwrap();
+    let params = PoseLibrary::bundled().unwrap().get(pose).unwrap().to_params();
+    let mut settings = PopulateSettings::default();
+    settings.search.region = Some([at.x, at.y, 0.5]);
+    let world = World { scene: &r.scene, bvh: &r.bvh, sdf: &r.sdf };
+    let placer = Placer { world, body: &body, model: &model, settings: &settings };
+    let request = Request { name: pose.into(), params };
+    match place_one(&placer, &request, &[], seed, &|_| true).unwrap() {
+        Outcome::Placed(p) => p,
+        Outcome::Unplaced { reason, .. } => panic!("{pose} with seed {seed} not placed: {reason}"),
+    }
+}
+
+#[test]
+fn a_sitter_on_a_stool_higher_than_its_knees_sits_on_the_seat_top() {
+    // the office's stool is 0.58 m high: the feet of a seated default body do not reach the
+    // floor from it, and the energy's foot contacts would pull the body down beside it
+    let r = load("office");
+    let stool = piece("office", "polyhaven_painted_wooden_stool");
+    let top = v3(&stool["bbox_max_m"]).y;
+    let room = Affordances::find(&World { scene: &r.scene, bvh: &r.bvh, sdf: &r.sdf });
+    for seed in 0..3 {
+        let p = place_near(&r, "sit_upright", seed, v2(&stool["position_m"]));
+        assert!(p.verdict.plausible, "seed {seed}: {:?}", p.verdict);
+        let pelvis = Vec3::from(p.joints.pelvis);
+        let seat = room.near(pelvis, &[Kind::Seat], 0.1, 0.35).expect("a seat under the pelvis");
+        assert_eq!(seat.class, "stool", "seed {seed}");
+        // the buttocks (the lowest points within 0.2 m of the pelvis) on the top, not below it
+        let buttocks = p
+            .vertices
+            .iter()
+            .filter(|v| Vec2::new(v.x - pelvis.x, v.z - pelvis.z).length() < 0.2)
+            .map(|v| v.y)
+            .fold(f32::INFINITY, f32::min);
+        assert!((buttocks - top).abs() < 0.04, "seed {seed}: buttocks at {buttocks}, top {top}");
+        // so the feet hang above the floor
+        let lowest = p.vertices.iter().map(|v| v.y).fold(f32::INFINITY, f32::min);
+        assert!(lowest > 0.05, "seed {seed}: lowest point {lowest}");
+    }
+}
+
+#[test]
+fn a_sitter_in_the_armchair_passes_the_check_between_its_arms() {
+    // the bedroom's armchair: a deep seat on a solid base, arms either side, a loose pillow
+    let r = load("bedroom");
+    let chair = piece("bedroom", "kaykit_armchair");
+    let (lo, hi) = (v3(&chair["bbox_min_m"]), v3(&chair["bbox_max_m"]));
+    let room = Affordances::find(&World { scene: &r.scene, bvh: &r.bvh, sdf: &r.sdf });
+    // the arms: the ledges inside the chair's box, either side of its seat
+    let faces = v2(&chair["faces_dir"]);
+    let side = Vec2::new(-faces.y, faces.x);
+    let arms: Vec<f32> = room
+        .of_kind(Kind::Ledge)
+        .map(|(_, s)| Vec2::from(s.centre))
+        .filter(|c| c.x > lo.x && c.x < hi.x && c.y > lo.z && c.y < hi.z)
+        .map(|c| c.dot(side))
+        .collect();
+    let (a0, a1) =
+        arms.iter().fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
+    assert!(arms.len() >= 2 && a1 - a0 > 0.5, "the armchair's arms: {arms:?}");
+    for (pose, seed) in [("sit_upright", 0), ("sit_relaxed", 1), ("sit_upright", 2)] {
+        let p = place_near(&r, pose, seed, v2(&chair["position_m"]));
+        let settings = PopulateSettings::default();
+        assert!(p.check.passes(&settings), "{pose} {seed}: {:?}", p.check);
+        assert!(p.verdict.plausible, "{pose} {seed}: {:?}", p.verdict);
+        let pelvis = Vec3::from(p.joints.pelvis);
+        let across = Vec2::new(pelvis.x, pelvis.z).dot(side);
+        assert!(across > a0 + 0.1 && across < a1 - 0.1, "{pose} {seed}: pelvis {pelvis}");
+        assert!(pelvis.x > lo.x && pelvis.x < hi.x && pelvis.z > lo.z && pelvis.z < hi.z);
+    }
 }

@@ -45,6 +45,23 @@ fn place_alone(pose: &str, seed: u64) -> Box<Placed> {
     )
 }
 
+/// `place_alone` on the demo room's sofa (the search's region around its seat): the sitter
+/// the refinement tests start near.
+fn sitter_on_sofa(seed: u64) -> Box<Placed> {
+    let mut s = PopulateSettings::default();
+    s.search.region = Some([3.6, 3.93, 0.9]);
+    placed(
+        place_one(
+            &Placer { world: world(), body: body(), model: model(), settings: &s },
+            &request("sit_upright"),
+            &[],
+            seed,
+            &|_| true,
+        )
+        .unwrap(),
+    )
+}
+
 /// The model-level vertices, pivot and a sampled map of a pose (as the library prepares them).
 struct Prepared {
     level: Vec<Vec3>,
@@ -166,21 +183,31 @@ fn the_jacobian_matches_finite_differences() {
 #[test]
 fn lm_converges_from_every_start_and_no_optimiser_is_as_reliable_for_less() {
     let w = world();
-    let found = place_alone("sit_upright", 3);
+    let found = sitter_on_sofa(3);
     let p = prepare("sit_upright");
     let energy = Energy::new(w.sdf, &p.level, p.pivot, &p.map, EnergyWeights::default()).unwrap();
     let good = found.rigid;
     let good_e = energy.smooth_terms(&good).smooth();
+    // held on the seat under it, as the search holds a sitter
+    let room = Affordances::find(&w);
+    let shape =
+        posa::place::anchors::BodyShape::of(&body().pose(&request("sit_upright").params).unwrap());
+    let lowest = posa::place::anchors::seat_floor(&room, &shape, p.pivot + good.translation);
+    assert!(lowest.is_some(), "the good placement sits on a seat");
+    // the starts lie along the seat and in front of the sitter (a start inside the backrest is
+    // no rough placement), given as (along, forward)
+    let forward = Vec3::new(found.joints.facing[0], 0.0, found.joints.facing[1]);
+    let along = Vec3::new(-forward.z, 0.0, forward.x);
     let mut evals = std::collections::BTreeMap::new();
-    for (k, (dx, dz, dyaw)) in
-        [(0.2f32, 0.0f32, 20f32), (-0.15, 0.15, -25.0), (0.0, -0.2, 15.0)].iter().enumerate()
+    for (k, (da, df, dyaw)) in
+        [(0.2f32, 0.0f32, 20f32), (-0.15, 0.15, -25.0), (0.0, 0.2, 15.0)].iter().enumerate()
     {
         let start = Rigid {
-            translation: good.translation + Vec3::new(*dx, 0.05, *dz),
+            translation: good.translation + along * *da + forward * *df + Vec3::Y * 0.05,
             rotation: Quat::from_rotation_y(dyaw.to_radians()) * good.rotation,
         };
         for method in [Method::LevenbergMarquardt, Method::Lbfgs, Method::Adam] {
-            let settings = RefineSettings { method, ..Default::default() };
+            let settings = RefineSettings { method, lowest, ..Default::default() };
             let mut streamed = 0;
             let r = refine(&energy, start, &settings, &mut |s| {
                 assert!(s.terms.smooth().is_finite());
@@ -203,7 +230,11 @@ fn lm_converges_from_every_start_and_no_optimiser_is_as_reliable_for_less() {
         // local candidates + LM get back to about the good placement's energy from every start
         // (within a quarter: the good one is sat back against the sofa's backrest, a narrow
         // basin that a start turned 25 degrees reaches beside)
-        let r = refine_near(&energy, start, &NearSettings::default(), &mut |_| true);
+        let near = NearSettings {
+            refine: RefineSettings { lowest, ..Default::default() },
+            ..Default::default()
+        };
+        let r = refine_near(&energy, start, &near, &mut |_| true);
         assert!(
             r.terms.smooth() <= good_e * 1.25 + 0.01,
             "refine_near start {k}: {} vs the good {good_e}",
@@ -459,8 +490,8 @@ fn refine_sitter(
 
 #[test]
 fn a_rough_placement_is_refined_onto_the_seat() {
-    // dropped 15 cm above and 20 cm off the armchair's seat, turned 25 degrees
-    let found = place_alone("sit_upright", 3);
+    // dropped 15 cm above and 20 cm along the sofa's seat, turned 25 degrees
+    let found = sitter_on_sofa(3);
     let good = found.params.clone();
     let mut rough = good.clone();
     rough.transl += Vec3::new(0.2, 0.15, 0.0);
@@ -494,7 +525,7 @@ fn a_rough_placement_is_refined_onto_the_seat() {
 #[test]
 fn a_sitter_put_down_standing_on_the_seat_settles_onto_it() {
     let w = world();
-    let found = place_alone("sit_upright", 3);
+    let found = sitter_on_sofa(3);
     let good = found.params.clone();
     let lowest = found.vertices.iter().map(|v| v.y).fold(f32::INFINITY, f32::min);
     let highest = found.vertices.iter().map(|v| v.y).fold(f32::NEG_INFINITY, f32::max);

@@ -266,3 +266,12 @@ fn cushion_on(c: &Surface, s: &Surface) -> bool {
             s.contains(q.x, q.y, 0.05)
         })
 }
+
+/// The least height (translation, +Y, metres) a sitter whose pelvis joint is at `pelvis` may be
+/// refined to, if a seat lies under it (within 0.35 m below): its buttocks no deeper than
+/// [`SEAT_GIVE`] into the seat top, as the search's seat starts hold them. The translation is
+/// that of a motion of the body as `body` was read (about its pivot).
+pub fn seat_floor(room: &Affordances, body: &BodyShape, pelvis: Vec3) -> Option<f32> {
+    let seat = room.near(pelvis, &[Kind::Seat], 0.1, 0.35)?;
+    Some(seat.y + body.seat_drop - body.pivot.y - SEAT_GIVE)
+}

@@ -30,7 +30,8 @@ pub use optimise::{Method, RefineSettings, Refined, Step, refine};
 pub use plausible::{Spread, UseScore, Verdict, judge};
 pub use populate::{
     Check, DEEP, MAP_ATTEMPTS, Occupant, Outcome, Placed, Placer, PopulateSettings, Request,
-    Timing, World, body_seed, place_one, populate, populate_with, refine_one,
+    Timing, World, body_seed, place_one, place_one_in, populate, populate_with, refine_one,
+    refine_one_in,
 };
 pub use pose_refine::{PoseRefined, PoseSettings, refine_pose};
 pub use posture::{Category, Joints};

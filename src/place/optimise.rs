@@ -46,7 +46,7 @@ pub struct RefineSettings {
     pub max_turn: f32,
     /// The least height the motion's translation may take (metres, +Y), if any: a sitter
     /// started on a seat top rests on it and does not sink through it, whatever the feet's
-    /// contacts ask (the search's [`Start::lowest`](super::search::Start::lowest)).
+    /// contacts ask (what the search's seat starts carry).
     pub lowest: Option<f32>,
 }
 

@@ -288,8 +288,10 @@ pub fn place_one(
     place_one_in(placer, &room, request, others, seed, progress)
 }
 
-/// [`place_one`] with the room's surfaces already found.
-fn place_one_in(
+/// [`place_one`] in a room whose affordances are already found (`room`: what
+/// [`Affordances::find`] gives for `placer.world`), so that a caller placing many bodies in
+/// one scene (the editor) finds them once.
+pub fn place_one_in(
     placer: &Placer,
     room: &Affordances,
     request: &Request,
@@ -332,6 +334,10 @@ fn place_one_in(
     }
     Ok(Outcome::Unplaced { name: request.name.clone(), reason })
 }
+
+/// The starts on the part a sitter or lier is dropped on that [`refine_one`] settles with the
+/// optimiser before choosing where it begins (the best by score, distinct places).
+const ON_PART_STARTS: usize = 3;
 
 /// Feature maps [`place_one`] tries, one after another, before it gives up on a body: when no
 /// placement found with a map passes the check (a map can ask for contacts this scene only
@@ -543,6 +549,19 @@ pub fn refine_one(
     near: &NearSettings,
     on_step: &mut dyn FnMut(&Step) -> bool,
 ) -> Result<Placed, PlaceError> {
+    let room = Affordances::find(&placer.world);
+    refine_one_in(placer, &room, request, others, near, on_step)
+}
+
+/// [`refine_one`] in a room whose affordances are already found (see [`place_one_in`]).
+pub fn refine_one_in(
+    placer: &Placer,
+    room: &Affordances,
+    request: &Request,
+    others: &[Occupant],
+    near: &NearSettings,
+    on_step: &mut dyn FnMut(&Step) -> bool,
+) -> Result<Placed, PlaceError> {
     let &Placer { ref world, body, model, settings } = placer;
     let t0 = Instant::now();
     let prep = prepare(world, body, model, &request.params, 1, settings.seed)?;
@@ -551,9 +570,8 @@ pub fn refine_one(
         others.iter().map(|o| &o.obstacle as &dyn Obstacle).collect();
     let energy = Energy::new(world.sdf, &prep.level, prep.pivot, &prep.maps[0], settings.weights)?
         .with_obstacles(obstacles);
-    let room = Affordances::find(world);
     let category = Category::of(&prep.posed);
-    let (start, settled) = if near.settle {
+    let (start, settled, lowest) = if near.settle {
         let (settled, n) = super::settle::settle_start(world, &energy, prep.lowest + prep.pivot.y);
         // dropped on a seat or a bed it can use, a sitter or a lier starts on its best place
         // there (within 0.6 m of where it was let go), not wherever it happened to land
@@ -563,27 +581,54 @@ pub fn refine_one(
                 let p = prep.pivot + settled.translation;
                 let disc = Some([p.x, p.z, 0.6]);
                 let (starts, _) = anchored_starts(
-                    &room,
+                    room,
                     category,
                     settings.search.support,
                     &shape,
                     disc,
                     settings.search.yaws,
                 );
-                starts
+                // the best few distinct starts by score, each settled by the optimiser: a
+                // score before settling cannot tell a seat's set-back place from the one
+                // further forward
+                let mut scored: Vec<(f32, &super::search::Start)> = starts
                     .iter()
-                    .map(|s| (energy.score_bounded(&s.rigid, f32::INFINITY), s.rigid))
+                    .map(|s| (energy.score_bounded(&s.rigid, f32::INFINITY), s))
                     .filter(|s| s.0.is_finite())
+                    .collect();
+                scored.sort_by(|a, b| a.0.total_cmp(&b.0));
+                let mut spent = n + starts.len();
+                super::search::distinct(scored, |s| s.1.rigid, ON_PART_STARTS)
+                    .into_iter()
+                    .map(|(_, s)| {
+                        let rs =
+                            super::optimise::RefineSettings { lowest: s.lowest, ..near.refine };
+                        let r = super::optimise::refine(&energy, s.rigid, &rs, &mut |_| true);
+                        spent += r.evaluations;
+                        (r.terms.smooth() + energy.semantic(&r.rigid), s)
+                    })
+                    .collect::<Vec<_>>()
+                    .into_iter()
                     .min_by(|a, b| a.0.total_cmp(&b.0))
-                    .map(|s| (s.1, n + starts.len()))
+                    .map(|(_, s)| (s.rigid, spent, s.lowest))
             }
             Category::Floor | Category::Stand => None,
         };
-        on_part.unwrap_or((settled, n))
+        on_part.unwrap_or((settled, n, None))
     } else {
-        (Rigid::IDENTITY, 0)
+        (Rigid::IDENTITY, 0, None)
     };
-    let r = refine_near(&energy, start, near, on_step);
+    // a sitter on a seat stays on it, as in the search
+    let lowest = match category {
+        Category::Sit => lowest.or_else(|| {
+            let shape = BodyShape::of(&prep.posed);
+            super::anchors::seat_floor(room, &shape, prep.pivot + start.translation)
+        }),
+        _ => lowest,
+    };
+    let mut near = *near;
+    near.refine.lowest = near.refine.lowest.or(lowest);
+    let r = refine_near(&energy, start, &near, on_step);
     if r.cancelled {
         return Err(PlaceError::Cancelled);
     }
@@ -607,7 +652,7 @@ pub fn refine_one(
     } else {
         category
     };
-    let verdict = judge(&room, judged, &joints, &vertices);
+    let verdict = judge(room, judged, &joints, &vertices);
     Ok(Placed {
         name: request.name.clone(),
         params,

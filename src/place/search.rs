@@ -217,7 +217,7 @@ fn same_place(a: &Rigid, b: &Rigid) -> bool {
 }
 
 /// Keeps the first of every group of near-identical motions (input sorted best first).
-fn distinct<T>(items: Vec<T>, rigid: impl Fn(&T) -> Rigid, limit: usize) -> Vec<T> {
+pub(crate) fn distinct<T>(items: Vec<T>, rigid: impl Fn(&T) -> Rigid, limit: usize) -> Vec<T> {
     let mut out: Vec<T> = Vec::new();
     for it in items {
         if out.len() >= limit {

@@ -13,7 +13,7 @@ use posa::model::PosaModel;
 use posa::place::populate::{Occupant, Outcome, Placed, PopulateSettings, Request, World};
 use posa::place::pose_refine::PoseSettings;
 use posa::place::search::NearSettings;
-use posa::place::{PlaceError, Placer, place_one, populate_with, refine_one};
+use posa::place::{Affordances, PlaceError, Placer, place_one_in, populate_with, refine_one_in};
 use posa::render::{ViewDir, render_views};
 use posa::scene::{ImportOptions, Scene};
 use posa::sdf::{Sdf, SdfSettings};
@@ -46,6 +46,9 @@ struct Loaded {
     scene: Arc<Scene>,
     bvh: Arc<TriangleBvh>,
     sdf: Option<Sdf>,
+    /// What the room affords, found once its field is ready and again when a part's class
+    /// changes (classes decide some kinds: a table is no seat); every placement reads it.
+    room: Option<Affordances>,
 }
 
 /// The worker's state, on its own thread.
@@ -179,13 +182,13 @@ impl State {
         }
     }
 
-    /// The open scene with its field, as placement takes it.
-    fn world(&self) -> Result<World<'_>, PlaceError> {
+    /// The open scene with its field, as placement takes it, and what it affords.
+    fn world(&self) -> Result<(World<'_>, &Affordances), PlaceError> {
         let l = self.loaded.as_ref().ok_or_else(|| PlaceError::Input("no scene is open".into()))?;
-        let sdf = l.sdf.as_ref().ok_or_else(|| {
-            PlaceError::Input("the scene's distance field is still building".into())
-        })?;
-        Ok(World { scene: &l.scene, bvh: &l.bvh, sdf })
+        let building = || PlaceError::Input("the scene's distance field is still building".into());
+        let sdf = l.sdf.as_ref().ok_or_else(building)?;
+        let room = l.room.as_ref().ok_or_else(building)?;
+        Ok((World { scene: &l.scene, bvh: &l.bvh, sdf }, room))
     }
 
     /// Occupants of the other bodies, made once per body and parameters.
@@ -288,11 +291,12 @@ impl State {
         let occupants = self.occupants(others)?;
         let mut settings = PopulateSettings { seed: map_seed, ..Default::default() };
         settings.search.region = Some(region);
-        let world = self.world()?;
+        let (world, room) = self.world()?;
         let model = self.model()?;
         let tickets = self.tickets.clone();
-        let searched = place_one(
+        let searched = place_one_in(
             &Placer { world, body: &*self.body, model, settings: &settings },
+            room,
             request,
             &occupants,
             map_seed,
@@ -372,6 +376,9 @@ impl State {
             // floor changed: distances change too, build again
             l.sdf = None;
         }
+        // the classes changed: so may what the room affords (found again with the field)
+        l.room =
+            l.sdf.as_ref().map(|sdf| Affordances::find(&World { scene: &scene, bvh: &l.bvh, sdf }));
         l.scene = Arc::new(scene);
         let scene = l.scene.clone();
         let rebuild = l.sdf.is_none();
@@ -405,14 +412,15 @@ impl State {
             pose: optimise_pose.then(PoseSettings::default),
             ..Default::default()
         };
-        let world = self.world()?;
+        let (world, room) = self.world()?;
         let model = self.model()?;
         let tickets = self.tickets.clone();
         let events = self.events.clone();
         let wake = self.wake.clone();
         let mut last = Instant::now();
-        let placed = refine_one(
+        let placed = refine_one_in(
             &Placer { world, body: &*self.body, model, settings: &settings },
+            room,
             request,
             &occupants,
             &NearSettings { settle: true, ..Default::default() },
@@ -466,7 +474,8 @@ impl State {
         }
         let bvh = Arc::new(TriangleBvh::build(&scene.vertices, &scene.triangles));
         let scene = Arc::new(scene);
-        self.loaded = Some(Loaded { scene: scene.clone(), bvh: bvh.clone(), sdf: None });
+        self.loaded =
+            Some(Loaded { scene: scene.clone(), bvh: bvh.clone(), sdf: None, room: None });
         self.occupants.clear();
         self.emit(Event::SceneLoaded { path, scene, bvh, warnings });
         self.build_sdf(SCENE_SLOT, ticket)
@@ -499,6 +508,7 @@ impl State {
                 })?;
         let cached = matches!(outcome, posa::sdf::cache::CacheOutcome::Hit(_));
         if let Some(l) = &mut self.loaded {
+            l.room = Some(Affordances::find(&World { scene: &l.scene, bvh: &l.bvh, sdf: &sdf }));
             l.sdf = Some(sdf);
         }
         self.emit(Event::SdfReady { cached, seconds: t0.elapsed().as_secs_f32() });
@@ -516,7 +526,7 @@ impl State {
     ) -> Result<(), PlaceError> {
         self.emit(Event::Status(format!("populating: {} bodies", requests.len())));
         let occupants = self.occupants(&others)?;
-        let world = self.world()?;
+        let (world, _) = self.world()?;
         let model = self.model()?;
         let settings = PopulateSettings { seed, ..Default::default() };
         let reqs: Vec<Request> = requests.iter().map(|(_, r)| r.clone()).collect();
