@@ -49,7 +49,6 @@ fn touching(g: &Generator, s: &Generated, regions: &[Region], classes: &[u8]) ->
         .count()
 }
 
-
 /// The centroids of the scene's triangles of class `c`.
 fn centroids(s: &Generated, c: u8) -> Vec<Vec3> {
     let sc = &s.scene;
