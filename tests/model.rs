@@ -11,6 +11,7 @@ use posa::model::store::{self, FORMAT, ModelHeader, VERSION};
 use posa::model::train::{Examples, RunDir, TrainEvent, TrainSettings, Training};
 use posa::model::{CvaeConfig, ModelError, PosaModel};
 use posa::pose::PoseLibrary;
+use std::path::{Path, PathBuf};
 
 /// A small architecture on the real hierarchy, so that tests train in seconds.
 fn small_config(h: &Hierarchy) -> CvaeConfig {
@@ -96,6 +97,49 @@ fn a_forward_pass_has_the_documented_shapes() {
     let terms = posa::model::cvae::loss(&decoded, contact, one_hot, mu, logvar);
     let total: f32 = terms.total(0.1).into_scalar();
     assert!(total.is_finite() && total > 0.0);
+}
+
+#[test]
+fn training_from_a_trained_model_starts_where_it_ended_and_refuses_another_architecture() {
+    let h = Hierarchy::bundled().unwrap();
+    let config = small_config(&h);
+    let device = Device::flex();
+    let mesh = mesh_levels(&h, MODEL_LEVEL, &device.clone().autodiff());
+    let (v, c, s) = examples(&h, 48);
+    let (hv, hc, hs) = examples(&h, 8);
+    let vc = config.vertices[0];
+    let (first_dir, second_dir) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    let job = |config: CvaeConfig, dir: &Path, epochs: usize, init: Option<PathBuf>| Training {
+        header: header(&h, config),
+        mesh: &mesh,
+        train: Examples { vertices: &v, contact: &c, class: &s, vertex_count: vc },
+        valid: Examples { vertices: &hv, contact: &hc, class: &hs, vertex_count: vc },
+        settings: TrainSettings {
+            epochs,
+            batch_size: 16,
+            learning_rate: 3e-3,
+            kl_weight: 0.1,
+            seed: 7,
+            ..Default::default()
+        },
+        run: RunDir { dir: dir.to_path_buf() },
+        resume: false,
+        init,
+    };
+    let trained =
+        job(config.clone(), first_dir.path(), 8, None).run(&device, &mut |_| true).unwrap();
+    let weights = RunDir { dir: first_dir.path().to_path_buf() }.weights();
+    let further = job(config.clone(), second_dir.path(), 1, Some(weights.clone()))
+        .run(&device, &mut |_| true)
+        .unwrap();
+    assert_eq!(further.len(), 1, "a run from a trained model counts its own epochs");
+    let (fresh, ended, again) = (trained[0].train[0], trained[7].train[0], further[0].train[0]);
+    assert!(again < 0.5 * (fresh + ended), "fresh {fresh}, trained {ended}, further {again}");
+    // another architecture is refused, naming the weights file
+    let other = small_config(&h).with_hidden(24);
+    let err = job(other, second_dir.path(), 1, Some(weights.clone())).run(&device, &mut |_| true);
+    let msg = err.err().map(|e| e.to_string()).unwrap_or_default();
+    assert!(msg.contains("model.bpk"), "{msg}");
 }
 
 #[test]
