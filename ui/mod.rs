@@ -50,6 +50,7 @@ pub fn run(args: EditorArgs) -> anyhow::Result<()> {
         renderer: eframe::Renderer::Wgpu,
         ..Default::default()
     };
+    let import = args.import()?;
     let scripted =
         args.screenshot.is_some() || args.frame_times.is_some() || args.populate.is_some();
     eframe::run_native(
@@ -61,6 +62,7 @@ pub fn run(args: EditorArgs) -> anyhow::Result<()> {
                 project: args.project.clone(),
                 offer_recovery: !args.no_recovery && !scripted,
                 body_model: args.smplx.clone(),
+                import: import.clone(),
                 ..Default::default()
             };
             let app = app::App::new(cc, opts);

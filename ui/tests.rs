@@ -17,6 +17,15 @@ use std::time::{Duration, Instant};
 mod common;
 
 fn harness(picker: ScriptedPicker, scene: Option<PathBuf>) -> Harness<'static, App> {
+    harness_with(picker, scene, posa::project::SceneImport::default())
+}
+
+/// A harness whose scene is read with `import` (as `posa editor --up/--scale` give it).
+fn harness_with(
+    picker: ScriptedPicker,
+    scene: Option<PathBuf>,
+    import: posa::project::SceneImport,
+) -> Harness<'static, App> {
     // the autosave of a test must not land in the user's state folder
     static STATE: std::sync::Once = std::sync::Once::new();
     STATE.call_once(|| {
@@ -35,6 +44,7 @@ fn harness(picker: ScriptedPicker, scene: Option<PathBuf>) -> Harness<'static, A
                 picker: Box::new(picker),
                 offer_recovery: false,
                 body_model: None,
+                import,
             },
         );
         app.show_timings = false;
@@ -286,6 +296,25 @@ fn a_textured_room_is_drawn_with_its_textures() {
     h.step();
     h.step();
     h.snapshot("textured_living_room");
+}
+
+#[test]
+fn the_scale_and_up_axis_given_on_the_command_line_win_over_detection() {
+    let ready = |a: &App| a.field == FieldState::Ready && a.scene.is_some();
+    let mut plain = harness(ScriptedPicker::new([]), None);
+    step_until(&mut plain, "the demo room", ready);
+    let scene = plain.state().scene.clone().unwrap();
+    let (lo, hi) = scene.bounds();
+    assert!(scene.frame.scale_detected, "the demo room's scale is detected");
+    let import = posa::project::SceneImport { up: None, scale: Some(0.5) };
+    let mut half = harness_with(ScriptedPicker::new([]), None, import.clone());
+    step_until(&mut half, "the demo room at half scale", ready);
+    let scaled = half.state().scene.clone().unwrap();
+    let (slo, shi) = scaled.bounds();
+    assert_eq!(scaled.frame.scale, 0.5);
+    assert!(!scaled.frame.scale_detected, "the given scale is not detected");
+    assert!(((shi - slo) - (hi - lo) * 0.5).abs().max_element() < 1e-3, "half the size");
+    assert_eq!(half.state().project.import, import, "the project keeps what was given");
 }
 
 #[test]

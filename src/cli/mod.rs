@@ -216,6 +216,33 @@ pub struct EditorArgs {
     /// Do not offer to recover autosaved work.
     #[arg(long)]
     pub no_recovery: bool,
+    /// The scene file's up axis (over the project's; default: detected, as `posa scene info`
+    /// prints).
+    #[arg(long, value_enum)]
+    pub up: Option<scene::Up>,
+    /// Multiplies the scene file's coordinates into metres, 0.01 for centimetres (over the
+    /// project's; default: detected from its extents).
+    #[arg(long)]
+    pub scale: Option<f32>,
+}
+
+impl EditorArgs {
+    /// The import settings `--up` and `--scale` give (`None`: the project's, or detected).
+    pub fn import(&self) -> anyhow::Result<posa::project::SceneImport> {
+        if let Some(s) = self.scale {
+            anyhow::ensure!(
+                s.is_finite() && s > 0.0,
+                "--scale {s}: a positive factor (0.01 for centimetres)"
+            );
+        }
+        Ok(posa::project::SceneImport {
+            up: self.up.map(|u| match u {
+                scene::Up::Y => posa::scene::UpAxis::Y,
+                scene::Up::Z => posa::scene::UpAxis::Z,
+            }),
+            scale: self.scale,
+        })
+    }
 }
 
 #[cfg(feature = "editor")]

@@ -145,6 +145,8 @@ pub struct Options {
     pub offer_recovery: bool,
     /// An SMPL-X model file the bodies are made of (the project's, if none).
     pub body_model: Option<PathBuf>,
+    /// The scene's up axis and scale where given (over the project's; else detected).
+    pub import: posa::project::SceneImport,
 }
 
 impl Default for Options {
@@ -155,6 +157,7 @@ impl Default for Options {
             picker: Box::new(NativePicker::default()),
             offer_recovery: true,
             body_model: None,
+            import: posa::project::SceneImport::default(),
         }
     }
 }
@@ -341,6 +344,12 @@ impl App {
                 }
                 Err(e) => say(e.to_string()),
             }
+        }
+        if options.import.up.is_some() {
+            project.import.up = options.import.up;
+        }
+        if options.import.scale.is_some() {
+            project.import.scale = options.import.scale;
         }
         let recovered = if options.offer_recovery {
             recovery(project_path.as_deref(), &project.scene)
