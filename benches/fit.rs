@@ -1,6 +1,7 @@
 //! Monocular fitting (BENCHMARKS.md "Monocular fitting"): one fit of a body the population search
 //! placed in the demo room, from noisy, partly occluded keypoints of the evaluation set, in each
-//! contact mode (the goal: one fit <= 5 s on 2 cores).
+//! contact mode; and (BENCHMARKS.md "Clothed scans") one body proxy fitted to a dressed scan of
+//! the synthetic set. The goal of each: one fit <= 5 s on 2 cores.
 //!
 //! `cargo bench --bench fit`
 
@@ -51,5 +52,35 @@ fn bench(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench);
+fn scan_fit(c: &mut Criterion) {
+    use posa::fit::scan_eval::dressed_set;
+    use posa::fit::{ScanFitSettings, ScanFitter};
+    let body = DefaultBody::bundled().unwrap();
+    let prior = PosePrior::bundled().unwrap();
+    let settings = ScanFitSettings::default();
+    let fitter = ScanFitter::new(&body, &prior, settings.body_points).unwrap();
+    // the second case of `posa fit-scan-eval --seed 1`: a jacket over the torso and arms
+    let case = dressed_set(&body, 2, 1).unwrap().remove(1);
+    let mut g = c.benchmark_group("fit");
+    g.sample_size(10);
+    let name = format!("one scan fit ({}, {})", case.variant, case.garment.name());
+    g.bench_function(name, |b| {
+        b.iter(|| {
+            black_box(
+                fitter
+                    .fit_any(
+                        "bench".as_ref(),
+                        &case.vertices,
+                        &case.triangles,
+                        &settings,
+                        &mut |_| {},
+                    )
+                    .unwrap(),
+            )
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench, scan_fit);
 criterion_main!(benches);

@@ -392,3 +392,68 @@ fn populate_places_a_users_smplx_body() {
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("broken.npz"));
 }
+
+/// Clothed scans with no pose given: `fit-scan` writes a proxy that reads back as body
+/// parameters, and `populate --scan` fits each scan's proxy itself and places it as the pose
+/// the scan has (a sitting scan on a seat, a standing one on the floor), exporting the scans.
+#[test]
+fn scans_are_fitted_and_placed_as_the_pose_they_have() {
+    let dir = tempfile::tempdir().unwrap();
+    let scans = dir.path().join("scans");
+    let report = dir.path().join("set.json");
+    let o = posa(&[
+        "fit-scan-eval",
+        "--count",
+        "6",
+        "--seed",
+        "3",
+        "--scans",
+        scans.to_str().unwrap(),
+        "--report",
+        report.to_str().unwrap(),
+    ]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(out.contains("| all | 6 |"), "{out}");
+    let set: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    let family = |i: usize| set["cases"][i]["family"].as_str().unwrap().to_string();
+    let sitter = (0..6).find(|&i| family(i) == "sitting").expect("a sitting case");
+    let stander = (0..6).find(|&i| family(i) == "standing").expect("a standing case");
+    let scan = |i: usize| scans.join(format!("case_{i}.glb"));
+
+    let proxy = dir.path().join("proxy.json");
+    let o = posa(&["fit-scan", scan(sitter).to_str().unwrap(), "--out", proxy.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let said = String::from_utf8_lossy(&o.stdout);
+    assert!(said.contains("mm from the body on average"), "{said}");
+    let params = posa::body::params_file::read_params(&proxy).unwrap();
+    assert!(params.body_pose.iter().any(|r| r.length() > 0.5), "a bent pose");
+
+    let room = dir.path().join("room.glb");
+    let o = posa(&[
+        "populate",
+        ROOM,
+        "--scan",
+        scan(sitter).to_str().unwrap(),
+        "--scan",
+        scan(stander).to_str().unwrap(),
+        "--out",
+        room.to_str().unwrap(),
+    ]);
+    let said = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(said.contains("proxy fitted from"), "{said}");
+    assert!(said.contains("sits on a seat") && said.contains("stands on the floor"), "{said}");
+    let back = posa::export::read_exported(&room).unwrap();
+    let people: Vec<_> = back.bodies().collect();
+    assert_eq!(people.len(), 2);
+    assert!(people.iter().all(|p| p.extras["posa"]["scan"].as_str().is_some()));
+    validate(&[&room]);
+
+    // a scan that is no person is refused, naming it
+    let o = posa(&["fit-scan", ROOM, "--out", proxy.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("demo_room.glb") && err.contains("whole room"), "{err}");
+}

@@ -121,3 +121,57 @@ fn a_scripted_run_on_a_scene_that_does_not_load_fails_at_once() {
     assert!(!status.success(), "{stderr}");
     assert!(stderr.contains("did not load") && stderr.contains("broken.glb"), "{stderr}");
 }
+
+/// Work left in an idle window is not lost: a body is dropped on the sofa (by `--place`, with
+/// no input at all afterwards), the window is killed (SIGKILL) once its autosave is written,
+/// and the autosave offers the body back as the project's recovery.
+#[test]
+fn an_idle_editor_killed_after_an_edit_has_its_work_recovered() {
+    let d = display();
+    let dir = tempfile::tempdir().unwrap();
+    let scene =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes/demo_room.glb");
+    let project = dir.path().join("room.posa.json");
+    posa::project::Project::new(scene.clone()).save(&project).unwrap();
+    let autosave = posa::project::autosave_path(Some(&project), &scene);
+    // the autosave's file time must come after the project's
+    std::thread::sleep(Duration::from_millis(1100));
+    let started = std::time::Instant::now();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_posa"))
+        .arg("editor")
+        .arg("--project")
+        .arg(&project)
+        .args(["--place", "sit_upright@sofa", "--autosave-every", "4", "--no-recovery"])
+        .env("DISPLAY", &d.name)
+        .env("POSA_STATE_DIR", dir.path())
+        .env_remove("WAYLAND_DISPLAY")
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let held = loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            panic!("the editor ended by itself: {s}");
+        }
+        // written atomically, so a file that is there reads whole
+        if let Ok(p) = posa::project::Project::load(&autosave) {
+            if !p.bodies.is_empty() {
+                break p;
+            }
+        }
+        if started.elapsed() > Duration::from_secs(180) {
+            let _ = child.kill();
+            panic!("no autosave with the body after 180 s: {}", autosave.display());
+        }
+        std::thread::sleep(Duration::from_millis(250));
+    };
+    child.kill().unwrap(); // SIGKILL: no chance to save or clean up
+    child.wait().unwrap();
+    assert_eq!(held.bodies.len(), 1);
+    assert_eq!(held.bodies[0].pose, "sit_upright");
+    let offered = posa::project::recovery(Some(&project), &scene).expect("recovery is offered");
+    assert_eq!(offered.project.bodies.len(), 1);
+    assert_eq!(offered.path, autosave);
+    // the project file itself is as it was saved
+    assert!(posa::project::Project::load(&project).unwrap().bodies.is_empty());
+}

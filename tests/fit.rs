@@ -368,3 +368,92 @@ fn the_cli_makes_a_set_fits_a_case_and_refuses_bad_input() {
         assert!(err.contains(file.as_str()) && !err.contains("panicked"), "{err}");
     }
 }
+
+mod scans {
+    //! The body proxy fitted to clothed scans (`posa::fit::scan`).
+    use super::prior;
+    use glam::Vec3;
+    use posa::body::DefaultBody;
+    use posa::fit::scan_eval::{Garment, dressed_set, score_case};
+    use posa::fit::{ScanFitSettings, ScanFitter};
+    use std::path::Path;
+
+    /// Dressed bodies of known pose (each garment once) are fitted close to their truth: the
+    /// pelvis within a few centimetres, the joints within a few more.
+    #[test]
+    fn dressed_bodies_are_fitted_close_to_their_pose() {
+        let body = DefaultBody::bundled().unwrap();
+        let settings = ScanFitSettings::default();
+        let fitter = ScanFitter::new(&body, prior(), settings.body_points).unwrap();
+        let cases = dressed_set(&body, 4, 7).unwrap();
+        let garments: Vec<Garment> = cases.iter().map(|c| c.garment).collect();
+        assert_eq!(garments, Garment::ALL.to_vec());
+        let mut mpjpe = Vec::new();
+        for case in &cases {
+            let (fit, r) = score_case(&fitter, &body, case, &settings).unwrap();
+            assert!(fit.seconds < 30.0);
+            assert!(r.pelvis_mm < 60.0, "{r:?}");
+            assert!(fit.error.outside_share < 0.3, "{r:?}");
+            mpjpe.push(r.mpjpe_mm);
+        }
+        mpjpe.sort_by(f32::total_cmp);
+        assert!(mpjpe[1] < 40.0, "MPJPE (mm) {mpjpe:?}");
+    }
+
+    /// Scans nobody could wear are refused with an error naming the file: empty, not finite,
+    /// 100 m tall, a whole room, or a shape no library pose comes near.
+    #[test]
+    fn bad_scans_are_refused_with_the_file_named() {
+        let body = DefaultBody::bundled().unwrap();
+        let settings = ScanFitSettings::default();
+        let fitter = ScanFitter::new(&body, prior(), settings.body_points).unwrap();
+        let fit = |name: &str, v: &[Vec3], t: &[[u32; 3]]| {
+            fitter
+                .fit(Path::new(name), v, t, &settings, &mut |_| {})
+                .map(|_| ())
+                .unwrap_err()
+                .to_string()
+        };
+        let e = fit("empty.obj", &[], &[]);
+        assert!(e.contains("empty.obj") && e.contains("no triangles"), "{e}");
+        let tri = [Vec3::ZERO, Vec3::X, Vec3::new(f32::NAN, 1.0, 0.0)];
+        let e = fit("nan.obj", &tri, &[[0, 1, 2]]);
+        assert!(e.contains("nan.obj") && e.contains("not finite"), "{e}");
+        let tall = [Vec3::ZERO, Vec3::X, Vec3::new(0.0, 100.0, 0.0)];
+        let e = fit("tall.obj", &tall, &[[0, 1, 2]]);
+        assert!(e.contains("tall.obj") && e.contains("100.0 m across"), "{e}");
+        let room = posa::scene::Scene::import(
+            &Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes/demo_room.glb"),
+            &Default::default(),
+        )
+        .unwrap();
+        let e = fit("room.glb", &room.vertices, &room.triangles);
+        assert!(e.contains("room.glb") && e.contains("a whole room"), "{e}");
+        // a ball 1.6 m across: a person fits inside, and follows nothing
+        let (v, t) = ball(0.8, Vec3::new(0.0, 0.9, 0.0));
+        let e = fit("ball.obj", &v, &t);
+        assert!(e.contains("ball.obj") && e.contains("no library pose comes near"), "{e}");
+    }
+
+    /// A UV sphere (outward triangles).
+    fn ball(r: f32, c: Vec3) -> (Vec<Vec3>, Vec<[u32; 3]>) {
+        let (rings, segs) = (16u32, 32u32);
+        let mut v = Vec::new();
+        for i in 0..=rings {
+            let th = i as f32 / rings as f32 * std::f32::consts::PI;
+            for j in 0..segs {
+                let ph = j as f32 / segs as f32 * std::f32::consts::TAU;
+                v.push(c + Vec3::new(th.sin() * ph.cos(), th.cos(), th.sin() * ph.sin()) * r);
+            }
+        }
+        let at = |i: u32, j: u32| i * segs + j % segs;
+        let mut t = Vec::new();
+        for i in 0..rings {
+            for j in 0..segs {
+                t.push([at(i, j), at(i, j + 1), at(i + 1, j)]);
+                t.push([at(i, j + 1), at(i + 1, j + 1), at(i + 1, j)]);
+            }
+        }
+        (v, t)
+    }
+}

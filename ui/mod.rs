@@ -63,6 +63,9 @@ pub fn run(args: EditorArgs) -> anyhow::Result<()> {
                 offer_recovery: !args.no_recovery && !scripted,
                 body_model: args.smplx.clone(),
                 import: import.clone(),
+                // a scripted run drops them itself, and fails on a spec that names nothing
+                place: if scripted { Vec::new() } else { args.place.clone() },
+                autosave_interval: std::time::Duration::from_secs_f32(args.autosave_every),
                 ..Default::default()
             };
             let app = app::App::new(cc, opts);

@@ -179,20 +179,9 @@ impl eframe::App for Scripted {
                 }
                 if self.app.field == super::app::FieldState::Ready && self.app.scene.is_some() {
                     for spec in self.place.clone() {
-                        let Some((pose, part)) = spec.split_once('@') else {
-                            self.fail(&format!("--place {spec}: expected POSE@PART"));
-                        };
-                        let Some(i) = self.app.library.poses().iter().position(|p| p.name == pose)
-                        else {
-                            self.fail(&format!("--place {spec}: no pose `{pose}` in the library"));
-                        };
-                        let Some(at) = self.app.part_top(part) else {
-                            self.fail(&format!(
-                                "--place {spec}: the scene has no part or class `{part}`"
-                            ));
-                        };
-                        let yaw = self.app.camera.yaw;
-                        self.app.add_body(i, at, yaw);
+                        if let Err(e) = self.app.place_spec(&spec) {
+                            self.fail(&e);
+                        }
                     }
                     if let Some(c) = self.camera.clone() {
                         let (angles, part) =

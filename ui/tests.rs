@@ -45,6 +45,7 @@ fn harness_with(
                 offer_recovery: false,
                 body_model: None,
                 import,
+                ..Options::default()
             },
         );
         app.show_timings = false;
@@ -315,6 +316,123 @@ fn the_scale_and_up_axis_given_on_the_command_line_win_over_detection() {
     assert!(!scaled.frame.scale_detected, "the given scale is not detected");
     assert!(((shi - slo) - (hi - lo) * 0.5).abs().max_element() < 1e-3, "half the size");
     assert_eq!(half.state().project.import, import, "the project keeps what was given");
+}
+
+/// The scene panel shows what was detected and reads the scene again in the units chosen
+/// there, building the field again; undo reads it as before.
+#[test]
+fn the_scene_panel_sets_the_units_and_the_field_is_built_again() {
+    let ready = |a: &App| a.field == FieldState::Ready && a.scene.is_some();
+    let mut h = harness(ScriptedPicker::new([]), None);
+    step_until(&mut h, "the demo room", ready);
+    let (lo, hi) = h.state().scene.as_ref().unwrap().bounds();
+    // the demo room is in metres, detected; its up axis too
+    h.get_by_value("detect (metres)").click();
+    h.run();
+    h.get_by_label("feet").click();
+    h.step();
+    assert_eq!(h.state().project.import.scale, Some(0.3048));
+    assert!(matches!(h.state().field, FieldState::Building(_)), "{:?}", h.state().field);
+    step_until(&mut h, "the room in feet", |a| {
+        ready(a) && a.scene.as_ref().is_some_and(|s| s.frame.scale == 0.3048)
+    });
+    let scene = h.state().scene.clone().unwrap();
+    assert!(!scene.frame.scale_detected);
+    let (flo, fhi) = scene.bounds();
+    assert!(((fhi - flo) - (hi - lo) * 0.3048).abs().max_element() < 1e-3, "a third of the size");
+    let _ = h.get_by_value("feet");
+    // the up axis is chosen the same way
+    h.get_by_value("detect (Y up)").click();
+    h.run();
+    h.get_by_label("Z up").click();
+    h.step();
+    assert_eq!(h.state().project.import.up, Some(posa::scene::UpAxis::Z));
+    step_until(&mut h, "the room read z-up", |a| {
+        ready(a) && a.scene.as_ref().is_some_and(|s| s.frame.up == posa::scene::UpAxis::Z)
+    });
+    // undo twice: detected again, and the field is built for it
+    h.state_mut().undo();
+    h.state_mut().undo();
+    assert_eq!(h.state().project.import, posa::project::SceneImport::default());
+    step_until(&mut h, "the room as detected", |a| {
+        ready(a) && a.scene.as_ref().is_some_and(|s| s.frame.scale_detected && s.frame.up_detected)
+    });
+    let (ulo, uhi) = h.state().scene.as_ref().unwrap().bounds();
+    assert!((ulo - lo).abs().max_element() < 1e-4 && (uhi - hi).abs().max_element() < 1e-4);
+}
+
+/// A project whose autosave is newer than its file (the editor was killed) opens with the
+/// offer to recover it, which brings the unsaved body back.
+#[test]
+fn an_autosave_newer_than_its_project_is_offered_back() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("assets/scenes/demo_room.glb");
+    let project = dir.path().join("room.posa.json");
+    let mut doc = posa::project::Project::new(scene.clone());
+    doc.save(&project).unwrap();
+    std::thread::sleep(Duration::from_millis(1100));
+    let library = posa::pose::PoseLibrary::bundled().unwrap();
+    let pose = library.poses().iter().find(|p| p.name == "sit_upright").unwrap();
+    doc.add_body("sitter", "sit_upright", pose.to_params(), 0);
+    doc.save(&posa::project::autosave_path(Some(&project), &scene)).unwrap();
+    let mut h =
+        Harness::builder().with_size(egui::vec2(1280.0, 720.0)).wgpu().build_eframe(move |cc| {
+            App::new(
+                cc,
+                Options {
+                    project: Some(project),
+                    picker: Box::new(ScriptedPicker::default()),
+                    offer_recovery: true,
+                    ..Options::default()
+                },
+            )
+        });
+    h.step();
+    assert!(h.state().project.bodies.is_empty());
+    let _ = h.get_by_label_contains("holds unsaved work: 1 person.");
+    h.get_by_label("Recover").click();
+    h.step();
+    assert_eq!(h.state().project.bodies.len(), 1, "the body is back");
+    assert!(h.state().recovery.is_none());
+}
+
+/// Where the system's file dialog cannot open (no portal, no zenity: it answers at once), the
+/// editor says so and opens its own file browser, through which a scene is opened.
+#[test]
+fn the_in_app_file_browser_opens_a_scene_when_the_system_dialog_cannot() {
+    let dir = tempfile::tempdir().unwrap();
+    let room = dir.path().join("small_room.obj");
+    std::fs::write(
+        &room,
+        "o floor\nv -2 0 -2\nv 2 0 -2\nv 2 0 2\nv -2 0 2\nf 1 3 2\nf 1 4 3\n\
+         o stool\nv 0 0 0\nv 0.4 0 0\nv 0.4 0.45 0\nv 0 0.45 0\nf 5 6 7\nf 5 7 8\n",
+    )
+    .unwrap();
+    std::fs::write(dir.path().join("notes.txt"), "not a scene").unwrap();
+    let picker = super::files::NativePicker::with_native(std::sync::Arc::new(|_| None))
+        .starting_in(dir.path());
+    let mut h =
+        Harness::builder().with_size(egui::vec2(1280.0, 720.0)).wgpu().build_eframe(move |cc| {
+            App::new(
+                cc,
+                Options { picker: Box::new(picker), offer_recovery: false, ..Options::default() },
+            )
+        });
+    step_until(&mut h, "the demo room", |a| a.field == FieldState::Ready);
+    h.state_mut().ask(Dialog::OpenScene);
+    step_until(&mut h, "the notice", |a| {
+        a.messages.iter().any(|m| m.text.contains("own file browser"))
+    });
+    h.step();
+    // the browser lists scenes only
+    assert!(h.query_by_label_contains("notes.txt").is_none());
+    h.get_by_label_contains("small_room.obj").click();
+    h.step();
+    h.get_by_label("Open").click();
+    step_until(&mut h, "the chosen scene", |a| {
+        a.scene.as_ref().is_some_and(|s| s.path.ends_with("small_room.obj"))
+    });
+    assert_eq!(h.state().project.scene, room);
 }
 
 #[test]

@@ -7,6 +7,7 @@ mod hierarchy;
 mod model;
 mod place;
 mod reference;
+mod scan_fit;
 mod scene;
 mod synth;
 
@@ -105,6 +106,12 @@ enum Command {
     FitEval(fit::FitEvalArgs),
     /// Fit the pose prior's Gaussian mixture (the library and generator poses).
     FitPrior(fit::FitPriorArgs),
+    /// Fit a body proxy (translation, orientation, body joints, shape) to a posed, clothed
+    /// scan, and write its parameters.
+    FitScan(scan_fit::FitScanArgs),
+    /// Dress bodies of known pose (fitted clothes, a jacket, a skirt, a hood), fit them with
+    /// `fit-scan` and print the pelvis and joint errors.
+    FitScanEval(scan_fit::FitScanEvalArgs),
     /// Print generated documentation (`posa docs cli`: docs/cli.md, the command-line reference).
     #[command(subcommand, hide = true)]
     Docs(reference::DocsCommand),
@@ -168,6 +175,8 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Some(Command::Fit(args)) => fit::fit(&args),
         Some(Command::FitEval(args)) => fit::fit_eval(&args),
         Some(Command::FitPrior(args)) => fit::fit_prior(&args),
+        Some(Command::FitScan(args)) => scan_fit::fit_scan(&args),
+        Some(Command::FitScanEval(args)) => scan_fit::fit_scan_eval(&args),
     }
 }
 
@@ -190,9 +199,9 @@ pub struct EditorArgs {
     /// Poses of --populate, comma separated (default: a mix of sitting, lying and standing).
     #[arg(long)]
     pub poses: Option<String>,
-    /// Scripted run: drop a pose on a scene part, as a drag from the library would
+    /// Once the field is ready, drop a pose on a scene part, as a drag from the library would
     /// (POSE@PART, e.g. sit_upright@sofa_seat_1, or POSE@CLASS for the first part of a class,
-    /// e.g. lie_back@bed; repeatable), before --populate.
+    /// e.g. lie_back@bed; repeatable); a scripted run does it before --populate.
     #[arg(long)]
     pub place: Vec<String>,
     /// Scripted run: camera yaw, pitch (degrees) and distance (metres) for the screenshot,
@@ -216,6 +225,10 @@ pub struct EditorArgs {
     /// Do not offer to recover autosaved work.
     #[arg(long)]
     pub no_recovery: bool,
+    /// Seconds the project stays unsaved before it is written aside for recovery, and then
+    /// between writes.
+    #[arg(long, default_value_t = 20.0, value_parser = positive_seconds)]
+    pub autosave_every: f32,
     /// The scene file's up axis (over the project's; default: detected, as `posa scene info`
     /// prints).
     #[arg(long, value_enum)]
@@ -224,6 +237,16 @@ pub struct EditorArgs {
     /// project's; default: detected from its extents).
     #[arg(long)]
     pub scale: Option<f32>,
+}
+
+/// Parses a number of seconds between 0.1 s and a day (the autosave's interval).
+fn positive_seconds(s: &str) -> Result<f32, String> {
+    let v: f32 = s.parse().map_err(|_| format!("`{s}` is not a number of seconds"))?;
+    if (0.1..=86_400.0).contains(&v) {
+        Ok(v)
+    } else {
+        Err(format!("{s} s: expected between 0.1 and 86400 seconds"))
+    }
 }
 
 impl EditorArgs {

@@ -43,10 +43,12 @@ pub struct PlaceCommon {
     /// λ_reg = 100). Not with --scan: a scan's pose is fixed.
     #[arg(long, conflicts_with = "scan")]
     optimise_pose: bool,
-    /// A clothed scan (any mesh) bound to the pose as its proxy: the proxy is placed, the scan
-    /// moves with it and is what the export holds. Read with the same --up/--scale options.
+    /// A clothed scan (any mesh; repeatable). Without --poses (--pose), a body proxy is
+    /// fitted to each scan (as `posa fit-scan`) and placed as the pose the scan has; with one
+    /// pose given, that pose is the scan's proxy. The scan moves with its proxy and is what
+    /// the export holds. Read with the same --up/--scale options.
     #[arg(long)]
-    scan: Option<PathBuf>,
+    scan: Vec<PathBuf>,
     /// Place your own SMPL-X body model (SMPLX_NEUTRAL.npz, MALE or FEMALE) instead of the
     /// default body: the shipped model runs on it through a vertex correspondence with the
     /// default body (`posa::model::retarget`), and --betas are its shape coefficients.
@@ -55,7 +57,8 @@ pub struct PlaceCommon {
     /// The bodies' shape: coefficients in standard deviations (the proxy's shape with --scan).
     #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
     betas: Vec<f32>,
-    /// The scan's offset from the proxy posed at the origin (metres).
+    /// The scan's offset from the proxy given with --poses (--pose), posed at the origin
+    /// (metres); a fitted proxy needs none.
     #[arg(long, value_delimiter = ',', allow_hyphen_values = true, default_value = "0,0,0")]
     scan_offset: Vec<f32>,
     /// Which surfaces bodies rest on: `suited` (seats for sitters, beds and sofas for liers,
@@ -130,13 +133,70 @@ impl PlaceCommon {
         }
     }
 
-    fn scan(&self) -> anyhow::Result<Option<Scan>> {
-        let Some(path) = &self.scan else { return Ok(None) };
-        if self.scan_offset.len() != 3 {
+    /// The scans of --scan, each with its proxy: the one pose given (`poses`), or a proxy
+    /// fitted to each scan (no pose given).
+    fn bound_scans(
+        &self,
+        poses: &[Request],
+        body: &dyn Body,
+    ) -> anyhow::Result<Vec<(Request, Scan)>> {
+        if self.scan.is_empty() {
+            return Ok(Vec::new());
+        }
+        if self.scan_offset.len() != 3 || self.scan_offset.iter().any(|v| !v.is_finite()) {
             anyhow::bail!("--scan-offset takes three numbers x,y,z, got {:?}", self.scan_offset);
         }
-        let o = glam::Vec3::from_slice(&self.scan_offset);
-        Ok(Some(Scan::load(path, &self.import.options()?, o)?))
+        let offset = glam::Vec3::from_slice(&self.scan_offset);
+        let import = self.import.options()?;
+        if !poses.is_empty() {
+            if poses.len() != 1 || self.scan.len() != 1 {
+                anyhow::bail!(
+                    "a pose given with --scan is that scan's proxy: give one scan and one pose \
+                     ({} scans, {} poses given), or no pose to fit a proxy to each scan",
+                    self.scan.len(),
+                    poses.len()
+                );
+            }
+            return Ok(vec![(poses[0].clone(), Scan::load(&self.scan[0], &import, offset)?)]);
+        }
+        if offset != glam::Vec3::ZERO {
+            anyhow::bail!(
+                "--scan-offset places a scan on a proxy given with --poses; a fitted proxy needs none"
+            );
+        }
+        if !self.betas.is_empty() {
+            anyhow::bail!(
+                "--betas sets the shape of given poses; a scan's proxy takes its shape from the fit"
+            );
+        }
+        let prior = posa::fit::PosePrior::bundled()?;
+        let settings = posa::fit::ScanFitSettings { seed: self.seed, ..Default::default() };
+        let fitter = posa::fit::ScanFitter::new(body, &prior, settings.body_points)?;
+        let mut out = Vec::with_capacity(self.scan.len());
+        for path in &self.scan {
+            let scan = Scan::load(path, &import, glam::Vec3::ZERO)?;
+            let bar = ProgressBar::new(100);
+            bar.set_style(
+                ProgressStyle::with_template("fitting {msg} {bar:30} {elapsed}")
+                    .expect("a valid template"),
+            );
+            bar.set_message(scan.name.clone());
+            let fit = fitter.fit(path, &scan.vertices, &scan.triangles, &settings, &mut |f| {
+                bar.set_position((f * 100.0) as u64)
+            })?;
+            bar.finish_and_clear();
+            println!(
+                "{}: proxy fitted from {} in {:.1} s ({:.1} mm from scan to body on average, \
+                 {:.1}% of the body outside the scan)",
+                path.display(),
+                fit.start,
+                fit.seconds,
+                fit.error.mean_scan_to_body * 1000.0,
+                fit.error.outside_share * 100.0
+            );
+            out.push((Request { name: scan.name.clone(), params: fit.params }, scan));
+        }
+        Ok(out)
     }
 
     fn settings(&self) -> PopulateSettings {
@@ -160,9 +220,10 @@ pub struct PlaceArgs {
     /// An .obj, .gltf, .glb or .ply scene.
     scene: PathBuf,
     /// A pose from the library, a pose file, or a body parameter file (.npz of an SMPL-X fit,
-    /// or the `params` JSON an export keeps).
-    #[arg(long)]
-    pose: String,
+    /// or the `params` JSON an export keeps). Not needed with --scan: the scan's proxy is
+    /// fitted to it.
+    #[arg(long, required_unless_present = "scan")]
+    pose: Option<String>,
     /// The rough placement: the pelvis above x, z, the lowest point at height y, the yaw about
     /// +Y (radians).
     #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
@@ -188,8 +249,9 @@ pub struct PopulateArgs {
     /// An .obj, .gltf, .glb or .ply scene.
     scene: PathBuf,
     /// Poses from the library, pose files or body parameter files (.npz of an SMPL-X fit, or
-    /// the `params` JSON an export keeps), comma-separated (`all`: the whole library).
-    #[arg(long, value_delimiter = ',', required = true)]
+    /// the `params` JSON an export keeps), comma-separated (`all`: the whole library). Not
+    /// needed with --scan: each scan's proxy is fitted to it.
+    #[arg(long, value_delimiter = ',', required_unless_present = "scan")]
     poses: Vec<String>,
     /// Bodies per pose.
     #[arg(long, default_value_t = 1)]
@@ -397,17 +459,33 @@ pub fn place(args: &PlaceArgs) -> anyhow::Result<()> {
             args.at
         );
     }
-    let scan = args.common.scan()?;
+    if args.common.scan.len() > 1 {
+        anyhow::bail!(
+            "`posa place` places one body: give one --scan (`posa populate` takes several)"
+        );
+    }
     let loaded = load(&args.scene, &args.common)?;
     let (body, model) = args.common.body_and_model()?;
     let body: &dyn Body = &*body;
-    let request = resolve_poses(std::slice::from_ref(&args.pose), &args.common.betas)?.remove(0);
+    let given = match &args.pose {
+        Some(p) => resolve_poses(std::slice::from_ref(p), &args.common.betas)?,
+        None => Vec::new(),
+    };
+    let mut bound = args.common.bound_scans(&given, body)?;
+    let (request, mut scan) = match bound.pop() {
+        Some((r, s)) => (r, Some(s)),
+        None => (given.into_iter().next().context("--pose or --scan is needed")?, None),
+    };
     let (params, _) = posa::body::place_on_ground(
         body,
         &request.params,
         glam::Vec3::new(args.at[0], args.at[1], args.at[2]),
         args.at[3],
     )?;
+    if let Some(scan) = scan.as_mut() {
+        // the scan follows its proxy to the rough placement
+        scan.follow(body, &request.params, &params)?;
+    }
     let request = Request { name: request.name, params };
     let mut steps = 0usize;
     let placed = refine_one(
@@ -448,15 +526,24 @@ pub fn populate_cmd(args: &PopulateArgs) -> anyhow::Result<()> {
     if args.maps == 0 || args.maps > 64 {
         anyhow::bail!("--maps must be 1..=64, got {}", args.maps);
     }
-    let poses = resolve_poses(&args.poses, &args.common.betas)?;
-    let scan = args.common.scan()?;
-    if scan.is_some() && poses.len() != 1 {
-        anyhow::bail!("--scan binds one scan to one pose (its proxy); {} poses given", poses.len());
-    }
+    let poses = if args.poses.is_empty() {
+        Vec::new()
+    } else {
+        resolve_poses(&args.poses, &args.common.betas)?
+    };
     let loaded = load(&args.scene, &args.common)?;
     let (body, model) = args.common.body_and_model()?;
     let body: &dyn Body = &*body;
-    let requests: Vec<Request> = (0..args.count).flat_map(|_| poses.iter().cloned()).collect();
+    let bound = args.common.bound_scans(&poses, body)?;
+    // each request with the scan bound to it, if any
+    let kinds: Vec<(Request, Option<&Scan>)> = if bound.is_empty() {
+        poses.iter().map(|p| (p.clone(), None)).collect()
+    } else {
+        bound.iter().map(|(r, s)| (r.clone(), Some(s))).collect()
+    };
+    let all: Vec<(Request, Option<&Scan>)> =
+        (0..args.count).flat_map(|_| kinds.iter().cloned()).collect();
+    let requests: Vec<Request> = all.iter().map(|(r, _)| r.clone()).collect();
     let mut settings = args.common.settings();
     settings.maps = args.maps;
     let bar = ProgressBar::new(requests.len() as u64 * 100);
@@ -479,10 +566,15 @@ pub fn populate_cmd(args: &PopulateArgs) -> anyhow::Result<()> {
     for o in &outcomes {
         print_outcome(o);
     }
-    let placed: Vec<&Placed> = outcomes.iter().filter_map(|o| o.placed()).collect();
+    let placed: Vec<(&Placed, Option<&Scan>)> = outcomes
+        .iter()
+        .zip(&all)
+        .filter_map(|(o, (_, scan))| o.placed().map(|p| (p, *scan)))
+        .collect();
     println!("{} of {} placed in {:.1} s", placed.len(), outcomes.len(), total_ms / 1e3);
     let bodies: Vec<MeshExport> =
-        placed.iter().enumerate().map(|(i, p)| body_mesh(body, p, i, scan.as_ref())).collect();
+        placed.iter().enumerate().map(|(i, (p, scan))| body_mesh(body, p, i, *scan)).collect();
+    let placed: Vec<&Placed> = placed.into_iter().map(|(p, _)| p).collect();
     write_populated(&args.out, &Populated { scene: Some(&loaded.scene), bodies: &bodies })?;
     println!("wrote {}", args.out.display());
     if let Some(png) = &args.preview {

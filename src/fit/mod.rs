@@ -25,11 +25,14 @@ pub mod eval;
 pub mod keypoints;
 pub mod objective;
 pub mod prior;
+pub mod scan;
+pub mod scan_eval;
 
 pub use camera::Camera;
 pub use keypoints::{BODY_25, KEYPOINTS, Keypoints, Landmark, Landmarks};
 pub use objective::{ProxContacts, StageWeights, Terms};
 pub use prior::{PosePrior, PriorSettings};
+pub use scan::{ScanFit, ScanFitError, ScanFitSettings, ScanFitter, ScanTerms};
 
 use crate::body::{Body, BodyError, BodyParams, PosedBody};
 use crate::model::{ModelError, PosaModel};

@@ -226,29 +226,107 @@ pub(crate) struct Problem<'a> {
 }
 
 /// Geman-McClure: `ρ(s) = σ² s / (σ² + s)` and `ρ'(s)`.
-fn gmof(s: f64, sigma2: f64) -> (f64, f64) {
+pub(crate) fn gmof(s: f64, sigma2: f64) -> (f64, f64) {
     let d = sigma2 + s;
     (sigma2 * s / d, sigma2 * sigma2 / (d * d))
 }
 
-/// The dense normal equations of a linearisation.
-pub(crate) struct Normal {
+/// The dense normal equations of a linearisation, with the terms at its state.
+pub(crate) struct Normal<T = Terms> {
     pub jtj: Vec<f64>,
     pub jtr: Vec<f64>,
-    pub terms: Terms,
+    pub terms: T,
 }
 
-struct Rows<'a> {
+/// What [`solve`] minimises: a sum of squared residuals over a body's variables (translation,
+/// orientation, pose, shape: [`to_vars`]).
+pub(crate) trait Objective {
+    /// The value of each term at a state.
+    type Terms: Copy + Default;
+    /// The number of variables.
+    fn vars(&self) -> usize;
+    /// Poses a state.
+    fn pose(&self, x: &[f64], out: &mut PosedBody) -> Result<(), BodyError>;
+    /// The terms at a state whose posed body is `posed`.
+    fn terms(&self, x: &[f64], posed: &PosedBody) -> Self::Terms;
+    /// The normal equations at a state.
+    fn linearise(&self, x: &[f64], posed: &PosedBody) -> Result<Normal<Self::Terms>, BodyError>;
+    /// The sum of the terms.
+    fn total(terms: &Self::Terms) -> f64;
+}
+
+impl Objective for Problem<'_> {
+    type Terms = Terms;
+    fn vars(&self) -> usize {
+        Problem::vars(self)
+    }
+    fn pose(&self, x: &[f64], out: &mut PosedBody) -> Result<(), BodyError> {
+        Problem::pose(self, x, out)
+    }
+    fn terms(&self, x: &[f64], posed: &PosedBody) -> Terms {
+        Problem::terms(self, x, posed)
+    }
+    fn linearise(&self, x: &[f64], posed: &PosedBody) -> Result<Normal, BodyError> {
+        Problem::linearise(self, x, posed)
+    }
+    fn total(terms: &Terms) -> f64 {
+        terms.total()
+    }
+}
+
+/// Forward differences of a body's points in every variable but the translation (whose
+/// derivative is the identity): `points(x + h e_k)` against `base`, one posing per variable on
+/// rayon's threads. Column `k - 3` holds the points' derivatives in variable `k`.
+pub(crate) fn difference_columns<F>(
+    x: &[f64],
+    base: &[Vec3],
+    points: F,
+) -> Result<Vec<Vec<Vec3>>, BodyError>
+where
+    F: Fn(&[f64], &mut PosedBody) -> Result<Vec<Vec3>, BodyError> + Sync,
+{
+    (3..x.len())
+        .into_par_iter()
+        .map_init(PosedBody::default, |scratch, k| {
+            let h = if k >= B0 { 1e-2 } else { 1e-3 };
+            let mut t = x.to_vec();
+            t[k] += h;
+            let pts = points(&t, scratch)?;
+            let inv = (1.0 / h) as f32;
+            Ok(pts.iter().zip(base).map(|(a, b)| (*a - *b) * inv).collect())
+        })
+        .collect()
+}
+
+/// The residual rows of a linearisation, summed into its normal equations as they come.
+pub(crate) struct Rows<'a> {
     n: usize,
     jtj: Vec<f64>,
     jtr: Vec<f64>,
-    row: Vec<f64>,
+    /// The row being built (see [`Rows::add`]).
+    pub row: Vec<f64>,
     cols: &'a [Vec<Vec3>],
 }
 
-impl Rows<'_> {
+impl<'a> Rows<'a> {
+    /// Empty normal equations over `n` variables, with the points' difference columns.
+    pub fn new(n: usize, cols: &'a [Vec<Vec3>]) -> Self {
+        Rows { n, jtj: vec![0.0; n * n], jtr: vec![0.0; n], row: vec![0.0; n], cols }
+    }
+
+    /// The normal equations, their lower triangle filled, with the terms they were made at.
+    pub fn finish<T>(self, terms: T) -> Normal<T> {
+        let Rows { n, mut jtj, jtr, .. } = self;
+        for i in 0..n {
+            for j in 0..i {
+                jtj[i * n + j] = jtj[j * n + i];
+            }
+        }
+        Normal { jtj, jtr, terms }
+    }
+
     /// Adds the row of a residual `r` that depends on point `p` through `g = dr/dp`.
-    fn point(&mut self, r: f64, g: Vec3, p: usize) {
+    pub fn point(&mut self, r: f64, g: Vec3, p: usize) {
         let n = self.n;
         let g64 = g.as_dvec3();
         self.row[..3].copy_from_slice(&g64.to_array());
@@ -259,7 +337,7 @@ impl Rows<'_> {
     }
 
     /// Adds the row in `self.row` with residual `r`.
-    fn add(&mut self, r: f64) {
+    pub fn add(&mut self, r: f64) {
         let n = self.n;
         for i in 0..n {
             let ri = self.row[i];
@@ -304,30 +382,13 @@ impl Problem<'_> {
     /// The normal equations at a state (posing once per rotation and shape variable).
     pub fn linearise(&self, x: &[f64], posed: &PosedBody) -> Result<Normal, BodyError> {
         let base = self.points(posed);
-        let n = self.vars();
-        let cols: Result<Vec<Vec<Vec3>>, BodyError> = (3..n)
-            .into_par_iter()
-            .map_init(PosedBody::default, |scratch, k| {
-                let h = if k >= B0 { 1e-2 } else { 1e-3 };
-                let mut t = x.to_vec();
-                t[k] += h;
-                self.pose(&t, scratch)?;
-                let pts = self.points(scratch);
-                let inv = (1.0 / h) as f32;
-                Ok(pts.iter().zip(&base).map(|(a, b)| (*a - *b) * inv).collect())
-            })
-            .collect();
-        let cols = cols?;
-        let mut rows =
-            Rows { n, jtj: vec![0.0; n * n], jtr: vec![0.0; n], row: vec![0.0; n], cols: &cols };
+        let cols = difference_columns(x, &base, |t, scratch| {
+            self.pose(t, scratch)?;
+            Ok(self.points(scratch))
+        })?;
+        let mut rows = Rows::new(self.vars(), &cols);
         let terms = self.evaluate(x, posed, Some(&mut rows));
-        let Rows { mut jtj, jtr, .. } = rows;
-        for i in 0..n {
-            for j in 0..i {
-                jtj[i * n + j] = jtj[j * n + i];
-            }
-        }
-        Ok(Normal { jtj, jtr, terms })
+        Ok(rows.finish(terms))
     }
 
     /// The terms, and with `rows` their residual rows (IRLS weights at this state).
@@ -354,49 +415,11 @@ impl Problem<'_> {
                 None => t.reprojection += wt * s2,
             }
         }
-        // pose prior
-        let pose = &x[P0..P0 + POSE_DIM];
-        let (k, _) = self.prior.best(pose);
-        t.pose = f64::from(w.pose) * self.prior.energy_of(pose);
-        if let Some(r) = rows.as_deref_mut() {
-            let c = &self.prior.components[k];
-            let white = c.whiten(pose);
-            let sw = f64::from(w.pose).sqrt();
-            for (i, wi) in white.iter().enumerate() {
-                r.row.iter_mut().for_each(|v| *v = 0.0);
-                for j in 0..=i {
-                    r.row[P0 + j] = sw * c.whitening[i * POSE_DIM + j];
-                }
-                r.add(sw * wi);
-            }
-        }
-        // bending
-        let sb = f64::from(w.bending).sqrt();
-        for (j, axis) in hinges() {
-            let at = P0 + 3 * (j - 1);
-            let a = axis.as_dvec3();
-            let flex = a.x * x[at] + a.y * x[at + 1] + a.z * x[at + 2];
-            let res = sb * (-flex).exp();
-            t.bending += res * res;
-            if let Some(r) = rows.as_deref_mut() {
-                r.row.iter_mut().for_each(|v| *v = 0.0);
-                for c in 0..3 {
-                    r.row[at + c] = -res * a[c];
-                }
-                r.add(res);
-            }
-        }
-        // shape
-        let ss = f64::from(w.shape).sqrt();
-        for k in 0..self.shapes {
-            let res = ss * x[B0 + k];
-            t.shape += res * res;
-            if let Some(r) = rows.as_deref_mut() {
-                r.row.iter_mut().for_each(|v| *v = 0.0);
-                r.row[B0 + k] = ss;
-                r.add(res);
-            }
-        }
+        let (pose, bending, shape) =
+            regularisers(x, self.prior, w, self.shapes, rows.as_deref_mut());
+        t.pose = pose;
+        t.bending = bending;
+        t.shape = shape;
         // the scene
         let Some(sdf) = self.sdf else { return t };
         let level = &pts[KEYPOINTS..];
@@ -456,6 +479,63 @@ impl Problem<'_> {
     }
 }
 
+/// The priors on a state, each weighted by `w` (`λ_θ E_θ`, `λ_α E_α`, `λ_β ||β||²`), with
+/// their rows where `rows` is given.
+pub(crate) fn regularisers(
+    x: &[f64],
+    prior: &PosePrior,
+    w: &StageWeights,
+    shapes: usize,
+    mut rows: Option<&mut Rows>,
+) -> (f64, f64, f64) {
+    // pose prior
+    let pose = &x[P0..P0 + POSE_DIM];
+    let (k, _) = prior.best(pose);
+    let pose_energy = f64::from(w.pose) * prior.energy_of(pose);
+    if let Some(r) = rows.as_deref_mut() {
+        let c = &prior.components[k];
+        let white = c.whiten(pose);
+        let sw = f64::from(w.pose).sqrt();
+        for (i, wi) in white.iter().enumerate() {
+            r.row.iter_mut().for_each(|v| *v = 0.0);
+            for j in 0..=i {
+                r.row[P0 + j] = sw * c.whitening[i * POSE_DIM + j];
+            }
+            r.add(sw * wi);
+        }
+    }
+    // bending
+    let mut bending = 0.0;
+    let sb = f64::from(w.bending).sqrt();
+    for (j, axis) in hinges() {
+        let at = P0 + 3 * (j - 1);
+        let a = axis.as_dvec3();
+        let flex = a.x * x[at] + a.y * x[at + 1] + a.z * x[at + 2];
+        let res = sb * (-flex).exp();
+        bending += res * res;
+        if let Some(r) = rows.as_deref_mut() {
+            r.row.iter_mut().for_each(|v| *v = 0.0);
+            for c in 0..3 {
+                r.row[at + c] = -res * a[c];
+            }
+            r.add(res);
+        }
+    }
+    // shape
+    let mut shape = 0.0;
+    let ss = f64::from(w.shape).sqrt();
+    for k in 0..shapes {
+        let res = ss * x[B0 + k];
+        shape += res * res;
+        if let Some(r) = rows.as_deref_mut() {
+            r.row.iter_mut().for_each(|v| *v = 0.0);
+            r.row[B0 + k] = ss;
+            r.add(res);
+        }
+    }
+    (pose_energy, bending, shape)
+}
+
 /// How the solver runs.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Solve {
@@ -466,8 +546,8 @@ pub(crate) struct Solve {
 
 /// What a solve did.
 #[derive(Debug, Clone, Copy, Default)]
-pub(crate) struct Solved {
-    pub terms: Terms,
+pub(crate) struct Solved<T = Terms> {
+    pub terms: T,
     pub iterations: usize,
     pub posings: usize,
     pub cancelled: bool,
@@ -512,13 +592,13 @@ fn clamp_step(x: &[f64], d: &mut [f64]) {
 
 /// Levenberg-Marquardt from `x` (updated in place, with `posed` its posed body).
 /// `on_iteration` sees the terms after every accepted step and returns `false` to cancel.
-pub(crate) fn solve(
-    problem: &Problem,
+pub(crate) fn solve<O: Objective>(
+    problem: &O,
     x: &mut Vec<f64>,
     posed: &mut PosedBody,
     settings: &Solve,
-    on_iteration: &mut dyn FnMut(&Terms) -> bool,
-) -> Result<Solved, BodyError> {
+    on_iteration: &mut dyn FnMut(&O::Terms) -> bool,
+) -> Result<Solved<O::Terms>, BodyError> {
     let n = problem.vars();
     problem.pose(x, posed)?;
     let mut out = Solved { posings: 1, ..Default::default() };
@@ -530,7 +610,7 @@ pub(crate) fn solve(
         let normal = problem.linearise(x, posed)?;
         out.posings += n - 3;
         terms = normal.terms;
-        let e = terms.total();
+        let e = O::total(&terms);
         let mut accepted = false;
         for _ in 0..8 {
             let mut a = normal.jtj.clone();
@@ -547,7 +627,7 @@ pub(crate) fn solve(
             problem.pose(&trial, &mut trial_posed)?;
             out.posings += 1;
             let tt = problem.terms(&trial, &trial_posed);
-            let te = tt.total();
+            let te = O::total(&tt);
             if te.is_finite() && te < e {
                 *x = trial;
                 std::mem::swap(posed, &mut trial_posed);

@@ -8,9 +8,10 @@
 
 use super::PlaceError;
 use super::populate::Placed;
+use crate::body::{Body, BodyParams};
 use crate::meshes::MeshExport;
 use crate::scene::{ImportOptions, Scene};
-use glam::Vec3;
+use glam::{Quat, Vec3};
 use std::path::{Path, PathBuf};
 
 /// A scan bound to a body proxy.
@@ -48,6 +49,28 @@ impl Scan {
             triangles: mesh.triangles,
             base_color: mesh.parts.first().map(|p| p.base_color).unwrap_or([0.8, 0.8, 0.8, 1.0]),
         })
+    }
+
+    /// Moves the scan with its proxy from the parameters `from` to `to` (a new translation and
+    /// heading, as a rough placement gives): the rigid motion that takes the proxy's pelvis and
+    /// orientation from one to the other.
+    pub fn follow(
+        &mut self,
+        body: &dyn Body,
+        from: &BodyParams,
+        to: &BodyParams,
+    ) -> Result<(), PlaceError> {
+        let pelvis = |p: &BodyParams| -> Result<Vec3, PlaceError> {
+            let posed = body.pose(p).map_err(|e| PlaceError::Input(e.to_string()))?;
+            Ok(posed.joints.first().copied().unwrap_or(p.transl))
+        };
+        let (a, b) = (pelvis(from)?, pelvis(to)?);
+        let turn = Quat::from_scaled_axis(to.global_orient)
+            * Quat::from_scaled_axis(from.global_orient).inverse();
+        for v in &mut self.vertices {
+            *v = turn * (*v - a) + b;
+        }
+        Ok(())
     }
 
     /// The scan's vertices moved with a placed proxy.

@@ -146,11 +146,8 @@ impl App {
     pub fn accept_recovery(&mut self) {
         if let Some(r) = self.recovery.take() {
             self.record("recover");
-            let scene_changed = r.project.scene != self.project.scene;
             self.project = r.project;
-            if scene_changed {
-                self.load_scene();
-            }
+            self.reload_if_changed();
             self.sync_views();
             self.sync_labels();
             self.tell(format!("recovered unsaved work from {}", r.path.display()), false);
@@ -194,11 +191,15 @@ impl App {
                 self.open_path(dialog, path);
             }
         }
+        for notice in self.picker.notices() {
+            self.tell(notice, false);
+        }
     }
 
     /// Asks the worker to open the project's scene.
     pub fn load_scene(&mut self) {
         let ticket = self.worker.tickets.bump(SCENE_SLOT);
+        self.loaded = Some((self.project.scene.clone(), self.project.import.clone()));
         self.field = FieldState::Building(0.0);
         self.applied_labels.clear();
         self.worker.send(Command::LoadScene {
@@ -207,6 +208,26 @@ impl App {
             labels: Vec::new(),
             ticket,
         });
+    }
+
+    /// Reads the scene with other import settings (up axis, scale; `None`: detect), as an edit
+    /// that undo takes back; the field is built again, with its progress in the status bar.
+    pub fn set_import(&mut self, import: posa::project::SceneImport) {
+        if import == self.project.import {
+            return;
+        }
+        self.record("scene units");
+        self.project.import = import;
+        self.load_scene();
+    }
+
+    /// Loads the scene again when the document names another file or other import settings
+    /// than the field was made from (after an undo, a redo or a recovery).
+    pub(super) fn reload_if_changed(&mut self) {
+        let wanted = (self.project.scene.clone(), self.project.import.clone());
+        if self.loaded.as_ref() != Some(&wanted) {
+            self.load_scene();
+        }
     }
 
     /// Loads a clothed scan (on a thread) and, once loaded, adds a body of the selected pose

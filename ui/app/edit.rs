@@ -2,7 +2,7 @@
 //! alternatives, hand-fixed part classes, the population, undo/redo, and keeping the views of
 //! the bodies in step with the project.
 
-use super::state::{App, BodyState, BodyView, Message};
+use super::state::{App, BodyState, BodyView, FieldState, Message};
 use crate::ui::worker::{Command, Other, POPULATE_SLOT, SAMPLE_SALT};
 use glam::{Quat, Vec3};
 use posa::body::BodyParams;
@@ -148,6 +148,37 @@ impl App {
 
     /// The top centre of a scene part's box (where a body dropped "on" it lands): the part
     /// with that name, or else the first part of the class with that name (`bed`, `sofa`).
+    /// Drops a pose on a scene part as a drag from the library would: `POSE@PART`, or
+    /// `POSE@CLASS` for the first part of a class (`lie_back@bed`). The error says which half
+    /// of the spec names nothing.
+    pub fn place_spec(&mut self, spec: &str) -> Result<u64, String> {
+        let Some((pose, part)) = spec.split_once('@') else {
+            return Err(format!("--place {spec}: expected POSE@PART"));
+        };
+        let Some(i) = self.library.poses().iter().position(|p| p.name == pose) else {
+            return Err(format!("--place {spec}: no pose `{pose}` in the library"));
+        };
+        let Some(at) = self.part_top(part) else {
+            return Err(format!("--place {spec}: the scene has no part or class `{part}`"));
+        };
+        let yaw = self.camera.yaw;
+        self.add_body(i, at, yaw).ok_or_else(|| format!("--place {spec}: the body was not added"))
+    }
+
+    /// Drops the poses asked for at start ([`super::Options::place`]) once the field is
+    /// ready; a spec that names nothing is said in the status bar.
+    pub(super) fn place_pending(&mut self) {
+        if self.pending_place.is_empty() || self.field != FieldState::Ready || self.scene.is_none()
+        {
+            return;
+        }
+        for spec in std::mem::take(&mut self.pending_place) {
+            if let Err(e) = self.place_spec(&spec) {
+                self.tell(e, true);
+            }
+        }
+    }
+
     pub fn part_top(&self, name: &str) -> Option<Vec3> {
         let scene = self.scene.as_ref()?;
         let class = class_id(name);
@@ -356,6 +387,7 @@ impl App {
     }
 
     fn after_document_change(&mut self) {
+        self.reload_if_changed();
         // refinements of states that no longer exist must not land
         for b in &self.project.bodies {
             if self.views.get(&b.id).is_some_and(|v| v.params != b.params) {

@@ -84,6 +84,8 @@ pub enum Action {
         /// The class id.
         class: u8,
     },
+    /// Read the scene with these import settings (up axis, scale).
+    SetImport(posa::project::SceneImport),
     /// Accept the offered recovery.
     AcceptRecovery,
     /// Decline the offered recovery.
@@ -117,6 +119,7 @@ impl App {
             Action::Populate => self.populate(),
             Action::CancelPopulate => self.cancel_populate(),
             Action::SetPartClass { part, class } => self.set_part_class(part, class),
+            Action::SetImport(import) => self.set_import(import),
             Action::AcceptRecovery => self.accept_recovery(),
             Action::DeclineRecovery => self.decline_recovery(),
         }
@@ -145,9 +148,11 @@ impl eframe::App for App {
         let t0 = Instant::now();
         let ctx = ui.ctx().clone();
         self.handle_events(&ctx);
+        self.place_pending();
         self.dropped_files(&ctx);
         self.shortcuts(&ctx);
         super::panels::all_ui(self, ui, frame);
+        self.picker.show(&ctx);
         self.autosave_tick(&ctx);
         self.frame_ms.push_back(t0.elapsed().as_secs_f32() * 1e3);
         while self.frame_ms.len() > 600 {

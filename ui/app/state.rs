@@ -147,6 +147,11 @@ pub struct Options {
     pub body_model: Option<PathBuf>,
     /// The scene's up axis and scale where given (over the project's; else detected).
     pub import: posa::project::SceneImport,
+    /// Poses to drop on scene parts once the field is ready (`POSE@PART` or `POSE@CLASS`),
+    /// as drags from the library would.
+    pub place: Vec<String>,
+    /// How long the document stays dirty before it is written aside, and then between writes.
+    pub autosave_interval: Duration,
 }
 
 impl Default for Options {
@@ -158,6 +163,8 @@ impl Default for Options {
             offer_recovery: true,
             body_model: None,
             import: posa::project::SceneImport::default(),
+            place: Vec::new(),
+            autosave_interval: Duration::from_secs(20),
         }
     }
 }
@@ -185,7 +192,7 @@ pub struct App {
     pub(super) saved: Project,
     /// Undo/redo.
     pub history: History,
-    /// Writes the document aside every 20 s while it is dirty.
+    /// Writes the document aside while it is dirty (every 20 s unless told otherwise).
     pub(super) autosave: Autosave,
     /// Offered recovery of autosaved work.
     pub recovery: Option<Recovery>,
@@ -301,6 +308,11 @@ pub struct App {
     /// Where a pose dragged from the library would drop (the pointer's last place over the
     /// view).
     pub(super) drop_pos: Option<egui::Pos2>,
+    /// Poses to drop once the field is ready ([`Options::place`]).
+    pub(super) pending_place: Vec<String>,
+    /// The scene file and import settings the field was last asked for: an undo that changes
+    /// them loads the scene again.
+    pub(super) loaded: Option<(PathBuf, posa::project::SceneImport)>,
 }
 
 /// The first mesh id of the bodies' meshes (the scene's is 1).
@@ -358,7 +370,7 @@ impl App {
         };
         let autosave = Autosave::new(
             autosave_path(project_path.as_deref(), &project.scene),
-            Duration::from_secs(20),
+            options.autosave_interval,
         );
         let pose = library.poses().iter().position(|p| p.name == "sit_upright").unwrap_or(0);
         let n_poses = library.poses().len();
@@ -423,6 +435,8 @@ impl App {
             mesh_ids: HashMap::new(),
             view_rect: egui::Rect::NOTHING,
             drop_pos: None,
+            pending_place: options.place,
+            loaded: None,
         };
         if let Some(m) = options.body_model {
             // chosen on the command line: part of the document as opened, not an edit

@@ -4,9 +4,9 @@
 use crate::ui::app::{Action, App, BodyState, BodyView, FieldState};
 use eframe::egui;
 use posa::pose::Pose;
-use posa::project::ProjectBody;
-use posa::scene::Scene;
+use posa::project::{ProjectBody, SceneImport};
 use posa::scene::labels::CLASSES;
+use posa::scene::{Scene, UpAxis};
 
 /// What the inspector shows: the selected body and its view.
 pub(super) struct InspectorState<'a> {
@@ -238,6 +238,8 @@ pub(super) struct SceneState<'a> {
     selected_part: &'a mut Option<usize>,
     /// The selected body (selecting a part clears it).
     selected: &'a mut Option<u64>,
+    /// The project's import settings (what is not given is detected).
+    import: &'a SceneImport,
 }
 
 /// The scene panel's state in `app`.
@@ -246,13 +248,105 @@ pub(super) fn scene_state(app: &mut App) -> SceneState<'_> {
         scene: app.scene.as_deref(),
         selected_part: &mut app.selected_part,
         selected: &mut app.selected,
+        import: &app.project.import,
     }
+}
+
+/// Units the scene panel offers by name: (name, metres per file unit).
+const UNITS: [(&str, f32); 5] = [
+    ("metres", 1.0),
+    ("centimetres", 0.01),
+    ("millimetres", 0.001),
+    ("inches", 0.0254),
+    ("feet", 0.3048),
+];
+
+/// The name of a scale among [`UNITS`], or the factor itself.
+fn unit_name(scale: f32) -> String {
+    UNITS
+        .iter()
+        .find(|(_, f)| (scale / f - 1.0).abs() < 1e-4)
+        .map(|(n, _)| (*n).to_string())
+        .unwrap_or_else(|| format!("x{scale}"))
+}
+
+/// How the scene file is read: its up axis and units, each given or detected (what the last
+/// import applied is shown beside "detect"). Returns the settings when the user changed them.
+fn import_ui(
+    ui: &mut egui::Ui,
+    import: &SceneImport,
+    applied: Option<posa::scene::FrameApplied>,
+) -> Option<SceneImport> {
+    let mut next = import.clone();
+    let axis = |u: UpAxis| if u == UpAxis::Y { "Y" } else { "Z" };
+    let detected_up = applied.filter(|f| f.up_detected).map(|f| axis(f.up));
+    let detected_scale = applied.filter(|f| f.scale_detected).map(|f| unit_name(f.scale));
+    let shown = match import.up {
+        Some(u) => format!("{} up", axis(u)),
+        None => format!("detect ({} up)", detected_up.unwrap_or("?")),
+    };
+    egui::ComboBox::new("up-axis", "up axis")
+        .selected_text(shown)
+        .show_ui(ui, |ui| {
+            ui.selectable_value(&mut next.up, None, "detect");
+            ui.selectable_value(&mut next.up, Some(UpAxis::Y), "Y up");
+            ui.selectable_value(&mut next.up, Some(UpAxis::Z), "Z up");
+        })
+        .response
+        .on_hover_text(
+            "The file's up axis. \"detect\" reads it from the floor, as `posa scene info` does.",
+        );
+    ui.horizontal(|ui| {
+        let shown = match import.scale {
+            Some(f) => unit_name(f),
+            None => format!("detect ({})", detected_scale.as_deref().unwrap_or("?")),
+        };
+        egui::ComboBox::new("units", "units")
+            .selected_text(shown)
+            .show_ui(ui, |ui| {
+                ui.selectable_value(&mut next.scale, None, "detect");
+                for (name, f) in UNITS {
+                    ui.selectable_value(&mut next.scale, Some(f), name);
+                }
+            })
+            .response
+            .on_hover_text(
+                "What one unit of the file is. \"detect\" reads it from the room's extents \
+                 (a room 600 units wide is in centimetres).",
+            );
+        if let Some(f) = next.scale {
+            // the draft is committed when the drag or the typing ends: each commit reads the
+            // scene and builds its field again
+            let id = ui.scope_id().with("scale-draft");
+            let mut draft = ui.data(|d| d.get_temp::<f32>(id)).unwrap_or(f);
+            let r = ui
+                .add(
+                    egui::DragValue::new(&mut draft)
+                        .speed(0.0005)
+                        .range(1e-5..=1000.0)
+                        .max_decimals(5)
+                        .prefix("x"),
+                )
+                .on_hover_text("metres per file unit");
+            if r.drag_stopped() || r.lost_focus() {
+                ui.data_mut(|d| d.remove::<f32>(id));
+                next.scale = Some(draft);
+            } else if r.changed() {
+                ui.data_mut(|d| d.insert_temp(id, draft));
+            }
+        }
+    });
+    (next != *import).then_some(next)
 }
 
 /// The scene: its parts, the selected part's class (a hand fix).
 pub(super) fn scene_ui(ui: &mut egui::Ui, s: SceneState<'_>) -> Vec<Action> {
     let mut asked = Vec::new();
     ui.heading("Scene");
+    // before the scene: a file in the wrong units may not load at all until they are set
+    if let Some(import) = import_ui(ui, s.import, s.scene.map(|sc| sc.frame)) {
+        asked.push(Action::SetImport(import));
+    }
     let Some(scene) = s.scene else {
         ui.label("no scene");
         return asked;

@@ -216,14 +216,18 @@ fn recovery_ui(ctx: &egui::Context, recovery: Option<&Recovery>) -> Vec<Action> 
     let when = r
         .modified
         .elapsed()
-        .map(|d| format!("{} min ago", d.as_secs() / 60))
+        .map(|d| match d.as_secs() / 60 {
+            0 => "less than a minute ago".to_string(),
+            1 => "1 minute ago".to_string(),
+            m => format!("{m} minutes ago"),
+        })
         .unwrap_or_else(|_| "recently".into());
     let bodies = r.project.bodies.len();
     let mut accept = false;
     let mut decline = false;
     egui::Modal::new(egui::Id::unique("recovery")).show(ctx, |ui| {
         ui.heading("Recover unsaved work?");
-        ui.label(format!("An autosave from {when} holds {} that were not saved.", people(bodies)));
+        ui.label(format!("An autosave from {when} holds unsaved work: {}.", people(bodies)));
         ui.horizontal(|ui| {
             accept = ui.button("Recover").clicked();
             decline = ui.button("Discard").clicked();
