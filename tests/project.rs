@@ -41,6 +41,7 @@ fn sample_project(dir: &Path) -> Project {
         path: dir.join("scans").join("sleeper.ply"),
         offset: Vec3::new(0.0, -0.02, 0.5),
         anchor: Some(Vec3::new(0.01, 0.93, -0.02)),
+        orient: Some(Vec3::new(0.0, 1.2, 0.0)),
     });
     p.body_model = Some(dir.join("models").join("SMPLX_NEUTRAL.npz"));
     p

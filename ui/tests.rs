@@ -614,6 +614,61 @@ fn a_clothed_scan_follows_its_proxy_is_exported_instead_of_it_and_survives_a_mod
     assert!(floor.abs() < 0.06, "the scan stands on the floor: {floor}");
 }
 
+/// "Add clothed scan..." with a scan of a dressed person fits a proxy to it: the body takes
+/// the scan's pose (a sitting scan sits), and the scan is drawn on the proxy.
+#[test]
+fn a_clothed_scan_gets_a_fitted_proxy_in_its_own_pose() {
+    use posa::fit::scan_eval::dressed_set;
+    let dir = tempfile::tempdir().unwrap();
+    let body = posa::body::DefaultBody::bundled().unwrap();
+    // the sixth case of seed 3 is a sitter in a jacket
+    let case = dressed_set(&body, 6, 3).unwrap().remove(5);
+    assert_eq!(case.family, "sitting");
+    let scan_path = dir.path().join("sitter.glb");
+    let mesh = posa::meshes::MeshExport {
+        name: "sitter".into(),
+        positions: case.vertices.clone(),
+        triangles: case.triangles.clone(),
+        colors: None,
+        base_color: [0.7, 0.7, 0.7, 1.0],
+        extras: None,
+    };
+    posa::export::write_populated(
+        &scan_path,
+        &posa::export::Populated { scene: None, bodies: &[mesh] },
+    )
+    .unwrap();
+    let mut h = harness(ScriptedPicker::new([scan_path.clone()]), None);
+    step_until(&mut h, "the field", |a| a.field == FieldState::Ready);
+    h.state_mut().ask(Dialog::Scan);
+    step_until(&mut h, "the fitted proxy", |a| a.project.bodies.iter().any(|b| b.scan.is_some()));
+    let b = h.state().project.bodies[0].clone();
+    let binding = b.scan.clone().unwrap();
+    assert!(binding.orient.is_some() && binding.anchor.is_some(), "{binding:?}");
+    // the proxy is in the scan's pose: the knees bent as the truth's are
+    let knee = posa::body::smplx_joint_index("left_knee").unwrap() - 1;
+    let bend = |p: &posa::body::BodyParams| p.body_pose[knee].length();
+    assert!(
+        (bend(&b.params) - bend(&case.truth)).abs() < 0.35,
+        "knee {} vs {}",
+        bend(&b.params),
+        bend(&case.truth)
+    );
+    assert!(h.state().messages.iter().any(|m| m.text.contains("a body fitted from")));
+    step_until(&mut h, "the proxy to settle", |a| a.settled() && a.refinements >= 1);
+    let app = h.state();
+    let id = app.project.bodies[0].id;
+    let (scan, m) = app.scan_transform(id).expect("the scan is drawn");
+    let v = &app.views[&id];
+    let pelvis = App::body_transform(v).transform_point3(v.pivot);
+    let (lo, hi) = scan
+        .vertices
+        .iter()
+        .map(|p| m.transform_point3(*p))
+        .fold((Vec3::MAX, Vec3::MIN), |(l, h), p| (l.min(p), h.max(p)));
+    assert!(pelvis.cmpgt(lo).all() && pelvis.cmplt(hi).all(), "pelvis {pelvis} outside {lo}..{hi}");
+}
+
 #[test]
 fn a_body_from_a_parameter_file_is_added_and_a_bad_file_is_reported() {
     let dir = tempfile::tempdir().unwrap();

@@ -72,6 +72,10 @@ pub struct ScanBinding {
     /// Absent (a binding written by hand): the pelvis of the proxy as it is posed now.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub anchor: Option<Vec3>,
+    /// The proxy's global orientation (axis-angle) in that frame when the scan was bound: a
+    /// proxy fitted to the scan has its own. Absent: the pose-library pose's.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub orient: Option<Vec3>,
 }
 
 /// A person placed in the project.

@@ -2,7 +2,7 @@
 //! exporting (on a thread), and the two loaders beside the worker: clothed scans and SMPL-X body
 //! models, each read on a thread of its own and polled every frame.
 
-use super::state::{App, FieldState, Message};
+use super::state::{App, FieldState, FittedScan, Message};
 use crate::ui::files::{Dialog, ExportBody, export_in_background};
 use crate::ui::worker::{Command, SAMPLE_SALT, SCENE_SLOT};
 use glam::{Mat4, Quat, Vec3};
@@ -230,11 +230,115 @@ impl App {
         }
     }
 
-    /// Loads a clothed scan (on a thread) and, once loaded, adds a body of the selected pose
-    /// bound to it as its proxy, in the middle of the view.
+    /// Loads a clothed scan and fits a body proxy to it (on a thread, about a second), then
+    /// adds the proxy in the pose the scan has, in the middle of the view, with the scan bound
+    /// to it. A scan no library pose fits (a prop, a costume) is bound to the selected pose
+    /// instead, and the message says so.
     pub fn add_scan(&mut self, path: PathBuf) {
-        self.pending_scans.push((path.clone(), self.pose));
-        self.load_scan(path);
+        let (tx, rx) = std::sync::mpsc::channel();
+        let body = self.body.clone();
+        let fallback = self.pose;
+        self.tell(format!("fitting a body to {}...", path.display()), false);
+        std::thread::spawn(move || {
+            let scan = Scan::load(&path, &posa::scene::ImportOptions::default(), Vec3::ZERO)
+                .map_err(|e| e.to_string());
+            let fit = scan.as_ref().map_err(|e| e.clone()).and_then(|scan| {
+                let prior = posa::fit::PosePrior::bundled().map_err(|e| e.to_string())?;
+                let settings = posa::fit::ScanFitSettings::default();
+                let fitter =
+                    posa::fit::ScanFitter::new(body.as_ref(), &prior, settings.body_points)
+                        .map_err(|e| e.to_string())?;
+                fitter
+                    .fit(&path, &scan.vertices, &scan.triangles, &settings, &mut |_| {})
+                    .map_err(|e| e.to_string())
+            });
+            let _ = tx.send(FittedScan { path, fallback, scan, fit });
+        });
+        self.fit_jobs.push(rx);
+    }
+
+    /// Adds the bodies of the scans fitted since the last call.
+    fn poll_fitted_scans(&mut self) {
+        for done in crate::ui::files::take_ready(&mut self.fit_jobs) {
+            let FittedScan { path, fallback, scan, fit } = done;
+            let scan = match scan {
+                Ok(scan) => scan,
+                Err(e) => {
+                    self.tell(e, true);
+                    continue;
+                }
+            };
+            let stem =
+                path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+            self.scans.insert(path.clone(), Arc::new(scan));
+            for v in self.views.values_mut() {
+                v.mesh = None;
+            }
+            let at = self.surface_under(self.view_rect.center()).unwrap_or(self.camera.target);
+            let yaw = self.camera.yaw;
+            match fit {
+                Ok(fit) => {
+                    let Ok(posed) = self.body.pose(&fit.params) else { continue };
+                    let anchor = Some(posed.body_joints[0]);
+                    let orient = Some(fit.params.global_orient);
+                    let Some(id) = self.add_body_with(
+                        stem.clone(),
+                        path.display().to_string(),
+                        fit.params.clone(),
+                        at,
+                        yaw,
+                    ) else {
+                        continue;
+                    };
+                    if let Some(b) = self.project.body_mut(id) {
+                        b.scan = Some(posa::project::ScanBinding {
+                            path: path.clone(),
+                            offset: Vec3::ZERO,
+                            anchor,
+                            orient,
+                        });
+                    }
+                    self.tell(
+                        format!(
+                            "{stem}: a body fitted from {} ({:.0} mm from scan to body on average)",
+                            fit.start,
+                            fit.error.mean_scan_to_body * 1000.0
+                        ),
+                        false,
+                    );
+                }
+                Err(e) => {
+                    let pose = self.library.poses().get(fallback).map(|p| p.name.clone());
+                    self.tell(
+                        format!(
+                            "{e}: bound to the selected pose `{}` instead",
+                            pose.unwrap_or_default()
+                        ),
+                        true,
+                    );
+                    self.bind_to_pose(&path, fallback, at, yaw);
+                }
+            }
+        }
+    }
+
+    /// Adds a body of library pose `pose` with the loaded scan at `path` bound to it.
+    fn bind_to_pose(&mut self, path: &std::path::Path, pose: usize, at: Vec3, yaw: f32) {
+        let Some(id) = self.add_body(pose, at, yaw) else { return };
+        let anchor = self.project.body(id).and_then(|b| self.bind_pelvis(b));
+        if let Some(b) = self.project.body_mut(id) {
+            b.scan = Some(posa::project::ScanBinding {
+                path: path.to_path_buf(),
+                offset: Vec3::ZERO,
+                anchor,
+                orient: None,
+            });
+            b.name = format!(
+                "{} ({})",
+                b.name,
+                path.file_stem().map(|s| s.to_string_lossy()).unwrap_or_default()
+            );
+        }
     }
 
     /// Loads a scan file on a thread (unless it is loaded).
@@ -251,46 +355,19 @@ impl App {
         self.scan_jobs.push(rx);
     }
 
-    /// Takes the scans loaded since the last call (binding the bodies that waited for them)
-    /// and loads the ones the project names that are not loaded yet.
+    /// Takes the scans loaded or fitted since the last call and loads the ones the project
+    /// names that are not loaded yet.
     fn poll_scans(&mut self) {
+        self.poll_fitted_scans();
         for (path, r) in crate::ui::files::take_ready(&mut self.scan_jobs) {
             match r {
                 Ok(scan) => {
                     self.scans.insert(path.clone(), Arc::new(scan));
-                    let waiting: Vec<usize> = self
-                        .pending_scans
-                        .iter()
-                        .filter(|(p, _)| *p == path)
-                        .map(|(_, pose)| *pose)
-                        .collect();
-                    self.pending_scans.retain(|(p, _)| *p != path);
-                    for pose in waiting {
-                        let at = self
-                            .surface_under(self.view_rect.center())
-                            .unwrap_or(self.camera.target);
-                        let yaw = self.camera.yaw;
-                        let Some(id) = self.add_body(pose, at, yaw) else { continue };
-                        let anchor = self.project.body(id).and_then(|b| self.bind_pelvis(b));
-                        if let Some(b) = self.project.body_mut(id) {
-                            b.scan = Some(posa::project::ScanBinding {
-                                path: path.clone(),
-                                offset: Vec3::ZERO,
-                                anchor,
-                            });
-                            b.name = format!(
-                                "{} ({})",
-                                b.name,
-                                path.file_stem().map(|s| s.to_string_lossy()).unwrap_or_default()
-                            );
-                        }
-                    }
                     for v in self.views.values_mut() {
                         v.mesh = None;
                     }
                 }
                 Err(e) => {
-                    self.pending_scans.retain(|(p, _)| *p != path);
                     self.tell(e, true);
                 }
             }
@@ -440,7 +517,10 @@ impl App {
             Some(a) => a,
             None => self.bind_pelvis(b)?,
         };
-        let r_bind = Quat::from_scaled_axis(self.library.resolve(&b.pose).ok()?.global_orient);
+        let r_bind = Quat::from_scaled_axis(match binding.orient {
+            Some(o) => o,
+            None => self.library.resolve(&b.pose).ok()?.global_orient,
+        });
         let r_now = Quat::from_scaled_axis(v.params.global_orient);
         let placed = Mat4::from_translation(v.pivot)
             * Mat4::from_quat(r_now * r_bind.inverse())

@@ -115,7 +115,9 @@ impl App {
         }
     }
 
-    fn add_body_with(
+    /// Adds a body of `params` (named `name`, its pose called `pose`) with its pelvis above
+    /// `at` and its lowest point on it, turned by `yaw`, selects it and refines it.
+    pub(super) fn add_body_with(
         &mut self,
         name: String,
         pose: String,

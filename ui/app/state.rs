@@ -169,6 +169,18 @@ impl Default for Options {
     }
 }
 
+/// A scan loaded and fitted on a thread, for "Add clothed scan...".
+pub(super) struct FittedScan {
+    /// The scan's file.
+    pub path: PathBuf,
+    /// The library pose to bind it to if no fit is found.
+    pub fallback: usize,
+    /// The scan, or why it did not load.
+    pub scan: Result<Scan, String>,
+    /// The proxy fitted to it, or why none was.
+    pub fit: Result<posa::fit::ScanFit, String>,
+}
+
 /// Where the SDF stands.
 #[derive(Debug, Clone, PartialEq)]
 pub enum FieldState {
@@ -292,7 +304,8 @@ pub struct App {
     /// Scans being loaded on threads.
     pub(super) scan_jobs: Vec<Receiver<(PathBuf, Result<Scan, String>)>>,
     /// Scans asked for whose body is added once they are loaded (the pose to bind them to).
-    pub(super) pending_scans: Vec<(PathBuf, usize)>,
+    /// Scans being loaded and fitted for "Add clothed scan...".
+    pub(super) fit_jobs: Vec<Receiver<FittedScan>>,
     /// Show the help window.
     pub show_help: bool,
     /// Frame times of the UI thread (ms), newest last.
@@ -427,7 +440,7 @@ impl App {
             exports: Vec::new(),
             scans: HashMap::new(),
             scan_jobs: Vec::new(),
-            pending_scans: Vec::new(),
+            fit_jobs: Vec::new(),
             show_help: false,
             frame_ms: VecDeque::new(),
             refinements: 0,

@@ -101,7 +101,7 @@ pub(super) fn library_ui(ui: &mut egui::Ui, s: LibraryState<'_>) -> Vec<Action> 
     }
     if ui
         .button("Add clothed scan...")
-        .on_hover_text("a mesh bound to the selected pose as its proxy: the proxy is placed, the scan moves with it and is exported instead")
+        .on_hover_text("a posed, clothed person (any mesh): a body proxy is fitted to it and placed in the pose the scan has; the scan moves with it and is exported instead (a mesh no pose fits is bound to the selected pose)")
         .clicked()
     {
         asked.push(Action::Ask(Dialog::Scan));
