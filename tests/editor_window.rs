@@ -154,10 +154,10 @@ fn an_idle_editor_killed_after_an_edit_has_its_work_recovered() {
             panic!("the editor ended by itself: {s}");
         }
         // written atomically, so a file that is there reads whole
-        if let Ok(p) = posa::project::Project::load(&autosave) {
-            if !p.bodies.is_empty() {
-                break p;
-            }
+        if let Ok(p) = posa::project::Project::load(&autosave)
+            && !p.bodies.is_empty()
+        {
+            break p;
         }
         if started.elapsed() > Duration::from_secs(180) {
             let _ = child.kill();

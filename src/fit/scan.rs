@@ -429,7 +429,7 @@ impl ScanProblem<'_> {
             }
         }
         let (pose, bending, shape) =
-            regularisers(x, self.prior, &self.weights, s.shapes, rows.as_deref_mut());
+            regularisers(x, self.prior, &self.weights, s.shapes, rows);
         t.pose = pose;
         t.bending = bending;
         t.shape = shape;
@@ -471,6 +471,9 @@ impl Objective for ScanProblem<'_> {
 /// How far behind the body's surface a scan point may be and still be read as inside the body
 /// (metres).
 const INSIDE_REACH: f32 = 0.03;
+
+/// A rigid start: its score, the pose's name, the parameters.
+type Scored = (f32, String, BodyParams);
 
 /// Headings tried per library pose.
 const HEADINGS: usize = 8;
@@ -601,7 +604,7 @@ impl<'a> ScanFitter<'a> {
     fn rigid_starts(&self, target: &Target) -> Result<Vec<(String, BodyParams)>, BodyError> {
         let few_scan: Vec<Vec3> = target.samples.iter().step_by(4).copied().collect();
         let stride = (self.points.index.len() / 250).max(1);
-        let scored: Result<Vec<Vec<(f32, String, BodyParams)>>, BodyError> = self
+        let scored: Result<Vec<Vec<Scored>>, BodyError> = self
             .starts
             .par_iter()
             .map(|(name, orient, pose)| {
@@ -645,7 +648,7 @@ impl<'a> ScanFitter<'a> {
                 Ok(out)
             })
             .collect();
-        let mut all: Vec<(f32, String, BodyParams)> = scored?.into_iter().flatten().collect();
+        let mut all: Vec<Scored> = scored?.into_iter().flatten().collect();
         all.sort_by(|a, b| a.0.total_cmp(&b.0));
         Ok(all.into_iter().map(|(_, n, p)| (n, p)).collect())
     }
