@@ -635,7 +635,12 @@ fn a_scan_moves_with_its_proxy() {
         let expected = p.rigid.apply(corners[i] + offset - p.pivot, p.pivot);
         assert!((moved[i] - expected).length() < 1e-4);
     }
-    let e = coat_scan.export(&p, "coat_0".into(), serde_json::json!({"posa": {"kind": "body"}}));
+    let e = coat_scan.export(
+        &p,
+        (body().faces(), None),
+        "coat_0".into(),
+        serde_json::json!({"posa": {"kind": "body"}}),
+    );
     assert_eq!(e.positions.len(), 8);
     assert!(Scan::load(&coat, &ImportOptions::default(), Vec3::NAN).is_err());
     assert!(
@@ -767,4 +772,40 @@ fn a_refused_body_is_tried_with_other_maps_and_a_placement_names_its_map() {
         Outcome::Placed(p) => panic!("placed with non-collision {}", p.check.non_collision),
     }
     assert_eq!(tried.into_inner(), MAP_ATTEMPTS, "searches finished");
+}
+
+/// A scan takes its proxy's colours vertex by vertex: a scan that is the proxy's surface pushed
+/// out by 2 mm takes nearly every vertex's own colour, and each colour it takes comes from a
+/// proxy vertex within 2 cm.
+#[test]
+fn a_scan_takes_its_proxys_contact_colours() {
+    use posa::place::scan::transfer_colors;
+    let lib = posa::pose::PoseLibrary::bundled().unwrap();
+    let posed = body().pose(&lib.get("sit_upright").unwrap().to_params()).unwrap();
+    let faces = body().faces();
+    let colors: Vec<[u8; 3]> =
+        (0..posed.vertices.len()).map(|i| [(i % 251) as u8, (i / 251 % 251) as u8, 7]).collect();
+    let mut normals = vec![Vec3::ZERO; posed.vertices.len()];
+    for f in faces {
+        let [a, b, c] = f.map(|i| posed.vertices[i as usize]);
+        for &i in f {
+            normals[i as usize] += (b - a).cross(c - a);
+        }
+    }
+    let scan: Vec<Vec3> = posed
+        .vertices
+        .iter()
+        .zip(&normals)
+        .map(|(v, n)| *v + n.normalize_or(Vec3::Y) * 0.002)
+        .collect();
+    let got = transfer_colors(&scan, &posed.vertices, faces, &colors);
+    assert_eq!(got.len(), scan.len());
+    let same = got.iter().zip(&colors).filter(|(a, b)| a == b).count();
+    assert!(same as f32 > 0.9 * scan.len() as f32, "{same} of {} the same", scan.len());
+    for (p, c) in scan.iter().zip(&got) {
+        let from = c[1] as usize * 251 + c[0] as usize;
+        assert!(posed.vertices[from].distance(*p) < 0.02, "a colour from {from}");
+    }
+    // no proxy: plain grey, no panic
+    assert!(transfer_colors(&scan[..3], &[], &[], &[]).iter().all(|c| *c == [200, 200, 200]));
 }

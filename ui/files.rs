@@ -345,12 +345,24 @@ pub fn export_in_background(
                         // the scan replaces its proxy in the file, as `posa place --scan` does
                         Some(s) => {
                             extras["scan"] = serde_json::json!(s.file);
+                            // with its proxy's contact colours, as `posa populate --scan` writes it
+                            let colors = p.contact.as_ref().map(|c| {
+                                let proxy: Vec<[u8; 3]> =
+                                    c.iter().map(|&x| contact_probability_color(x)).collect();
+                                posa::place::scan::transfer_colors(
+                                    &s.positions,
+                                    &p.vertices,
+                                    body.faces(),
+                                    &proxy,
+                                )
+                            });
+                            let base_color = if colors.is_some() { [1.0; 4] } else { s.base_color };
                             MeshExport {
                                 name: format!("{}_{i}", p.name),
                                 positions: s.positions.clone(),
                                 triangles: s.triangles.clone(),
-                                colors: None,
-                                base_color: s.base_color,
+                                colors,
+                                base_color,
                                 extras: Some(serde_json::json!({ "posa": extras })),
                             }
                         }

@@ -368,11 +368,15 @@ fn resolve_one(
 /// A placed body as an export node: contact colours and its parameters in `extras`; with a
 /// scan, the scan moved with its proxy instead.
 fn body_mesh(body: &dyn Body, p: &Placed, index: usize, scan: Option<&Scan>) -> MeshExport {
+    let colors: Vec<[u8; 3]> =
+        p.contact_probability.iter().map(|&c| contact_probability_color(c)).collect();
     if let Some(scan) = scan {
         let mut extras = body_json(body, p);
         extras["scan"] = json!(scan.path);
+        // the scan shows its proxy's contact colours
         return scan.export(
             p,
+            (body.faces(), Some(&colors)),
             format!("{}_{}_{index}", scan.name, p.name),
             json!({ "posa": extras }),
         );
@@ -381,7 +385,7 @@ fn body_mesh(body: &dyn Body, p: &Placed, index: usize, scan: Option<&Scan>) -> 
         name: format!("{}_{index}", p.name),
         positions: p.vertices.clone(),
         triangles: body.faces().to_vec(),
-        colors: Some(p.contact_probability.iter().map(|&c| contact_probability_color(c)).collect()),
+        colors: Some(colors),
         base_color: [1.0, 1.0, 1.0, 1.0],
         extras: Some(json!({ "posa": body_json(body, p) })),
     }

@@ -428,8 +428,7 @@ impl ScanProblem<'_> {
                 }
             }
         }
-        let (pose, bending, shape) =
-            regularisers(x, self.prior, &self.weights, s.shapes, rows);
+        let (pose, bending, shape) = regularisers(x, self.prior, &self.weights, s.shapes, rows);
         t.pose = pose;
         t.bending = bending;
         t.shape = shape;

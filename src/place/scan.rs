@@ -78,15 +78,60 @@ impl Scan {
         self.vertices.iter().map(|v| placed.rigid.apply(*v - placed.pivot, placed.pivot)).collect()
     }
 
-    /// The scan as an export node, moved with a placed proxy, with `extras` as given.
-    pub fn export(&self, placed: &Placed, name: String, extras: serde_json::Value) -> MeshExport {
+    /// The scan as an export node, moved with a placed proxy, with `extras` as given and, with
+    /// `proxy_colors` (one per proxy vertex, as the placed body would be exported), those
+    /// colours carried over to the scan ([`transfer_colors`]).
+    pub fn export(
+        &self,
+        placed: &Placed,
+        proxy: (&[[u32; 3]], Option<&[[u8; 3]]>),
+        name: String,
+        extras: serde_json::Value,
+    ) -> MeshExport {
+        let positions = self.placed_vertices(placed);
+        let (faces, proxy_colors) = proxy;
+        let colors = proxy_colors.map(|c| transfer_colors(&positions, &placed.vertices, faces, c));
+        // vertex colours multiply the base colour in glTF: white lets them show as they are
+        let base_color = if colors.is_some() { [1.0; 4] } else { self.base_color };
         MeshExport {
             name,
-            positions: self.placed_vertices(placed),
+            positions,
             triangles: self.triangles.clone(),
-            colors: None,
-            base_color: self.base_color,
+            colors,
+            base_color,
             extras: Some(extras),
         }
     }
+}
+
+/// Colours for a scan's vertices from its proxy's (contact colours, say), both meshes in one
+/// frame: each scan vertex takes the colour of the proxy vertex nearest to it, found through
+/// the nearest triangle of the proxy's surface.
+pub fn transfer_colors(
+    scan: &[Vec3],
+    proxy: &[Vec3],
+    faces: &[[u32; 3]],
+    proxy_colors: &[[u8; 3]],
+) -> Vec<[u8; 3]> {
+    let grey = [200, 200, 200];
+    if proxy.is_empty() || faces.is_empty() || proxy_colors.len() != proxy.len() {
+        return vec![grey; scan.len()];
+    }
+    let bvh = crate::bvh::TriangleBvh::build(proxy, faces);
+    scan.iter()
+        .map(|p| {
+            let Some(n) = bvh.nearest(*p, f32::INFINITY) else { return grey };
+            let f = faces[n.triangle as usize];
+            let best = f
+                .iter()
+                .copied()
+                .min_by(|a, b| {
+                    proxy[*a as usize]
+                        .distance_squared(*p)
+                        .total_cmp(&proxy[*b as usize].distance_squared(*p))
+                })
+                .unwrap_or(f[0]);
+            proxy_colors[best as usize]
+        })
+        .collect()
 }

@@ -303,7 +303,6 @@ pub struct App {
     pub(super) scans: HashMap<PathBuf, Arc<Scan>>,
     /// Scans being loaded on threads.
     pub(super) scan_jobs: Vec<Receiver<(PathBuf, Result<Scan, String>)>>,
-    /// Scans asked for whose body is added once they are loaded (the pose to bind them to).
     /// Scans being loaded and fitted for "Add clothed scan...".
     pub(super) fit_jobs: Vec<Receiver<FittedScan>>,
     /// Show the help window.

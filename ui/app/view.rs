@@ -190,16 +190,28 @@ impl App {
         Some(mesh)
     }
 
-    /// The mesh of the clothed scan that body `id` is bound to, in its own colour.
-    fn scan_mesh(&mut self, id: u64, scan: &Scan) -> Option<Arc<MeshData>> {
+    /// The mesh of the clothed scan that body `id` is bound to (`world_from_scan` placing it):
+    /// in the current colour mode, its proxy's colours carried over vertex by vertex, or its
+    /// own colour in the plain mode.
+    fn scan_mesh(&mut self, id: u64, scan: &Scan, world_from_scan: Mat4) -> Option<Arc<MeshData>> {
+        let mode = self.color_mode;
         let v = self.views.get(&id)?;
-        if let Some((ColorMode::Plain, Detail::Full, mesh)) = &v.mesh
+        if let Some((m, Detail::Full, mesh)) = &v.mesh
+            && *m == mode
             && mesh.vertices.len() == scan.vertices.len()
         {
             return Some(mesh.clone());
         }
-        let c = posa::render::linear_to_srgb8(scan.base_color);
-        let colors = vec![c; scan.vertices.len()];
+        let colors = if mode == ColorMode::Plain {
+            vec![posa::render::linear_to_srgb8(scan.base_color); scan.vertices.len()]
+        } else {
+            let to_world = Self::body_transform(v);
+            let proxy: Vec<Vec3> =
+                v.vertices.iter().map(|p| to_world.transform_point3(*p)).collect();
+            let on_scan: Vec<Vec3> =
+                scan.vertices.iter().map(|p| world_from_scan.transform_point3(*p)).collect();
+            posa::place::scan::transfer_colors(&on_scan, &proxy, self.body.faces(), &self.colors(v))
+        };
         let mesh_id = *self.mesh_ids.entry(id).or_insert_with(|| {
             self.next_mesh_id += 1;
             self.next_mesh_id
@@ -213,7 +225,7 @@ impl App {
             self.scene_generation,
         ));
         if let Some(v) = self.views.get_mut(&id) {
-            v.mesh = Some((ColorMode::Plain, Detail::Full, mesh.clone()));
+            v.mesh = Some((mode, Detail::Full, mesh.clone()));
         }
         Some(mesh)
     }
@@ -303,7 +315,7 @@ impl App {
         for id in ids {
             let scan = self.scan_transform(id);
             let mesh = match &scan {
-                Some((s, _)) => self.scan_mesh(id, s),
+                Some((s, m)) => self.scan_mesh(id, s, *m),
                 None => {
                     let detail = self.detail_of(id, view_px);
                     self.body_mesh(id, detail)
