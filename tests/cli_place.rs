@@ -457,3 +457,57 @@ fn scans_are_fitted_and_placed_as_the_pose_they_have() {
     assert_eq!(o.status.code(), Some(1), "{err}");
     assert!(err.contains("demo_room.glb") && err.contains("whole room"), "{err}");
 }
+
+/// The clothed stand-ins of `assets/scans/` (rigged characters posed with their own skeletons,
+/// none made from the default body) are placed in a development room as people in their poses
+/// would be: the sitters on seats, the lier on a bed or sofa, the stander on the floor, each
+/// touching its support.
+#[test]
+fn clothed_characters_are_placed_in_a_development_room_as_their_poses_are() {
+    let dir = tempfile::tempdir().unwrap();
+    let scans = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/scans/");
+    let room = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/rooms/studio.glb");
+    let out = dir.path().join("studio.glb");
+    let report = dir.path().join("studio.json");
+    let scan = |f: &str| format!("{scans}{f}");
+    let (a, b, c, d) = (
+        scan("casual_man_sitting.glb"),
+        scan("formal_woman_sitting.glb"),
+        scan("casual_woman_lying.glb"),
+        scan("suit_man_standing.glb"),
+    );
+    let said = posa_ok(&[
+        "populate",
+        room,
+        "--seed",
+        "3",
+        "--scan",
+        &a,
+        "--scan",
+        &b,
+        "--scan",
+        &c,
+        "--scan",
+        &d,
+        "--out",
+        out.to_str().unwrap(),
+        "--report",
+        report.to_str().unwrap(),
+    ]);
+    let line = |name: &str| {
+        said.lines().find(|l| l.starts_with(name)).unwrap_or_else(|| panic!("{name}: {said}"))
+    };
+    assert!(line("casual_man_sitting").contains("sits on a seat"), "{said}");
+    assert!(line("formal_woman_sitting").contains("sits on a seat"), "{said}");
+    let lier = line("casual_woman_lying");
+    assert!(lier.contains("lies on a bed") || lier.contains("lies on a sofa"), "{said}");
+    assert!(line("suit_man_standing").contains("stands on the floor"), "{said}");
+    for name in
+        ["casual_man_sitting", "formal_woman_sitting", "casual_woman_lying", "suit_man_standing"]
+    {
+        assert!(line(name).contains("contact 1"), "{name} touches nothing: {said}");
+    }
+    let back = posa::export::read_exported(&out).unwrap();
+    assert_eq!(back.bodies().count(), 4);
+    validate(&[&out]);
+}
