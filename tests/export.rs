@@ -58,7 +58,7 @@ fn populated() -> (Scene, usize, Vec<MeshExport>) {
 /// Writes the populated room as `name` (.glb or .gltf) in `dir`.
 fn export(dir: &Path, name: &str, scene: &Scene, bodies: &[MeshExport]) -> PathBuf {
     let path = dir.join(name);
-    write_populated(&path, &Populated { scene: Some(scene), bodies }).unwrap();
+    write_populated(&path, &Populated { scene: Some(scene), bodies, body_textures: &[] }).unwrap();
     path
 }
 
@@ -283,9 +283,12 @@ fn bad_input_names_the_file_and_leaves_nothing_behind() {
     let dir = tempfile::tempdir().unwrap();
     for name in ["bad.glb", "bad.gltf", "bad.stl"] {
         let path = dir.path().join(name);
-        let e = write_populated(&path, &Populated { scene: Some(&scene), bodies: &bodies })
-            .unwrap_err()
-            .to_string();
+        let e = write_populated(
+            &path,
+            &Populated { scene: Some(&scene), bodies: &bodies, body_textures: &[] },
+        )
+        .unwrap_err()
+        .to_string();
         assert!(e.contains(name), "{e}");
         if name.ends_with(".stl") {
             assert!(e.contains("unknown extension"), "{e}");
@@ -294,9 +297,12 @@ fn bad_input_names_the_file_and_leaves_nothing_behind() {
         }
     }
     // nothing at all
-    let e = write_populated(&dir.path().join("empty.glb"), &Populated { scene: None, bodies: &[] })
-        .unwrap_err()
-        .to_string();
+    let e = write_populated(
+        &dir.path().join("empty.glb"),
+        &Populated { scene: None, bodies: &[], body_textures: &[] },
+    )
+    .unwrap_err()
+    .to_string();
     assert!(e.contains("empty.glb") && e.contains("nothing"), "{e}");
     assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0, "no file left behind");
 
@@ -310,7 +316,8 @@ fn bad_input_names_the_file_and_leaves_nothing_behind() {
     assert!(e.contains("missing.gltf"), "{e}");
     // a .gltf whose buffer is missing
     let lone = dir.path().join("lone.gltf");
-    write_populated(&lone, &Populated { scene: None, bodies: &bodies[..1] }).unwrap();
+    write_populated(&lone, &Populated { scene: None, bodies: &bodies[..1], body_textures: &[] })
+        .unwrap();
     std::fs::remove_file(dir.path().join("lone.bin")).unwrap();
     let e = read_exported(&lone).unwrap_err().to_string();
     assert!(e.contains("lone.gltf") && e.contains("buffers"), "{e}");
@@ -335,7 +342,13 @@ fn a_failed_export_leaves_the_previous_file_intact() {
     let mut bad = bodies.clone();
     bad[0].positions[0] = Vec3::splat(f32::INFINITY);
     for path in [&glb, &gltf] {
-        assert!(write_populated(path, &Populated { scene: Some(&scene), bodies: &bad }).is_err());
+        assert!(
+            write_populated(
+                path,
+                &Populated { scene: Some(&scene), bodies: &bad, body_textures: &[] }
+            )
+            .is_err()
+        );
     }
     let after = [&glb, &gltf, &bin].map(|p| std::fs::read(p).unwrap());
     assert!(before == after, "a refused export changes nothing");
@@ -346,9 +359,12 @@ fn a_failed_export_leaves_the_previous_file_intact() {
     let other = dir.path().join("other.gltf");
     std::fs::write(&other, b"previous").unwrap();
     std::fs::create_dir(dir.path().join("other.bin")).unwrap();
-    let e = write_populated(&other, &Populated { scene: Some(&scene), bodies: &bodies })
-        .unwrap_err()
-        .to_string();
+    let e = write_populated(
+        &other,
+        &Populated { scene: Some(&scene), bodies: &bodies, body_textures: &[] },
+    )
+    .unwrap_err()
+    .to_string();
     assert!(e.contains("other.bin"), "{e}");
     assert_eq!(std::fs::read(&other).unwrap(), b"previous");
 }
@@ -358,7 +374,8 @@ fn bodies_alone_and_plain_meshes_as_gltf() {
     let (_, _, bodies) = populated();
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("people only.gltf");
-    write_populated(&path, &Populated { scene: None, bodies: &bodies }).unwrap();
+    write_populated(&path, &Populated { scene: None, bodies: &bodies, body_textures: &[] })
+        .unwrap();
     let e = read_exported(&path).unwrap();
     assert_eq!(e.bodies().count(), 2);
     assert_eq!(e.scene_parts().count(), 0);
@@ -416,7 +433,7 @@ fn the_scene_hierarchy_round_trips() {
     let first = dir.path().join("nested.glb");
     posa::export::write_populated(
         &first,
-        &posa::export::Populated { scene: Some(&scene), bodies: &[] },
+        &posa::export::Populated { scene: Some(&scene), bodies: &[], body_textures: &[] },
     )
     .unwrap();
     // the file's tree: nested -> [floor, furniture -> [chairs -> [chair_a, chair_b], table]]
@@ -445,7 +462,7 @@ fn the_scene_hierarchy_round_trips() {
     let second = dir.path().join("again.glb");
     posa::export::write_populated(
         &second,
-        &posa::export::Populated { scene: Some(&back), bodies: &[] },
+        &posa::export::Populated { scene: Some(&back), bodies: &[], body_textures: &[] },
     )
     .unwrap();
     let (doc2, _, _) = gltf::import(&second).unwrap();

@@ -635,12 +635,7 @@ fn a_scan_moves_with_its_proxy() {
         let expected = p.rigid.apply(corners[i] + offset - p.pivot, p.pivot);
         assert!((moved[i] - expected).length() < 1e-4);
     }
-    let e = coat_scan.export(
-        &p,
-        (body().faces(), None),
-        "coat_0".into(),
-        serde_json::json!({"posa": {"kind": "body"}}),
-    );
+    let e = coat_scan.export(&p, "coat_0".into(), serde_json::json!({"posa": {"kind": "body"}}));
     assert_eq!(e.positions.len(), 8);
     assert!(Scan::load(&coat, &ImportOptions::default(), Vec3::NAN).is_err());
     assert!(

@@ -334,7 +334,8 @@ fn an_export_keeps_the_textures_with_the_same_pixels_and_passes_the_validator() 
     let out = tempfile::tempdir().unwrap();
     let files = [out.path().join("room.glb"), out.path().join("room.gltf")];
     for f in &files {
-        write_populated(f, &Populated { scene: Some(&scene), bodies: &[] }).unwrap();
+        write_populated(f, &Populated { scene: Some(&scene), bodies: &[], body_textures: &[] })
+            .unwrap();
         let back = import(f);
         let p = part(&back, "floor");
         let t = back.part_texture(p).unwrap_or_else(|| panic!("{}: no texture", f.display()));
@@ -381,4 +382,49 @@ fn populate_previews_and_exports_a_textured_room() {
     let (stdout, stderr) = (String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
     assert!(stdout.contains("textures:  1 image(s) on 1 part(s)"), "{stdout}");
     assert!(stderr.contains("nowhere.png") && stderr.contains("broken.png"), "{stderr}");
+}
+
+/// A textured clothed scan (OBJ + MTL `map_Kd`, one image under every triangle) placed with
+/// `posa populate --scan` keeps its texture in the export, with the same pixels, and the file
+/// passes the validator.
+#[test]
+fn a_textured_scan_keeps_its_texture_in_the_export() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("skin.png"), checker_png()).unwrap();
+    std::fs::write(dir.path().join("coat.mtl"), "newmtl cloth\nKd 1 1 1\nmap_Kd skin.png\n")
+        .unwrap();
+    // a 40 cm box around the proxy's pelvis, every face textured
+    let mut obj = String::from("mtllib coat.mtl\nusemtl cloth\n");
+    for k in 0..8 {
+        let x = if k & 1 == 0 { -0.2 } else { 0.2 };
+        let y = if k & 2 == 0 { 0.7 } else { 1.1 };
+        let z = if k & 4 == 0 { -0.2 } else { 0.2 };
+        obj += &format!("v {x} {y} {z}\nvt {} {}\n", (k & 1) as f32, ((k >> 1) & 1) as f32);
+    }
+    for f in [[1, 2, 4], [1, 4, 3], [5, 7, 8], [5, 8, 6], [1, 5, 6], [1, 6, 2]] {
+        obj += &format!("f {0}/{0} {1}/{1} {2}/{2}\n", f[0], f[1], f[2]);
+    }
+    for f in [[3, 4, 8], [3, 8, 7], [1, 3, 7], [1, 7, 5], [2, 6, 8], [2, 8, 4]] {
+        obj += &format!("f {0}/{0} {1}/{1} {2}/{2}\n", f[0], f[1], f[2]);
+    }
+    let scan = dir.path().join("coat.obj");
+    std::fs::write(&scan, obj).unwrap();
+    let room = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/scenes/demo_room.glb");
+    let out = dir.path().join("with_scan.glb");
+    let o = Command::new(env!("CARGO_BIN_EXE_posa"))
+        .args(["populate", room, "--poses", "stand_arms_down", "--scan"])
+        .arg(&scan)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let back = posa::export::read_exported(&out).unwrap();
+    let people: Vec<_> = back.bodies().collect();
+    assert_eq!(people.len(), 1);
+    let t = people[0].texture.as_ref().expect("the scan's texture is kept");
+    assert_eq!((t.width, t.height), (8, 8));
+    assert_eq!(t.pixels, checker_pixels());
+    assert_eq!(people[0].uvs.len(), people[0].vertex_count);
+    validate(&[out]);
 }

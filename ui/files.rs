@@ -321,6 +321,10 @@ pub struct ExportScan {
     pub triangles: Vec<[u32; 3]>,
     /// Base colour (linear RGBA).
     pub base_color: [f32; 4],
+    /// Each vertex's own colour (sRGB).
+    pub colors: Vec<[u8; 3]>,
+    /// Its texture with one coordinate per vertex, where it has one.
+    pub texture: Option<posa::export::PartTexture>,
     /// The scan's file.
     pub file: PathBuf,
 }
@@ -345,24 +349,14 @@ pub fn export_in_background(
                         // the scan replaces its proxy in the file, as `posa place --scan` does
                         Some(s) => {
                             extras["scan"] = serde_json::json!(s.file);
-                            // with its proxy's contact colours, as `posa populate --scan` writes it
-                            let colors = p.contact.as_ref().map(|c| {
-                                let proxy: Vec<[u8; 3]> =
-                                    c.iter().map(|&x| contact_probability_color(x)).collect();
-                                posa::place::scan::transfer_colors(
-                                    &s.positions,
-                                    &p.vertices,
-                                    body.faces(),
-                                    &proxy,
-                                )
-                            });
-                            let base_color = if colors.is_some() { [1.0; 4] } else { s.base_color };
+                            // in its own colours and texture, as `posa populate --scan` writes it
+                            let textured = s.texture.is_some();
                             MeshExport {
                                 name: format!("{}_{i}", p.name),
                                 positions: s.positions.clone(),
                                 triangles: s.triangles.clone(),
-                                colors,
-                                base_color,
+                                colors: (!textured).then(|| s.colors.clone()),
+                                base_color: if textured { s.base_color } else { [1.0; 4] },
                                 extras: Some(serde_json::json!({ "posa": extras })),
                             }
                         }
@@ -380,7 +374,11 @@ pub fn export_in_background(
                     }
                 })
                 .collect();
-            write_populated(&path, &Populated { scene: Some(&scene), bodies: &bodies })
+            let body_textures: Vec<Option<posa::export::PartTexture>> =
+                people.iter().map(|p| p.scan.as_ref().and_then(|s| s.texture.clone())).collect();
+            let populated =
+                Populated { scene: Some(&scene), bodies: &bodies, body_textures: &body_textures };
+            write_populated(&path, &populated)
                 .map(|()| {
                     format!(
                         "exported {} to {}",

@@ -635,7 +635,7 @@ fn a_clothed_scan_gets_a_fitted_proxy_in_its_own_pose() {
     };
     posa::export::write_populated(
         &scan_path,
-        &posa::export::Populated { scene: None, bodies: &[mesh] },
+        &posa::export::Populated { scene: None, bodies: &[mesh], body_textures: &[] },
     )
     .unwrap();
     let mut h = harness(ScriptedPicker::new([scan_path.clone()]), None);

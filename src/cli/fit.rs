@@ -263,7 +263,10 @@ pub fn fit(args: &FitArgs) -> anyhow::Result<()> {
         extras: Some(json!({"posa": {"kind": "body", "body": body.name(), "pose": "fitted",
             "params": fitted.params, "fit": fitted_json(&fitted, mode)}})),
     };
-    write_populated(&args.out, &Populated { scene: Some(&loaded.scene), bodies: &[mesh] })?;
+    write_populated(
+        &args.out,
+        &Populated { scene: Some(&loaded.scene), bodies: &[mesh], body_textures: &[] },
+    )?;
     println!("wrote {}", args.out.display());
     if let Some(r) = &args.report {
         let v = json!({

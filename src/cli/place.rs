@@ -368,15 +368,12 @@ fn resolve_one(
 /// A placed body as an export node: contact colours and its parameters in `extras`; with a
 /// scan, the scan moved with its proxy instead.
 fn body_mesh(body: &dyn Body, p: &Placed, index: usize, scan: Option<&Scan>) -> MeshExport {
-    let colors: Vec<[u8; 3]> =
-        p.contact_probability.iter().map(|&c| contact_probability_color(c)).collect();
     if let Some(scan) = scan {
         let mut extras = body_json(body, p);
         extras["scan"] = json!(scan.path);
-        // the scan shows its proxy's contact colours
+        // the scan in its own colours (its texture goes beside it: `scan_texture`)
         return scan.export(
             p,
-            (body.faces(), Some(&colors)),
             format!("{}_{}_{index}", scan.name, p.name),
             json!({ "posa": extras }),
         );
@@ -385,10 +382,16 @@ fn body_mesh(body: &dyn Body, p: &Placed, index: usize, scan: Option<&Scan>) -> 
         name: format!("{}_{index}", p.name),
         positions: p.vertices.clone(),
         triangles: body.faces().to_vec(),
-        colors: Some(colors),
+        colors: Some(p.contact_probability.iter().map(|&c| contact_probability_color(c)).collect()),
         base_color: [1.0, 1.0, 1.0, 1.0],
         extras: Some(json!({ "posa": body_json(body, p) })),
     }
+}
+
+/// A clothed scan's texture as an export writes it (none for a body or an untextured scan).
+fn scan_texture(scan: Option<&Scan>) -> Option<posa::export::PartTexture> {
+    let scan = scan?;
+    Some(posa::export::PartTexture { uvs: scan.uvs.clone(), texture: scan.texture.clone()? })
 }
 
 fn body_json(body: &dyn Body, p: &Placed) -> serde_json::Value {
@@ -511,7 +514,11 @@ pub fn place(args: &PlaceArgs) -> anyhow::Result<()> {
     let Outcome::Placed(p) = &outcome else { unreachable!() };
     println!("{steps} steps, {} energy evaluations", p.evaluations);
     let bodies = [body_mesh(body, p, 0, scan.as_ref())];
-    write_populated(&args.out, &Populated { scene: Some(&loaded.scene), bodies: &bodies })?;
+    let body_textures = [scan_texture(scan.as_ref())];
+    write_populated(
+        &args.out,
+        &Populated { scene: Some(&loaded.scene), bodies: &bodies, body_textures: &body_textures },
+    )?;
     println!("wrote {}", args.out.display());
     if let Some(r) = &args.report {
         write_report(
@@ -578,8 +585,12 @@ pub fn populate_cmd(args: &PopulateArgs) -> anyhow::Result<()> {
     println!("{} of {} placed in {:.1} s", placed.len(), outcomes.len(), total_ms / 1e3);
     let bodies: Vec<MeshExport> =
         placed.iter().enumerate().map(|(i, (p, scan))| body_mesh(body, p, i, *scan)).collect();
+    let body_textures: Vec<_> = placed.iter().map(|(_, scan)| scan_texture(*scan)).collect();
     let placed: Vec<&Placed> = placed.into_iter().map(|(p, _)| p).collect();
-    write_populated(&args.out, &Populated { scene: Some(&loaded.scene), bodies: &bodies })?;
+    write_populated(
+        &args.out,
+        &Populated { scene: Some(&loaded.scene), bodies: &bodies, body_textures: &body_textures },
+    )?;
     println!("wrote {}", args.out.display());
     if let Some(png) = &args.preview {
         preview(&loaded.scene, &bodies, png)?;

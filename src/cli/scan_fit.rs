@@ -197,7 +197,7 @@ pub fn fit_scan_eval(args: &FitScanEvalArgs) -> anyhow::Result<()> {
             let out = dir.join(format!("case_{i}.glb"));
             posa::export::write_populated(
                 &out,
-                &posa::export::Populated { scene: None, bodies: &[mesh] },
+                &posa::export::Populated { scene: None, bodies: &[mesh], body_textures: &[] },
             )?;
         }
     }

@@ -57,6 +57,9 @@ pub struct Populated<'a> {
     /// The bodies, each a node with its `extras` as given (by convention
     /// `{"posa": {"kind": "body", ...}}`).
     pub bodies: &'a [MeshExport],
+    /// The base colour texture of each body, by index into `bodies` (a clothed scan's; a
+    /// missing entry is none).
+    pub body_textures: &'a [Option<PartTexture>],
 }
 
 /// `label_source` in a scene part's extras.
@@ -206,8 +209,12 @@ pub fn write_populated(path: &Path, p: &Populated) -> Result<(), ExportError> {
         roots.push(doc.group_node(&stem, parts, Some(&extras))?);
     }
     if !p.bodies.is_empty() {
-        let bodies =
-            p.bodies.iter().map(|m| doc.mesh_node(m, None)).collect::<Result<Vec<_>, _>>()?;
+        let bodies = p
+            .bodies
+            .iter()
+            .enumerate()
+            .map(|(i, m)| doc.mesh_node(m, p.body_textures.get(i).and_then(Option::as_ref)))
+            .collect::<Result<Vec<_>, _>>()?;
         let extras = serde_json::json!({ "posa": { "kind": KIND_PEOPLE } });
         roots.push(doc.group_node("people", bodies, Some(&extras))?);
     }

@@ -11,8 +11,10 @@ use super::populate::Placed;
 use crate::body::{Body, BodyParams};
 use crate::meshes::MeshExport;
 use crate::scene::{ImportOptions, Scene};
-use glam::{Quat, Vec3};
+use crate::texture::Texture;
+use glam::{Quat, Vec2, Vec3};
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 /// A scan bound to a body proxy.
 #[derive(Debug, Clone)]
@@ -27,6 +29,14 @@ pub struct Scan {
     pub triangles: Vec<[u32; 3]>,
     /// The base colour of its first part (linear RGBA).
     pub base_color: [f32; 4],
+    /// Each vertex's own colour (sRGB): its part's base colour, times the part's texture at
+    /// the vertex where it has one.
+    pub colors: Vec<[u8; 3]>,
+    /// The scan's base colour texture where every triangle is of a part with that one image (a
+    /// scan's atlas), with `uvs`; exports keep it.
+    pub texture: Option<Arc<Texture>>,
+    /// One texture coordinate per vertex where `texture` is set, else empty.
+    pub uvs: Vec<Vec2>,
 }
 
 impl Scan {
@@ -42,12 +52,29 @@ impl Scan {
         let mesh = Scene::import(path, options)
             .map_err(|e| PlaceError::Input(format!("the scan {}: {e}", path.display())))?;
         let name = path.file_stem().map(|s| s.to_string_lossy().into_owned());
+        let colors = vertex_colors(&mesh);
+        // one image under every triangle: the scan's atlas, kept as a texture
+        let first = mesh.triangle_part.first().and_then(|&p| mesh.part_texture(p as usize));
+        let texture = first.filter(|t| {
+            mesh.uvs.len() == mesh.vertices.len()
+                && mesh
+                    .triangle_part
+                    .iter()
+                    .all(|&p| mesh.part_texture(p as usize).is_some_and(|u| Arc::ptr_eq(u, t)))
+        });
+        let base_color = match (&texture, mesh.triangle_part.first()) {
+            (Some(_), Some(&p)) => mesh.parts[p as usize].base_color,
+            _ => mesh.parts.first().map(|p| p.base_color).unwrap_or([0.8, 0.8, 0.8, 1.0]),
+        };
         Ok(Scan {
             path: path.to_path_buf(),
             name: name.unwrap_or_else(|| "scan".into()),
             vertices: mesh.vertices.iter().map(|v| *v + offset).collect(),
+            uvs: if texture.is_some() { mesh.uvs.clone() } else { Vec::new() },
+            texture: texture.cloned(),
             triangles: mesh.triangles,
-            base_color: mesh.parts.first().map(|p| p.base_color).unwrap_or([0.8, 0.8, 0.8, 1.0]),
+            base_color,
+            colors,
         })
     }
 
@@ -78,30 +105,47 @@ impl Scan {
         self.vertices.iter().map(|v| placed.rigid.apply(*v - placed.pivot, placed.pivot)).collect()
     }
 
-    /// The scan as an export node, moved with a placed proxy, with `extras` as given and, with
-    /// `proxy_colors` (one per proxy vertex, as the placed body would be exported), those
-    /// colours carried over to the scan ([`transfer_colors`]).
-    pub fn export(
-        &self,
-        placed: &Placed,
-        proxy: (&[[u32; 3]], Option<&[[u8; 3]]>),
-        name: String,
-        extras: serde_json::Value,
-    ) -> MeshExport {
-        let positions = self.placed_vertices(placed);
-        let (faces, proxy_colors) = proxy;
-        let colors = proxy_colors.map(|c| transfer_colors(&positions, &placed.vertices, faces, c));
-        // vertex colours multiply the base colour in glTF: white lets them show as they are
-        let base_color = if colors.is_some() { [1.0; 4] } else { self.base_color };
+    /// The scan as an export node, moved with a placed proxy, in its own colours (the texture,
+    /// where it has one, goes beside it: [`Scan::texture`]), with `extras` as given.
+    pub fn export(&self, placed: &Placed, name: String, extras: serde_json::Value) -> MeshExport {
+        let textured = self.texture.is_some();
         MeshExport {
             name,
-            positions,
+            positions: self.placed_vertices(placed),
             triangles: self.triangles.clone(),
-            colors,
-            base_color,
+            // vertex colours multiply the base colour in glTF: white lets them show as they are
+            colors: (!textured).then(|| self.colors.clone()),
+            base_color: if textured { self.base_color } else { [1.0; 4] },
             extras: Some(extras),
         }
     }
+}
+
+/// Each vertex's colour (sRGB) from the part of the first triangle that uses it: the part's
+/// base colour, times its texture at the vertex where it has one.
+fn vertex_colors(mesh: &Scene) -> Vec<[u8; 3]> {
+    let mut out = vec![[200, 200, 200]; mesh.vertices.len()];
+    let mut done = vec![false; mesh.vertices.len()];
+    for (t, &p) in mesh.triangles.iter().zip(&mesh.triangle_part) {
+        let Some(part) = mesh.parts.get(p as usize) else { continue };
+        let base = crate::render::linear_to_srgb8(part.base_color);
+        let texture =
+            mesh.part_texture(p as usize).filter(|_| mesh.uvs.len() == mesh.vertices.len());
+        for &i in t {
+            let i = i as usize;
+            if std::mem::replace(&mut done[i], true) {
+                continue;
+            }
+            out[i] = match texture {
+                Some(tex) => {
+                    let c = tex.sample(mesh.uvs[i]);
+                    [0, 1, 2].map(|k| (u16::from(c[k]) * u16::from(base[k]) / 255) as u8)
+                }
+                None => base,
+            };
+        }
+    }
+    out
 }
 
 /// Colours for a scan's vertices from its proxy's (contact colours, say), both meshes in one

@@ -106,6 +106,11 @@ impl App {
                         positions: world,
                         triangles: s.triangles.clone(),
                         base_color: s.base_color,
+                        colors: s.colors.clone(),
+                        texture: s.texture.clone().map(|texture| posa::export::PartTexture {
+                            uvs: s.uvs.clone(),
+                            texture,
+                        }),
                         file: s.path.clone(),
                     }
                 });

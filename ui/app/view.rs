@@ -192,7 +192,7 @@ impl App {
 
     /// The mesh of the clothed scan that body `id` is bound to (`world_from_scan` placing it):
     /// in the current colour mode, its proxy's colours carried over vertex by vertex, or its
-    /// own colour in the plain mode.
+    /// own colours (its materials and texture, per vertex) in the plain mode.
     fn scan_mesh(&mut self, id: u64, scan: &Scan, world_from_scan: Mat4) -> Option<Arc<MeshData>> {
         let mode = self.color_mode;
         let v = self.views.get(&id)?;
@@ -203,7 +203,7 @@ impl App {
             return Some(mesh.clone());
         }
         let colors = if mode == ColorMode::Plain {
-            vec![posa::render::linear_to_srgb8(scan.base_color); scan.vertices.len()]
+            scan.colors.clone()
         } else {
             let to_world = Self::body_transform(v);
             let proxy: Vec<Vec3> =
