@@ -622,12 +622,30 @@ fn preview(scene: &Scene, bodies: &[MeshExport], png: &Path) -> anyhow::Result<(
     use posa::render::{FaceTextures, PreviewMesh, ViewDir, linear_to_srgb8, render_mesh};
     let (mut v, mut f, mut c) = (Vec::new(), Vec::new(), Vec::new());
     let (mut uvs, mut face_texture, mut textures) = (Vec::new(), Vec::new(), Vec::new());
+    // walls and ceilings the overview looks through: those between the room's middle and the
+    // camera, as the editor's cutaway does
+    let mut see_through = Vec::new();
+    let (lo, hi) = scene.bounds();
+    let middle = (lo + hi) * 0.5;
+    let toward = glam::Vec3::ONE.normalize();
     let parts = scene_part_meshes(scene);
+    let shell = |m: &MeshExport| {
+        m.extras
+            .as_ref()
+            .and_then(|e| e["posa"]["label"].as_str())
+            .is_some_and(|l| l == "wall" || l == "ceiling")
+    };
     let meshes = parts.iter().map(|p| (&p.mesh, p.texture.as_ref()));
     for (m, texture) in meshes.chain(bodies.iter().map(|b| (b, None))) {
         let base = v.len() as u32;
         v.extend_from_slice(&m.positions);
         f.extend(m.triangles.iter().map(|t| t.map(|i| i + base)));
+        let cut = shell(m);
+        see_through.extend(m.triangles.iter().map(|t| {
+            cut && (t.iter().map(|&i| m.positions[i as usize]).sum::<glam::Vec3>() / 3.0 - middle)
+                .dot(toward)
+                > 0.0
+        }));
         match &m.colors {
             Some(cs) => c.extend_from_slice(cs),
             None => c.extend(std::iter::repeat_n(linear_to_srgb8(m.base_color), m.positions.len())),
@@ -645,17 +663,24 @@ fn preview(scene: &Scene, bodies: &[MeshExport], png: &Path) -> anyhow::Result<(
             }
         }
     }
-    let mesh = PreviewMesh {
-        vertices: &v,
-        faces: &f,
-        colors: Some(&c),
-        textures: Some(FaceTextures {
-            uvs: &uvs,
-            face_texture: &face_texture,
-            textures: &textures,
-        }),
+    let view_of = |faces: &[[u32; 3]], face_texture: &[Option<u32>], dir: ViewDir| {
+        let mesh = PreviewMesh {
+            vertices: &v,
+            faces,
+            colors: Some(&c),
+            textures: Some(FaceTextures { uvs: &uvs, face_texture, textures: &textures }),
+        };
+        // one scale for both views: it comes from the vertices, which both share
+        render_mesh(&mesh, &[dir], 700, true)
     };
-    let img = render_mesh(&mesh, &[ViewDir::Iso, ViewDir::Top], 700, true);
+    let keep: Vec<usize> = (0..f.len()).filter(|&i| !see_through[i]).collect();
+    let iso_faces: Vec<[u32; 3]> = keep.iter().map(|&i| f[i]).collect();
+    let iso_textures: Vec<Option<u32>> = keep.iter().map(|&i| face_texture[i]).collect();
+    let iso = view_of(&iso_faces, &iso_textures, ViewDir::Iso);
+    let top = view_of(&f, &face_texture, ViewDir::Top);
+    let mut img = image::RgbImage::new(iso.width() + top.width(), iso.height());
+    image::imageops::replace(&mut img, &iso, 0, 0);
+    image::imageops::replace(&mut img, &top, i64::from(iso.width()), 0);
     img.save(png).with_context(|| format!("writing {}", png.display()))?;
     println!("wrote {}", png.display());
     Ok(())
