@@ -511,3 +511,69 @@ fn clothed_characters_are_placed_in_a_development_room_as_their_poses_are() {
     assert_eq!(back.bodies().count(), 4);
     validate(&[&out]);
 }
+
+/// `populate --preview`'s overview looks into a room whose walls are solid boxes: the walls
+/// between the room's middle and the camera are left out, so a red crate in the middle, lower
+/// than the walls, is seen there as well as from the top.
+#[test]
+fn the_preview_overview_looks_into_a_room_with_solid_walls() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("room.mtl"),
+        "newmtl plaster\nKd 0.7 0.7 0.7\nnewmtl red\nKd 1 0 0\nnewmtl wood\nKd 0.5 0.4 0.3\n",
+    )
+    .unwrap();
+    let mut obj = String::from("mtllib room.mtl\n");
+    let mut n = 0;
+    let mut cuboid = |obj: &mut String, name: &str, mat: &str, lo: [f32; 3], hi: [f32; 3]| {
+        for i in 0..8 {
+            let p = [0, 1, 2].map(|k| if (i >> k) & 1 == 0 { lo[k] } else { hi[k] });
+            *obj += &format!("v {} {} {}\n", p[0], p[1], p[2]);
+        }
+        *obj += &format!("o {name}\nusemtl {mat}\n");
+        for q in
+            [[0, 2, 3, 1], [4, 5, 7, 6], [0, 1, 5, 4], [2, 6, 7, 3], [0, 4, 6, 2], [1, 3, 7, 5]]
+        {
+            let [a, b, c, d] = q.map(|i| i + n + 1);
+            *obj += &format!("f {a} {b} {c}\nf {a} {c} {d}\n");
+        }
+        n += 8;
+    };
+    cuboid(&mut obj, "floor", "wood", [-1.7, -0.1, -1.7], [1.7, 0.0, 1.7]);
+    cuboid(&mut obj, "wall_north", "plaster", [-1.7, 0.0, -1.7], [1.7, 3.0, -1.5]);
+    cuboid(&mut obj, "wall_south", "plaster", [-1.7, 0.0, 1.5], [1.7, 3.0, 1.7]);
+    cuboid(&mut obj, "wall_west", "plaster", [-1.7, 0.0, -1.5], [-1.5, 3.0, 1.5]);
+    cuboid(&mut obj, "wall_east", "plaster", [1.5, 0.0, -1.5], [1.7, 3.0, 1.5]);
+    cuboid(&mut obj, "crate", "red", [-0.25, 0.0, -0.25], [0.25, 0.5, 0.25]);
+    let room = dir.path().join("room.obj");
+    std::fs::write(&room, obj).unwrap();
+    let png = dir.path().join("preview.png");
+    posa_ok(&[
+        "populate",
+        room.to_str().unwrap(),
+        "--poses",
+        "stand_arms_down",
+        "--scale",
+        "1",
+        "--up",
+        "y",
+        "--out",
+        dir.path().join("out.glb").to_str().unwrap(),
+        "--preview",
+        png.to_str().unwrap(),
+    ]);
+    let img = image::open(&png).unwrap().to_rgb8();
+    let red_in = |x0: u32, x1: u32| {
+        (x0..x1)
+            .flat_map(|x| (0..img.height()).map(move |y| (x, y)))
+            .filter(|&(x, y)| {
+                let p = img.get_pixel(x, y).0;
+                p[0] > 120 && p[1] < 60 && p[2] < 60
+            })
+            .count()
+    };
+    let half = img.width() / 2;
+    let (iso, top) = (red_in(0, half), red_in(half, img.width()));
+    assert!(top > 200, "the crate from the top: {top} red pixels");
+    assert!(iso > 200, "the crate in the overview: {iso} red pixels (top view {top})");
+}
