@@ -587,15 +587,7 @@ fn a_clothed_scan_follows_its_proxy_is_exported_instead_of_it_and_survives_a_mod
 
     // where the proxy's pelvis is inside the scan as drawn, as a share of the scan's box
     let pelvis_in_scan = |app: &App| {
-        let id = app.project.bodies[0].id;
-        let (scan, m) = app.scan_transform(id).expect("the scan is drawn");
-        let v = &app.views[&id];
-        let pelvis = App::body_transform(v).transform_point3(v.pivot);
-        let (lo, hi) = scan
-            .vertices
-            .iter()
-            .map(|p| m.transform_point3(*p))
-            .fold((Vec3::MAX, Vec3::MIN), |(l, h), p| (l.min(p), h.max(p)));
+        let (pelvis, lo, hi) = pelvis_and_scan_box(app);
         ((pelvis - lo) / (hi - lo), lo.y)
     };
     let (before, _) = pelvis_in_scan(h.state());
@@ -656,7 +648,12 @@ fn a_clothed_scan_gets_a_fitted_proxy_in_its_own_pose() {
     );
     assert!(h.state().messages.iter().any(|m| m.text.contains("a body fitted from")));
     step_until(&mut h, "the proxy to settle", |a| a.settled() && a.refinements >= 1);
-    let app = h.state();
+    let (pelvis, lo, hi) = pelvis_and_scan_box(h.state());
+    assert!(pelvis.cmpgt(lo).all() && pelvis.cmplt(hi).all(), "pelvis {pelvis} outside {lo}..{hi}");
+}
+
+/// The first body's pelvis as drawn and the box of its scan as drawn.
+fn pelvis_and_scan_box(app: &App) -> (Vec3, Vec3, Vec3) {
     let id = app.project.bodies[0].id;
     let (scan, m) = app.scan_transform(id).expect("the scan is drawn");
     let v = &app.views[&id];
@@ -666,7 +663,7 @@ fn a_clothed_scan_gets_a_fitted_proxy_in_its_own_pose() {
         .iter()
         .map(|p| m.transform_point3(*p))
         .fold((Vec3::MAX, Vec3::MIN), |(l, h), p| (l.min(p), h.max(p)));
-    assert!(pelvis.cmpgt(lo).all() && pelvis.cmplt(hi).all(), "pelvis {pelvis} outside {lo}..{hi}");
+    (pelvis, lo, hi)
 }
 
 #[test]

@@ -80,19 +80,6 @@ fn thickness(region: Region, garment: Garment) -> f32 {
     }
 }
 
-/// Unit vertex normals of a posed body (area-weighted).
-fn vertex_normals(v: &[Vec3], faces: &[[u32; 3]]) -> Vec<Vec3> {
-    let mut n = vec![Vec3::ZERO; v.len()];
-    for f in faces {
-        let [a, b, c] = f.map(|i| v[i as usize]);
-        let fn_ = (b - a).cross(c - a);
-        for &i in f {
-            n[i as usize] += fn_;
-        }
-    }
-    n.into_iter().map(|x| x.try_normalize().unwrap_or(Vec3::Y)).collect()
-}
-
 /// A unit vector perpendicular to `a`.
 fn perpendicular(a: Vec3) -> Vec3 {
     let t = if a.x.abs() < 0.9 { Vec3::X } else { Vec3::Y };
@@ -189,7 +176,7 @@ fn dress(
     garment: Garment,
     rng: &mut Rng,
 ) -> (Vec<Vec3>, Vec<[u32; 3]>) {
-    let normals = vertex_normals(&posed.vertices, body.faces());
+    let normals = crate::export::vertex_normals(&posed.vertices, body.faces());
     let phase = Vec3::new(rng.range(0.0, 6.3), rng.range(0.0, 6.3), rng.range(0.0, 6.3));
     let mut vertices: Vec<Vec3> = posed
         .vertices
