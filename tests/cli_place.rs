@@ -20,20 +20,7 @@ fn posa_ok(args: &[&str]) -> String {
 const ROOM: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/scenes/demo_room.glb");
 
 fn validate(files: &[&Path]) {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    if !root.join("tools/gltf/node_modules/gltf-validator").exists() {
-        assert!(std::env::var_os("CI").is_none(), "CI must install the validator");
-        eprintln!("skipped: run `npm ci --prefix tools/gltf` to install the glTF validator");
-        return;
-    }
-    let o = Command::new("node")
-        .arg(root.join("tools/gltf/validate.mjs"))
-        .args(files)
-        .output()
-        .expect("node runs");
-    let report = String::from_utf8_lossy(&o.stdout);
-    assert!(o.status.success(), "the validator found errors:\n{report}");
-    assert_eq!(report.matches(": 0 errors").count(), files.len(), "{report}");
+    common::validate_gltf(files);
 }
 
 #[test]

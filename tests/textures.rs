@@ -11,6 +11,8 @@ use posa::texture::Wrap;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+mod common;
+
 const RED: [u8; 4] = [255, 0, 0, 255];
 const BLUE: [u8; 4] = [0, 0, 255, 255];
 
@@ -304,24 +306,7 @@ fn the_preview_renderer_shows_both_colours_of_a_checker_texture() {
 
 /// Runs the Khronos validator on `files`; `false` when it is not installed (outside CI).
 fn validate(files: &[PathBuf]) -> bool {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    if !root.join("tools/gltf/node_modules/gltf-validator").exists() {
-        assert!(
-            std::env::var_os("CI").is_none(),
-            "CI must install the validator: npm ci --prefix tools/gltf"
-        );
-        eprintln!("skipped the validator: run `npm ci --prefix tools/gltf` to install it");
-        return false;
-    }
-    let o = Command::new("node")
-        .arg(root.join("tools/gltf/validate.mjs"))
-        .args(files)
-        .output()
-        .expect("node runs");
-    let report = String::from_utf8_lossy(&o.stdout);
-    assert!(o.status.success(), "the validator found errors:\n{report}");
-    assert_eq!(report.matches(": 0 errors").count(), files.len(), "{report}");
-    true
+    common::validate_gltf(files)
 }
 
 #[test]

@@ -9,6 +9,30 @@ use ndarray_npy::NpzWriter;
 use std::collections::BTreeMap;
 use std::path::Path;
 
+/// Checks glTF files with the Khronos validator (`tools/gltf`): none may have an error. Returns
+/// whether it ran: where the validator is not installed it is skipped with a message, except
+/// in CI, which must install it.
+pub fn validate_gltf<P: AsRef<Path>>(files: &[P]) -> bool {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    if !root.join("tools/gltf/node_modules/gltf-validator").exists() {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "CI must install the validator: npm ci --prefix tools/gltf"
+        );
+        eprintln!("skipped the validator: run `npm ci --prefix tools/gltf` to install it");
+        return false;
+    }
+    let o = std::process::Command::new("node")
+        .arg(root.join("tools/gltf/validate.mjs"))
+        .args(files.iter().map(AsRef::as_ref))
+        .output()
+        .expect("node runs");
+    let report = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "the validator found errors:\n{report}");
+    assert_eq!(report.matches(": 0 errors").count(), files.len(), "{report}");
+    true
+}
+
 /// SMPL-X's kinematic tree (55 joints), parents; the root's is stored as u32::MAX like the real
 /// files do.
 pub fn smplx_parents() -> Vec<i64> {
