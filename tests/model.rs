@@ -114,14 +114,7 @@ fn training_from_a_trained_model_starts_where_it_ended_and_refuses_another_archi
         mesh: &mesh,
         train: Examples { vertices: &v, contact: &c, class: &s, vertex_count: vc },
         valid: Examples { vertices: &hv, contact: &hc, class: &hs, vertex_count: vc },
-        settings: TrainSettings {
-            epochs,
-            batch_size: 16,
-            learning_rate: 3e-3,
-            kl_weight: 0.1,
-            seed: 7,
-            ..Default::default()
-        },
+        settings: small_settings(epochs),
         run: RunDir { dir: dir.to_path_buf() },
         resume: false,
         init,
@@ -142,6 +135,18 @@ fn training_from_a_trained_model_starts_where_it_ended_and_refuses_another_archi
     assert!(msg.contains("model.bpk"), "{msg}");
 }
 
+/// The training settings of the small test runs: batch 16, Adam 3e-3, KL weight 0.1, seed 7.
+fn small_settings(epochs: usize) -> TrainSettings {
+    TrainSettings {
+        epochs,
+        batch_size: 16,
+        learning_rate: 3e-3,
+        kl_weight: 0.1,
+        seed: 7,
+        ..Default::default()
+    }
+}
+
 #[test]
 fn training_lowers_the_loss_and_resumes_from_its_checkpoint() {
     let h = Hierarchy::bundled().unwrap();
@@ -157,14 +162,7 @@ fn training_lowers_the_loss_and_resumes_from_its_checkpoint() {
         mesh: &mesh,
         train: Examples { vertices: &v, contact: &c, class: &s, vertex_count: vc },
         valid: Examples { vertices: &hv, contact: &hc, class: &hs, vertex_count: vc },
-        settings: TrainSettings {
-            epochs,
-            batch_size: 16,
-            learning_rate: 3e-3,
-            kl_weight: 0.1,
-            seed: 7,
-            ..Default::default()
-        },
+        settings: small_settings(epochs),
         run: RunDir { dir: dir.path().to_path_buf() },
         resume,
         init: None,
