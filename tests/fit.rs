@@ -221,12 +221,16 @@ fn procrustes_undoes_a_similarity_and_errors_are_zero_on_the_truth() {
     let worst = aligned.iter().zip(&dst).map(|(a, b)| (*a - *b).length()).fold(0.0, f64::max);
     assert!(worst < 1e-9, "{worst}");
     let e = errors(&posed.body_joints, &posed.vertices, &posed.body_joints, &posed.vertices);
-    assert!(e.pje < 1e-6 && e.v2v < 1e-6 && e.p_pje < 1e-3 && e.pelvis == 0.0, "{e:?}");
-    // a body moved 10 cm has no pelvis-aligned error but a 100 mm pelvis error
+    assert!(e.values().iter().all(|v| *v < 1e-3) && e.pelvis == 0.0, "{e:?}");
+    // a body moved 10 cm has no pelvis-aligned error, but a 100 mm pelvis error and world
+    // PJE and V2V
     let moved: Vec<Vec3> = posed.vertices.iter().map(|v| *v + Vec3::X * 0.1).collect();
     let mj: Vec<Vec3> = posed.body_joints.iter().map(|v| *v + Vec3::X * 0.1).collect();
     let e = errors(&posed.body_joints, &posed.vertices, &mj, &moved);
-    assert!(e.pje < 1e-3 && (e.pelvis - 100.0).abs() < 1e-3, "{e:?}");
+    assert!(e.aligned_pje < 1e-3 && e.aligned_v2v < 1e-3 && e.p_pje < 1e-3, "{e:?}");
+    for world in [e.pelvis, e.pje, e.v2v] {
+        assert!((world - 100.0).abs() < 1e-3, "{e:?}");
+    }
 }
 
 /// A body of known pose and translation seen from a known camera, clean keypoints, RGB only:
@@ -250,10 +254,12 @@ fn a_fit_from_clean_keypoints_recovers_the_pose_and_translation() {
     let f = fitter().fit(&camera, &k, None, &settings, &mut |_| true).unwrap();
     let e = errors_of(body(), &truth, &f).unwrap();
     eprintln!("clean keypoints: {e:?}");
-    assert!(e.pje < 25.0 && e.p_pje < 20.0, "{e:?}");
-    assert!(e.pelvis < 50.0, "{e:?}");
+    assert!(e.aligned_pje < 25.0 && e.p_pje < 20.0, "{e:?}");
+    assert!(e.pelvis < 50.0 && e.pje < 60.0, "{e:?}");
     let reproj = f.stage1.reprojection / 25.0;
-    assert!(reproj < 4.0, "mean squared re-projection error {reproj} px²");
+    // under 3 px RMS: the pose prior (20 in the last round) keeps the pose a little off
+    // exact keypoints, which the joint errors above bound
+    assert!(reproj < 9.0, "mean squared re-projection error {reproj} px²");
     assert!(f.timing.total_ms < 20_000.0);
 }
 
@@ -287,7 +293,7 @@ fn fits_from_noisy_keypoints_in_the_room_land_near_the_truth() {
             let f = f.unwrap();
             let e = errors_of(body(), &case.truth, &f).unwrap();
             eprintln!("{} {mode:?}: {e:?}", case.name);
-            assert!(e.pje < 150.0 && e.p_pje < 100.0 && e.pelvis < 600.0, "{mode:?} {e:?}");
+            assert!(e.aligned_pje < 150.0 && e.p_pje < 100.0 && e.pelvis < 600.0, "{mode:?} {e:?}");
             assert!(f.params.validate(10, 0).is_ok());
             f
         };
@@ -367,6 +373,89 @@ fn the_cli_makes_a_set_fits_a_case_and_refuses_bad_input() {
         assert_eq!(o.status.code(), Some(1), "{err}");
         assert!(err.contains(file.as_str()) && !err.contains("panicked"), "{err}");
     }
+}
+
+/// The evaluation's intervals: a constant has a zero-width interval, a sample's interval holds
+/// its statistic, a wider spread gives a wider interval, and a paired comparison counts the
+/// cases each side wins.
+#[test]
+fn bootstrap_intervals_hold_their_estimate_and_widen_with_the_spread() {
+    use posa::fit::stats::{bootstrap, mean, median, paired};
+    let flat = bootstrap(&[5.0; 40], mean, 1);
+    assert_eq!((flat.estimate, flat.low, flat.high), (5.0, 5.0, 5.0));
+    let narrow: Vec<f64> = (0..60).map(|i| 10.0 + (i % 7) as f64 * 0.1).collect();
+    let wide: Vec<f64> = (0..60).map(|i| 10.0 + (i % 7) as f64 * 3.0).collect();
+    for (data, statistic) in [(&narrow, mean as fn(&[f64]) -> f64), (&wide, median)] {
+        let i = bootstrap(data, statistic, 7);
+        assert!(i.low <= i.estimate && i.estimate <= i.high, "{i:?}");
+    }
+    let (n, w) = (bootstrap(&narrow, mean, 3), bootstrap(&wide, mean, 3));
+    assert!(w.high - w.low > 10.0 * (n.high - n.low), "{n:?} {w:?}");
+    // the same seed gives the same interval
+    assert_eq!(bootstrap(&wide, mean, 3), w);
+    let better: Vec<f64> = wide.iter().enumerate().map(|(i, v)| v - 1.0 - (i % 2) as f64).collect();
+    let p = paired(&better, &wide, 5);
+    assert_eq!((p.a_better, p.cases), (60, 60));
+    assert!(p.mean.high < 0.0 && (p.mean.estimate + 1.5).abs() < 1e-9, "{p:?}");
+}
+
+/// `posa fit-eval` with two seeds: one folder per set, the world, aligned and Procrustes errors
+/// in every row, the intervals and the paired differences in the report.
+#[test]
+fn the_cli_pools_several_sets_and_prints_intervals() {
+    let dir = tempfile::tempdir().unwrap();
+    let room = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/scenes/demo_room.glb");
+    let out = dir.path().join("sets");
+    let report = dir.path().join("report.json");
+    let o = posa(&[
+        "fit-eval",
+        "--scene",
+        room,
+        "--count",
+        "2",
+        "--seed",
+        "4,5",
+        "--modes",
+        "none,posa",
+        "--out",
+        &out.to_string_lossy(),
+        "--report",
+        &report.to_string_lossy(),
+    ]);
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{text}{}", String::from_utf8_lossy(&o.stderr));
+    for set in ["demo_room-seed4", "demo_room-seed5"] {
+        assert_eq!(std::fs::read_dir(out.join(set)).unwrap().count(), 2, "{set}");
+        assert!(text.contains(&format!("| {set} |")), "{text}");
+    }
+    assert!(text.contains("| method | PJE | V2V | aligned PJE |"), "{text}");
+    assert!(text.contains("| posa - none |"), "{text}");
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    assert_eq!(r["cases"].as_array().unwrap().len(), 4);
+    for row in r["tables"]["rows"].as_array().unwrap() {
+        for name in ["PJE", "V2V", "aligned PJE", "p.PJE", "pelvis"] {
+            let m = &row[name]["mean"];
+            let (lo, est, hi) = (
+                m["low"].as_f64().unwrap(),
+                m["estimate"].as_f64().unwrap(),
+                m["high"].as_f64().unwrap(),
+            );
+            assert!(lo <= est && est <= hi && est > 0.0, "{name}: {m}");
+        }
+    }
+    for case in r["cases"].as_array().unwrap() {
+        let e = &case["results"]["posa"]["errors"];
+        // a body off by its pelvis error cannot have world joints closer than the aligned ones
+        // by more than that error
+        let (w, a, p) = (
+            e["pje"].as_f64().unwrap(),
+            e["aligned_pje"].as_f64().unwrap(),
+            e["pelvis"].as_f64().unwrap(),
+        );
+        assert!(w <= a + p + 1e-6 && a <= w + p + 1e-6, "{e}");
+    }
+    assert_eq!(r["tables"]["paired"].as_array().unwrap().len(), 3);
 }
 
 mod scans {

@@ -85,17 +85,19 @@ pub struct FitArgs {
 /// `posa fit-eval`.
 #[derive(Debug, Args)]
 pub struct FitEvalArgs {
-    /// The scene the set is made in.
+    /// The scenes the sets are made in (repeatable: one set per scene and seed).
     #[arg(long, default_value = "assets/scenes/demo_room.glb")]
-    scene: PathBuf,
-    /// Cases in the set.
+    scene: Vec<PathBuf>,
+    /// Cases in each set.
     #[arg(long, default_value_t = 30)]
     count: usize,
-    /// The seed of the set (poses, placements, cameras, keypoint noise).
-    #[arg(long, default_value_t = 1)]
-    seed: u64,
-    /// Where to write the set: one folder per case with camera.json, keypoints.json and
-    /// truth.json (the ground-truth body parameters), which `posa fit` reads.
+    /// The seeds of the sets (poses, placements, cameras, keypoint noise), comma-separated:
+    /// one set per scene and seed, all pooled in the tables.
+    #[arg(long, value_delimiter = ',', default_value = "1")]
+    seed: Vec<u64>,
+    /// Where to write the sets: one folder per case with camera.json, keypoints.json and
+    /// truth.json (the ground-truth body parameters), which `posa fit` reads; with several
+    /// scenes or seeds, one folder `<scene>-seed<N>` per set holds its cases.
     #[arg(long)]
     out: PathBuf,
     /// The contact modes to score, comma-separated.
@@ -295,120 +297,260 @@ fn write_case(dir: &Path, case: &Case) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// `posa fit-eval`: makes the evaluation set, fits every case in every mode, prints the table.
+/// One fitted case of `posa fit-eval`: its set, its name and its errors per mode.
+struct Scored {
+    set: String,
+    name: String,
+    errors: Vec<Errors>,
+}
+
+/// The paper's Table 5 (PROX's qualitative set), RGB / PROX / POSA, in the order of
+/// [`Errors::NAMES`] where it has a figure.
+const PAPER: [(&str, [f64; 3]); 4] = [
+    ("PJE", [220.27, 167.08, 154.33]),
+    ("V2V", [218.06, 166.51, 154.84]),
+    ("p.PJE", [73.24, 71.97, 73.17]),
+    ("p.V2V", [60.80, 61.14, 63.23]),
+];
+
+/// `posa fit-eval`: makes the evaluation sets, fits every case in every mode, prints the tables.
 pub fn fit_eval(args: &FitEvalArgs) -> anyhow::Result<()> {
     if args.count == 0 || args.count > 10_000 {
         anyhow::bail!("--count must be 1..=10000, got {}", args.count);
     }
+    if args.seed.is_empty() || args.scene.is_empty() {
+        anyhow::bail!("fit-eval needs at least one --scene and one --seed");
+    }
     check_starts(args.starts)?;
     let start = Instant::now();
-    let loaded = load_scene(&args.scene, &args.import, args.voxel)?;
-    let world = World { scene: &loaded.scene, bvh: &loaded.bvh, sdf: &loaded.sdf };
     let body = DefaultBody::bundled()?;
     let model = PosaModel::bundled()?;
     let prior = PosePrior::bundled()?;
     let fitter = Fitter::new(&body, &model, &prior)?;
-    let set = SetSettings { seed: args.seed, ..Default::default() };
-    let generator = pose_generator(&body, args.seed, args.count * 4)?;
+    let modes: Vec<ContactMode> = args.modes.iter().map(|m| ContactMode::from(*m)).collect();
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))?;
-    let b = bar(args.count as u64, "making the set {bar:40} {pos}/{len} {msg} {elapsed}");
-    let mut cases = Vec::new();
-    let mut index = 0u64;
-    let mut skipped = 0usize;
-    while cases.len() < args.count {
-        if index as usize >= args.count * 4 {
-            anyhow::bail!(
-                "only {} of {} cases could be made from {index} draws",
+    let several = args.scene.len() > 1 || args.seed.len() > 1;
+    let mut scored: Vec<Scored> = Vec::new();
+    let mut times: Vec<Vec<f64>> = vec![Vec::new(); modes.len()];
+    let mut cases_json = Vec::new();
+    for scene in &args.scene {
+        let loaded = load_scene(scene, &args.import, args.voxel)?;
+        let world = World { scene: &loaded.scene, bvh: &loaded.bvh, sdf: &loaded.sdf };
+        let stem = scene.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+        for &seed in &args.seed {
+            let set_name = format!("{stem}-seed{seed}");
+            let dir = if several { args.out.join(&set_name) } else { args.out.clone() };
+            let set = SetSettings { seed, ..Default::default() };
+            let cases = make_set(&world, &body, &model, &fitter, &set, args.count, &dir)?;
+            let n = cases.len() as f64;
+            let mean = |f: fn(&Case) -> usize| cases.iter().map(f).sum::<usize>() as f64 / n;
+            println!(
+                "set {set_name}: {} cases in {}; per case {:.1} keypoints hidden by furniture, \
+                 {:.1} by the body, {:.1} dropped of 25",
                 cases.len(),
-                args.count
+                dir.display(),
+                mean(|c| c.occluded_by_scene),
+                mean(|c| c.occluded_by_body),
+                mean(|c| c.dropped),
             );
-        }
-        match make_case(&world, &body, &model, fitter.landmarks(), &generator, index, &set)? {
-            Some(c) => {
-                write_case(&args.out, &c)?;
-                b.set_message(c.name.clone());
-                b.inc(1);
-                cases.push(c);
-            }
-            None => skipped += 1,
-        }
-        index += 1;
-    }
-    b.finish_and_clear();
-    let make_s = start.elapsed().as_secs_f64();
-    let n = cases.len() as f64;
-    let mean = |f: fn(&Case) -> usize| cases.iter().map(f).sum::<usize>() as f64 / n;
-    println!(
-        "set: {} cases in {} ({} draws not placed or not seen), {make_s:.0} s; per case \
-         {:.1} keypoints hidden by furniture, {:.1} by the body, {:.1} dropped of 25",
-        cases.len(),
-        args.out.display(),
-        skipped,
-        mean(|c| c.occluded_by_scene),
-        mean(|c| c.occluded_by_body),
-        mean(|c| c.dropped),
-    );
-    let modes: Vec<ContactMode> = args.modes.iter().map(|m| ContactMode::from(*m)).collect();
-    let b = bar((cases.len() * modes.len()) as u64, "fitting {bar:40} {pos}/{len} {msg} {elapsed}");
-    let mut rows: Vec<(ContactMode, Vec<Errors>, Vec<f64>)> = Vec::new();
-    let mut per_case = vec![serde_json::Map::new(); cases.len()];
-    for &mode in &modes {
-        let settings = settings_of(mode, args.seed, args.starts, args.contact_weight)?;
-        let mut errs = Vec::new();
-        let mut times = Vec::new();
-        for (i, c) in cases.iter().enumerate() {
-            b.set_message(format!("{} {}", mode.name(), c.name));
-            let f =
-                fitter.fit(&c.camera, &c.keypoints, Some(&loaded.sdf), &settings, &mut |_| true)?;
-            let e = errors_of(&body, &c.truth, &f)?;
-            per_case[i]
-                .insert(mode.name().into(), json!({"errors": e, "fit": fitted_json(&f, mode)}));
-            errs.push(e);
-            times.push(f.timing.total_ms);
-            b.inc(1);
-        }
-        rows.push((mode, errs, times));
-    }
-    b.finish_and_clear();
-    println!("| method | PJE | V2V | p.PJE | p.V2V | pelvis | fit time (median) |");
-    println!("| --- | --- | --- | --- | --- | --- | --- |");
-    let mut table = Vec::new();
-    for (mode, errs, times) in &rows {
-        let m = Errors::mean(errs);
-        let mut t = times.clone();
-        t.sort_by(f64::total_cmp);
-        let median = t[t.len() / 2];
-        println!(
-            "| {} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.2} s |",
-            mode.name(),
-            m.pje,
-            m.v2v,
-            m.p_pje,
-            m.p_v2v,
-            m.pelvis,
-            median / 1e3
-        );
-        table.push(json!({"contacts": mode.name(), "mean_mm": m, "median_fit_ms": median}));
-    }
-    println!("(mm; {} cases; total {:.0} s)", cases.len(), start.elapsed().as_secs_f64());
-    if let Some(r) = &args.report {
-        let cases_json: Vec<serde_json::Value> = cases
-            .iter()
-            .zip(per_case)
-            .map(|(c, m)| {
-                json!({"name": c.name, "occluded_by_scene": c.occluded_by_scene,
+            let b = bar(
+                (cases.len() * modes.len()) as u64,
+                "fitting {bar:40} {pos}/{len} {msg} {elapsed}",
+            );
+            for c in &cases {
+                let mut errors = Vec::new();
+                let mut results = serde_json::Map::new();
+                for (m, &mode) in modes.iter().enumerate() {
+                    b.set_message(format!("{} {}", mode.name(), c.name));
+                    let settings = settings_of(mode, seed, args.starts, args.contact_weight)?;
+                    let f = fitter.fit(
+                        &c.camera,
+                        &c.keypoints,
+                        Some(&loaded.sdf),
+                        &settings,
+                        &mut |_| true,
+                    )?;
+                    let e = errors_of(&body, &c.truth, &f)?;
+                    results.insert(
+                        mode.name().into(),
+                        json!({"errors": e, "fit": fitted_json(&f, mode)}),
+                    );
+                    errors.push(e);
+                    times[m].push(f.timing.total_ms);
+                    b.inc(1);
+                }
+                cases_json.push(json!({"set": set_name, "name": c.name,
+                    "occluded_by_scene": c.occluded_by_scene,
                     "occluded_by_body": c.occluded_by_body, "dropped": c.dropped,
-                    "detected": c.keypoints.detected(), "results": m})
-            })
-            .collect();
-        let v = json!({"scene": args.scene, "seed": args.seed, "count": args.count,
-            "set": set, "prior": prior.source, "table": table, "cases": cases_json});
+                    "detected": c.keypoints.detected(), "results": results}));
+                scored.push(Scored { set: set_name.clone(), name: c.name.clone(), errors });
+            }
+            b.finish_and_clear();
+        }
+    }
+    let table = print_tables(&modes, &scored, &times);
+    println!(
+        "(mm; {} cases in {} sets; total {:.0} s)",
+        scored.len(),
+        args.scene.len() * args.seed.len(),
+        start.elapsed().as_secs_f64()
+    );
+    if let Some(r) = &args.report {
+        let v = json!({"scenes": args.scene, "seeds": args.seed, "count": args.count,
+            "set": SetSettings::default(), "prior": prior.source, "tables": table,
+            "cases": cases_json});
         posa::atomic::write_atomic(r, serde_json::to_string_pretty(&v)?.as_bytes())
             .with_context(|| format!("writing the report {}", r.display()))?;
         println!("report: {}", r.display());
     }
     Ok(())
+}
+
+/// Makes one set of `count` cases and writes each into `dir`.
+fn make_set(
+    world: &World,
+    body: &DefaultBody,
+    model: &PosaModel,
+    fitter: &Fitter,
+    set: &SetSettings,
+    count: usize,
+    dir: &Path,
+) -> anyhow::Result<Vec<Case>> {
+    let generator = pose_generator(body, set.seed, count * 4)?;
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    let b = bar(count as u64, "making the set {bar:40} {pos}/{len} {msg} {elapsed}");
+    let mut cases = Vec::new();
+    let mut index = 0u64;
+    while cases.len() < count {
+        if index as usize >= count * 4 {
+            anyhow::bail!(
+                "only {} of {count} cases could be made from {index} draws (seed {})",
+                cases.len(),
+                set.seed
+            );
+        }
+        if let Some(c) = make_case(world, body, model, fitter.landmarks(), &generator, index, set)?
+        {
+            write_case(dir, &c)?;
+            b.set_message(c.name.clone());
+            b.inc(1);
+            cases.push(c);
+        }
+        index += 1;
+    }
+    b.finish_and_clear();
+    Ok(cases)
+}
+
+/// Prints the error tables of `posa fit-eval` (means, medians, intervals, paired differences,
+/// means per set) and returns them as JSON.
+fn print_tables(modes: &[ContactMode], scored: &[Scored], times: &[Vec<f64>]) -> serde_json::Value {
+    use posa::fit::stats::{Interval, bootstrap, mean, median, paired};
+    let column = |m: usize, k: usize| -> Vec<f64> {
+        scored.iter().map(|s| s.errors[m].values()[k]).collect()
+    };
+    let names = Errors::NAMES;
+    let header = |first: &str| {
+        println!("| {first} | {} | fit time (median) |", names.join(" | "));
+        println!("|{}", " --- |".repeat(names.len() + 2));
+    };
+    let mut json_rows = Vec::new();
+    for (title, statistic) in [("means", mean as fn(&[f64]) -> f64), ("medians", median)] {
+        println!("{title} over all cases:");
+        header("method");
+        for (m, mode) in modes.iter().enumerate() {
+            let values: Vec<String> =
+                (0..names.len()).map(|k| format!("{:.1}", statistic(&column(m, k)))).collect();
+            println!(
+                "| {} | {} | {:.2} s |",
+                mode.name(),
+                values.join(" | "),
+                median(&times[m]) / 1e3
+            );
+        }
+    }
+    println!("95% intervals (percentile bootstrap), mean / median:");
+    println!("| method | PJE | V2V | aligned PJE |");
+    println!("| --- | --- | --- | --- |");
+    for (m, mode) in modes.iter().enumerate() {
+        let cell = |k: usize| -> (Interval, Interval) {
+            (bootstrap(&column(m, k), mean, k as u64), bootstrap(&column(m, k), median, k as u64))
+        };
+        let cells: Vec<(Interval, Interval)> = [0, 1, 2].into_iter().map(cell).collect();
+        println!(
+            "| {} | {} |",
+            mode.name(),
+            cells.iter().map(|(a, b)| format!("{a} / {b}")).collect::<Vec<_>>().join(" | ")
+        );
+        let mut row = serde_json::Map::new();
+        row.insert("contacts".into(), json!(mode.name()));
+        for (k, name) in names.iter().enumerate() {
+            let c = column(m, k);
+            row.insert(
+                (*name).into(),
+                json!({"mean": bootstrap(&c, mean, k as u64),
+                    "median": bootstrap(&c, median, k as u64)}),
+            );
+        }
+        row.insert("median_fit_ms".into(), json!(median(&times[m])));
+        json_rows.push(serde_json::Value::Object(row));
+    }
+    let mut pairs = Vec::new();
+    let index = |name: &str| modes.iter().position(|m| m.name() == name);
+    let comparisons = [("posa", "none"), ("posa", "prox"), ("prox", "none")];
+    let found: Vec<(usize, usize)> =
+        comparisons.iter().filter_map(|(a, b)| Some((index(a)?, index(b)?))).collect();
+    if !found.is_empty() {
+        println!("paired differences, mean [95%] / median [95%] (below 0: the first is better):");
+        println!("| pair | PJE | V2V | aligned PJE |");
+        println!("| --- | --- | --- | --- |");
+    }
+    for (a, b) in found {
+        let cells: Vec<String> = [0, 1, 2]
+            .into_iter()
+            .map(|k| {
+                let p = paired(&column(a, k), &column(b, k), 100 + k as u64);
+                pairs.push(json!({"a": modes[a].name(), "b": modes[b].name(),
+                    "error": names[k], "difference": p}));
+                format!("{} / {} ({} of {} better)", p.mean, p.median, p.a_better, p.cases)
+            })
+            .collect();
+        println!("| {} - {} | {} |", modes[a].name(), modes[b].name(), cells.join(" | "));
+    }
+    let mut sets: Vec<&str> = scored.iter().map(|s| s.set.as_str()).collect();
+    sets.dedup();
+    if sets.len() > 1 {
+        println!("means per set, PJE / V2V / aligned PJE:");
+        println!("| set | {} |", modes.iter().map(|m| m.name()).collect::<Vec<_>>().join(" | "));
+        println!("|{}", " --- |".repeat(modes.len() + 1));
+        for set in sets {
+            let rows: Vec<&Scored> = scored.iter().filter(|s| s.set == set).collect();
+            let cells: Vec<String> = (0..modes.len())
+                .map(|m| {
+                    let v = |k: usize| {
+                        mean(&rows.iter().map(|s| s.errors[m].values()[k]).collect::<Vec<_>>())
+                    };
+                    format!("{:.1} / {:.1} / {:.1}", v(0), v(1), v(2))
+                })
+                .collect();
+            println!("| {set} | {} |", cells.join(" | "));
+        }
+    }
+    let paper: Vec<String> =
+        PAPER.iter().map(|(n, v)| format!("{n} {:.1} / {:.1} / {:.1}", v[0], v[1], v[2])).collect();
+    println!("paper (PROX qualitative set), RGB / PROX / POSA: {}", paper.join(", "));
+    let worst: Vec<String> = {
+        let mut v: Vec<&Scored> = scored.iter().collect();
+        let last = modes.len() - 1;
+        v.sort_by(|a, b| b.errors[last].pje.total_cmp(&a.errors[last].pje));
+        v.iter()
+            .take(3)
+            .map(|s| format!("{}/{} {:.0}", s.set, s.name, s.errors[last].pje))
+            .collect()
+    };
+    println!("largest PJE with {}: {}", modes[modes.len() - 1].name(), worst.join(", "));
+    json!({"rows": json_rows, "paired": pairs})
 }
 
 /// `posa fit-prior`: fits the pose prior's mixture and writes it.

@@ -19,10 +19,11 @@
 //!    time and otherwise kept with a low confidence and 15 px noise; hidden by the body itself
 //!    (the posed body's own BVH) it is dropped 20% of the time and otherwise kept with 8 px noise.
 //!
-//! [`errors`] computes the paper's Table 3 errors: the mean per-joint error (22 SMPL-X body
-//! joints) and the vertex-to-vertex error after pelvis alignment, and both after a similarity
-//! Procrustes alignment to the ground truth; plus the pelvis's own position error, which the
-//! alignments hide.
+//! [`errors`] computes the paper's Table 5 errors: the mean per-joint error (22 SMPL-X body
+//! joints) and the vertex-to-vertex error in world coordinates (the PROX protocol: no
+//! alignment, so that a body at the wrong depth counts), both after a similarity Procrustes
+//! alignment to the ground truth; and, between the two, both after aligning the pelvis joints
+//! (the pose and shape alone), and the pelvis's own position error.
 
 use super::camera::Camera;
 use super::keypoints::{KEYPOINTS, Keypoints, Landmarks};
@@ -235,10 +236,15 @@ pub fn make_case(
 /// The paper's errors of one fit (millimetres).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct Errors {
-    /// Mean per-joint error of the 22 body joints after pelvis alignment.
+    /// Mean per-joint error of the 22 body joints in world coordinates, without alignment: the
+    /// PROX protocol's PJE, the paper's Table 5.
     pub pje: f64,
-    /// Mean vertex-to-vertex error after pelvis alignment.
+    /// Mean vertex-to-vertex error in world coordinates, without alignment (Table 5's V2V).
     pub v2v: f64,
+    /// Mean per-joint error after aligning the pelvis joints: the pose and shape alone.
+    pub aligned_pje: f64,
+    /// Mean vertex-to-vertex error after aligning the pelvis joints.
+    pub aligned_v2v: f64,
     /// Mean per-joint error after Procrustes alignment (scale, rotation, translation).
     pub p_pje: f64,
     /// Mean vertex-to-vertex error after Procrustes alignment.
@@ -248,6 +254,23 @@ pub struct Errors {
 }
 
 impl Errors {
+    /// The names of the fields, in the order of [`Errors::values`].
+    pub const NAMES: [&'static str; 7] =
+        ["PJE", "V2V", "aligned PJE", "aligned V2V", "p.PJE", "p.V2V", "pelvis"];
+
+    /// The errors in the order of [`Errors::NAMES`].
+    pub fn values(&self) -> [f64; 7] {
+        [
+            self.pje,
+            self.v2v,
+            self.aligned_pje,
+            self.aligned_v2v,
+            self.p_pje,
+            self.p_v2v,
+            self.pelvis,
+        ]
+    }
+
     /// The mean of several.
     pub fn mean(all: &[Errors]) -> Errors {
         let n = all.len().max(1) as f64;
@@ -255,6 +278,8 @@ impl Errors {
         Errors {
             pje: s(|e| e.pje),
             v2v: s(|e| e.v2v),
+            aligned_pje: s(|e| e.aligned_pje),
+            aligned_v2v: s(|e| e.aligned_v2v),
             p_pje: s(|e| e.p_pje),
             p_v2v: s(|e| e.p_v2v),
             pelvis: s(|e| e.pelvis),
@@ -280,8 +305,10 @@ pub fn errors(
     let shift = |v: &[DVec3], c: DVec3| -> Vec<DVec3> { v.iter().map(|p| *p - c).collect() };
     let mm = 1000.0;
     Errors {
-        pje: mm * mean_distance(&shift(&fj, fp), &shift(&tj, tp)),
-        v2v: mm * mean_distance(&shift(&fv, fp), &shift(&tv, tp)),
+        pje: mm * mean_distance(&fj, &tj),
+        v2v: mm * mean_distance(&fv, &tv),
+        aligned_pje: mm * mean_distance(&shift(&fj, fp), &shift(&tj, tp)),
+        aligned_v2v: mm * mean_distance(&shift(&fv, fp), &shift(&tv, tp)),
         p_pje: mm * mean_distance(&procrustes(&fj, &tj), &tj),
         p_v2v: mm * mean_distance(&procrustes(&fv, &tv), &tv),
         pelvis: mm * (fp - tp).length(),

@@ -10,8 +10,9 @@
 //! 2. **stage 1**, SMPLify-X style (Eq. 14): robust confidence-weighted re-projection, the
 //!    Gaussian-mixture pose prior ([`prior`], standing in for VPoser), the elbow and knee
 //!    bending prior, the shape prior and, with a scene, the scene penetration term; three
-//!    rounds with the pose prior's weight lowered each time, as SMPLify-X anneals, the
-//!    penetration term in the last ([`FitSettings::penetration_rounds`]);
+//!    rounds with the pose prior's weight lowered after the first, as SMPLify-X anneals (but
+//!    not as far: [`FitSettings::pose`]), the penetration term in the last
+//!    ([`FitSettings::penetration_rounds`]);
 //! 3. **stage 2** (Eq. 15), with a contact mode: POSA samples a feature map for the stage-1 body
 //!    ([`PosaModel::sample`]), keeps it fixed and adds `||f_c · f_d||²` and the penetration term;
 //!    PROX instead uses its fixed hand-picked contact vertices ([`ProxContacts`]), robustly.
@@ -27,6 +28,7 @@ pub mod objective;
 pub mod prior;
 pub mod scan;
 pub mod scan_eval;
+pub mod stats;
 
 pub use camera::Camera;
 pub use keypoints::{BODY_25, KEYPOINTS, Keypoints, Landmark, Landmarks};
@@ -170,7 +172,10 @@ impl Default for FitSettings {
         Self {
             contacts: ContactMode::Posa,
             sigma: 100.0,
-            pose: [40.0, 10.0, 4.0],
+            // SMPLify-X anneals to 4; here the last rounds keep 20: at 4 the pose drifts
+            // with the keypoint noise and, in stage 2, with the contacts' pull (chosen on the
+            // tuning set, `posa fit-eval --seed 100`; BENCHMARKS.md, "Fitting")
+            pose: [40.0, 20.0, 20.0],
             shape: 10.0,
             bending: 10.0,
             penetration: 1e4,
