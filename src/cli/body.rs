@@ -173,14 +173,6 @@ pub fn run(cmd: BodyCommand) -> anyhow::Result<()> {
     }
 }
 
-pub fn list_poses() -> anyhow::Result<()> {
-    let library = PoseLibrary::bundled()?;
-    for p in library.poses() {
-        println!("{:22} {:14} {}", p.name, p.family, p.description);
-    }
-    Ok(())
-}
-
 fn bounds(v: &[glam::Vec3]) -> (glam::Vec3, glam::Vec3) {
     v.iter().fold((glam::Vec3::splat(f32::MAX), glam::Vec3::splat(f32::MIN)), |(l, h), p| {
         (l.min(*p), h.max(*p))

@@ -6,6 +6,7 @@ mod fit;
 mod hierarchy;
 mod model;
 mod place;
+mod poses;
 mod reference;
 mod scan_fit;
 mod scene;
@@ -29,8 +30,8 @@ enum Command {
     /// Inspect, pose and convert body models.
     #[command(subcommand)]
     Body(body::BodyCommand),
-    /// List the bundled pose library.
-    Poses,
+    /// List the bundled pose library, or import poses from motion capture (`poses import`).
+    Poses(poses::PosesArgs),
     /// Inspect scenes.
     #[command(subcommand)]
     Scene(scene::SceneCommand),
@@ -153,7 +154,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         None => editor(EditorArgs::default()),
         Some(Command::Editor(args)) => editor(args),
         Some(Command::Body(cmd)) => body::run(cmd),
-        Some(Command::Poses) => body::list_poses(),
+        Some(Command::Poses(args)) => poses::run(&args),
         Some(Command::Scene(cmd)) => scene::run(cmd),
         Some(Command::Features { scene: path, pose, at, voxel, out, preview, import }) => {
             scene::features(&path, &import, &pose, &at, voxel, &out, preview.as_deref())

@@ -728,6 +728,7 @@ pub fn eval(args: &EvalArgs) -> anyhow::Result<()> {
         let mut scores = Vec::new();
         let mut use_pose = UseScore::default();
         let mut failures: Vec<String> = Vec::new();
+        let mut placements = Vec::new();
         for s in 0..args.samples {
             let seed = args.common.seed.wrapping_add((k * args.samples + s) as u64 * 7919);
             match place_one(
@@ -747,6 +748,13 @@ pub fn eval(args: &EvalArgs) -> anyhow::Result<()> {
                     if !p.verdict.plausible {
                         failures.push(p.verdict.reason.clone());
                     }
+                    placements.push(json!({
+                        "seed": seed,
+                        "energy": p.terms.total(),
+                        "support": p.verdict.support,
+                        "plausible": p.verdict.plausible,
+                        "joints": p.joints,
+                    }));
                 }
                 Outcome::Unplaced { .. } => {
                     unplaced += 1;
@@ -764,6 +772,7 @@ pub fn eval(args: &EvalArgs) -> anyhow::Result<()> {
             "plausibility": plaus,
             "plausible_use": use_pose.share(),
             "implausible": failures,
+            "placements": placements,
         }));
         all_scores.extend(scores);
     }

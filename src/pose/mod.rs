@@ -17,6 +17,9 @@
 //! stay at zero (the T-pose). `global_orient` turns the whole body about the pelvis. Unknown
 //! joints, `pelvis` inside `body_pose`, and non-finite numbers are errors naming the file.
 
+pub mod bvh;
+pub mod retarget;
+
 use crate::body::{BodyParams, SMPLX_BODY_JOINTS, smplx_joint_index};
 use glam::Vec3;
 use serde::{Deserialize, Serialize};
@@ -147,7 +150,7 @@ macro_rules! bundled_poses {
     ($($file:literal),* $(,)?) => {
         /// The file names of the bundled pose library, in display order.
         pub const BUNDLED_POSE_FILES: &[&str] = &[$($file),*];
-        const BUNDLED_POSE_TEXT: &[&str] = &[$(include_str!(concat!("../assets/poses/", $file))),*];
+        const BUNDLED_POSE_TEXT: &[&str] = &[$(include_str!(concat!("../../assets/poses/", $file))),*];
     };
 }
 
