@@ -171,6 +171,17 @@ fn place_refines_a_rough_placement_and_eval_scores() {
     assert_eq!(e["plausibility"]["samples"], 4);
     assert_eq!(e["population"]["overlapping_pairs"], 0);
     assert_eq!(e["diversity"]["k"], 3);
+    // every placement carries its main joints in world metres: a sitter's pelvis above its
+    // feet, a stander's head above its pelvis
+    for p in e["per_pose"].as_array().unwrap() {
+        let placed = p["placements"].as_array().unwrap();
+        assert_eq!(placed.len(), 2, "{p}");
+        for q in placed {
+            let y = |joint: &str| q["joints"][joint][1].as_f64().unwrap();
+            assert!(y("head") > y("pelvis") && y("pelvis") > y("left_foot"), "{q}");
+            assert!(q["support"].as_str().is_some() && q["energy"].as_f64().is_some(), "{q}");
+        }
+    }
 }
 
 #[test]
