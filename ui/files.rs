@@ -34,6 +34,8 @@ pub enum Dialog {
     Params,
     /// An SMPL-X model file that every body is made of.
     BodyModel,
+    /// A motion capture (`.bvh`) whose frames become bodies.
+    Capture,
 }
 
 /// Asks the user for paths. Implementations must not block: the answer comes later, through
@@ -125,6 +127,7 @@ impl NativePicker {
             Dialog::Scan => ("Add a clothed scan", &["glb", "gltf", "obj", "ply"], None),
             Dialog::Params => ("Add a body from parameters", &["npz", "json"], None),
             Dialog::BodyModel => ("Use an SMPL-X body model", &["npz"], None),
+            Dialog::Capture => ("Add a body from motion capture", &["bvh"], None),
             Dialog::Export => {
                 ("Export the populated scene", &["glb", "gltf"], Some("populated.glb"))
             }
@@ -181,6 +184,10 @@ fn rfd_dialog(dialog: Dialog) -> Option<PathBuf> {
         Dialog::BodyModel => d
             .set_title("Use an SMPL-X body model (SMPLX_NEUTRAL.npz, MALE or FEMALE)")
             .add_filter("SMPL-X model", &["npz"])
+            .pick_file(),
+        Dialog::Capture => d
+            .set_title("Add a body from motion capture (BVH)")
+            .add_filter("BVH motion capture", &["bvh"])
             .pick_file(),
         Dialog::Export => d
             .set_title("Export the populated scene")

@@ -767,3 +767,52 @@ fn an_smplx_body_model_replaces_the_default_body_and_undo_brings_it_back() {
         a.body.vertex_count() == 3485
     });
 }
+
+/// "Add body from motion capture...": the capture's middle frame comes in as a body (the CMU
+/// climber sitting), the library then offers its frames, and "Add this frame" adds another
+/// (frame 0, standing); a capture of no person is an error message, not a body.
+#[test]
+fn a_motion_capture_frame_becomes_a_body_and_other_frames_follow() {
+    let file = PathBuf::from(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/data/mocap/cmu_01_08_two_frames.bvh"
+    ));
+    let dir = tempfile::tempdir().unwrap();
+    let robot = dir.path().join("robot.bvh");
+    std::fs::write(
+        &robot,
+        "HIERARCHY\nROOT Base\n{\nOFFSET 0 0 0\nCHANNELS 0\nEnd Site\n{\nOFFSET 0 1 0\n}\n}\n\
+         MOTION\nFrames: 1\nFrame Time: 0.1\n\n",
+    )
+    .unwrap();
+    let mut h = harness(ScriptedPicker::new([file, robot]), None);
+    step_until(&mut h, "the field", |a| a.field == FieldState::Ready);
+    h.get_by_label("Add body from motion capture...").click();
+    step_until(&mut h, "the capture's body", |a| !a.project.bodies.is_empty());
+    let category = |a: &App, k: usize| {
+        let posed = posa::body::Body::pose(&*a.body, &a.project.bodies[k].params).unwrap();
+        posa::place::Category::of(&posed)
+    };
+    assert_eq!(h.state().project.bodies[0].name, "cmu_01_08_two_frames_f00001");
+    assert_eq!(category(h.state(), 0), posa::place::Category::Sit);
+    let _ = h.get_by_label_contains("cmu_01_08_two_frames.bvh: 2 frames");
+    h.state_mut().capture.as_mut().unwrap().frame = 0;
+    h.step();
+    h.step();
+    h.get_by_label("Add this frame").click();
+    step_until(&mut h, "the second body", |a| a.project.bodies.len() == 2);
+    assert_eq!(h.state().project.bodies[1].name, "cmu_01_08_two_frames_f00000");
+    assert_eq!(category(h.state(), 1), posa::place::Category::Stand);
+    // undo takes the frame's body away like any added body
+    h.state_mut().undo();
+    h.step();
+    h.step();
+    assert_eq!(h.state().project.bodies.len(), 1);
+    // a skeleton that is no person's: a message naming the file and the joints it lacks
+    h.get_by_label("Add body from motion capture...").click();
+    step_until(&mut h, "the refusal", |a| {
+        a.messages.iter().any(|m| m.error && m.text.contains("robot.bvh"))
+    });
+    assert!(h.state().messages.iter().any(|m| m.text.contains("left_hip")));
+    assert_eq!(h.state().project.bodies.len(), 1);
+}

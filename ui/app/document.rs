@@ -26,6 +26,9 @@ impl App {
             Dialog::Params => {
                 self.add_params_body(path);
             }
+            Dialog::Capture => {
+                self.load_capture(path);
+            }
         }
     }
 
@@ -190,6 +193,7 @@ impl App {
         self.exports
             .retain(|rx| matches!(rx.try_recv(), Err(std::sync::mpsc::TryRecvError::Empty)));
         self.poll_scans();
+        self.poll_capture();
         self.sync_body_model();
         for (dialog, path) in self.picker.poll() {
             if let Some(path) = path {
@@ -358,6 +362,75 @@ impl App {
             let _ = tx.send((path, r));
         });
         self.scan_jobs.push(rx);
+    }
+
+    /// Reads a motion capture on a thread; once in, its middle frame is added as a body and
+    /// the library offers its other frames.
+    pub fn load_capture(&mut self, path: PathBuf) {
+        let (tx, rx) = std::sync::mpsc::channel();
+        self.tell(format!("reading {}", path.display()), false);
+        std::thread::spawn(move || {
+            let r = posa::pose::bvh::Bvh::load(&path).map_err(|e| e.to_string()).and_then(|bvh| {
+                if bvh.frames.is_empty() {
+                    return Err(format!("{}: the capture has no frames", path.display()));
+                }
+                let map =
+                    posa::pose::retarget::JointMap::of(&bvh, &path).map_err(|e| e.to_string())?;
+                let frame = bvh.frames.len() / 2;
+                Ok(super::state::LoadedCapture { path, bvh, map, frame })
+            });
+            let _ = tx.send(r);
+        });
+        self.capture_job = Some(rx);
+    }
+
+    /// Takes a capture read since the last call.
+    fn poll_capture(&mut self) {
+        let Some(rx) = &self.capture_job else { return };
+        match rx.try_recv() {
+            Ok(Ok(c)) => {
+                self.capture_job = None;
+                self.capture = Some(c);
+                self.add_capture_frame();
+            }
+            Ok(Err(e)) => {
+                self.capture_job = None;
+                self.tell(e, true);
+            }
+            Err(std::sync::mpsc::TryRecvError::Empty) => {}
+            Err(std::sync::mpsc::TryRecvError::Disconnected) => self.capture_job = None,
+        }
+    }
+
+    /// Adds the loaded capture's current frame as a body in the middle of the view (refined
+    /// like any new body); `None` when there is no capture or the frame cannot be retargeted.
+    pub fn add_capture_frame(&mut self) -> Option<u64> {
+        let c = self.capture.as_ref()?;
+        let stem = c.path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+        let name = format!("{stem}_f{:05}", c.frame);
+        let pose = posa::pose::retarget::pose_from_frame(
+            &c.bvh,
+            &c.map,
+            c.frame,
+            posa::pose::retarget::CaptureUp::Y,
+            &*self.body,
+            &c.path,
+            &name,
+        );
+        let source = format!("{}#frame{}", c.path.display(), c.frame);
+        match pose {
+            Ok(p) => {
+                let mut params = p.to_params();
+                params.betas = self.betas.to_vec();
+                let at = self.surface_under(self.view_rect.center()).unwrap_or(self.camera.target);
+                let yaw = self.camera.yaw;
+                self.add_body_with(name, source, params, at, yaw)
+            }
+            Err(e) => {
+                self.tell(e.to_string(), true);
+                None
+            }
+        }
     }
 
     /// Takes the scans loaded or fitted since the last call and loads the ones the project

@@ -50,6 +50,8 @@ pub enum Action {
     StandardView(StandardView),
     /// Start dragging this pose of the library into the view.
     BeginPoseDrag(usize),
+    /// Add the loaded motion capture's current frame as a body.
+    AddCaptureFrame,
     /// Make the bodies of this SMPL-X model file (none: the default body).
     UseBodyModel(Option<PathBuf>),
     /// Draw a new map for the selected body and refine it.
@@ -97,6 +99,9 @@ impl App {
     pub fn apply(&mut self, action: Action) {
         match action {
             Action::Ask(dialog) => self.ask(dialog),
+            Action::AddCaptureFrame => {
+                self.add_capture_frame();
+            }
             Action::Save => self.save(),
             Action::Undo => self.undo(),
             Action::Redo => self.redo(),

@@ -194,6 +194,18 @@ pub enum FieldState {
     Failed(String),
 }
 
+/// A motion capture read for the library: its frames become bodies ("Add this frame").
+pub struct LoadedCapture {
+    /// The file.
+    pub path: PathBuf,
+    /// Its skeleton and frames.
+    pub bvh: posa::pose::bvh::Bvh,
+    /// Its joints mapped onto the body's.
+    pub map: posa::pose::retarget::JointMap,
+    /// The frame the library shows.
+    pub frame: usize,
+}
+
 /// The editor.
 pub struct App {
     /// The document.
@@ -273,6 +285,10 @@ pub struct App {
     pub paint_background: bool,
     /// Refine poses too (slower).
     pub optimise_pose: bool,
+    /// The motion capture whose frames the library adds as bodies.
+    pub capture: Option<LoadedCapture>,
+    /// A motion capture being read on a thread.
+    pub capture_job: Option<std::sync::mpsc::Receiver<Result<LoadedCapture, String>>>,
     /// The pose selected in the library.
     pub pose: usize,
     /// Shape of new bodies (standard deviations).
@@ -424,6 +440,8 @@ impl App {
             show_timings: true,
             paint_background: false,
             optimise_pose: false,
+            capture: None,
+            capture_job: None,
             pose,
             betas: vec![0.0; 10],
             strip_size: 6,

@@ -28,6 +28,8 @@ pub(super) struct LibraryState<'a> {
     attribution: Option<String>,
     /// Refine poses too.
     optimise_pose: &'a mut bool,
+    /// The loaded motion capture: its file name, frame count and the frame shown.
+    capture: Option<(String, usize, &'a mut usize)>,
 }
 
 /// The library's state in `app`.
@@ -45,6 +47,10 @@ pub(super) fn library_state(app: &mut App) -> LibraryState<'_> {
         loading,
         attribution,
         optimise_pose: &mut app.optimise_pose,
+        capture: app.capture.as_mut().map(|c| {
+            let name = c.path.file_name().unwrap_or_default().to_string_lossy().into_owned();
+            (name, c.bvh.frames.len(), &mut c.frame)
+        }),
     }
 }
 
@@ -105,6 +111,20 @@ pub(super) fn library_ui(ui: &mut egui::Ui, s: LibraryState<'_>) -> Vec<Action> 
         .clicked()
     {
         asked.push(Action::Ask(Dialog::Scan));
+    }
+    if ui
+        .button("Add body from motion capture...")
+        .on_hover_text("a BVH capture (CMU, Mixamo, Character Creator, Unreal or Blender joint names): a frame is retargeted onto the body and added; then pick other frames below")
+        .clicked()
+    {
+        asked.push(Action::Ask(Dialog::Capture));
+    }
+    if let Some((name, frames, frame)) = s.capture {
+        ui.small(format!("{name}: {frames} frames"));
+        ui.add(egui::Slider::new(frame, 0..=frames.saturating_sub(1)).text("frame"));
+        if ui.button("Add this frame").clicked() {
+            asked.push(Action::AddCaptureFrame);
+        }
     }
     ui.separator();
     ui.checkbox(s.optimise_pose, "Refine the pose too (slower)");
