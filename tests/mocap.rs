@@ -166,7 +166,8 @@ fn a_z_up_capture_is_turned_upright() {
     let as_z = pose_from_frame(&bvh, &map, 0, CaptureUp::Z, &body, path, "z").unwrap();
     let as_y = pose_from_frame(&bvh, &map, 0, CaptureUp::Y, &body, path, "y").unwrap();
     assert_eq!(Category::of(&body.pose(&as_z.to_params()).unwrap()), Category::Sit);
-    assert_eq!(Category::of(&body.pose(&as_y.to_params()).unwrap()), Category::Lie);
+    // read as y-up it is tipped onto its face: not a sitter
+    assert_ne!(Category::of(&body.pose(&as_y.to_params()).unwrap()), Category::Sit);
 }
 
 /// A real capture (CMU subject 1, trial 8, in Character Creator names): the first frame stands,
@@ -195,6 +196,25 @@ fn a_cmu_capture_in_character_creator_names_stands_then_sits() {
     };
     assert_eq!(category(0), Category::Stand);
     assert_eq!(category(1), Category::Sit);
+}
+
+/// Bodies bent over with the trunk level are not lying: a crouch scooping something up (CMU
+/// 2_06) is on the floor, a stander washing its legs (CMU 2_10) stands.
+#[test]
+fn bent_over_captures_are_not_read_as_lying() {
+    let body = DefaultBody::bundled().unwrap();
+    for (file, want) in
+        [("cmu_02_06_frame_400.bvh", Category::Floor), ("cmu_02_10_frame_400.bvh", Category::Stand)]
+    {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/mocap").join(file);
+        let bvh = Bvh::load(&path).unwrap();
+        let map = JointMap::of(&bvh, &path).unwrap();
+        let pose = pose_from_frame(&bvh, &map, 0, CaptureUp::Y, &body, &path, "x").unwrap();
+        let posed = body.pose(&pose.to_params()).unwrap();
+        let trunk = posed.body_joints[12] - posed.body_joints[0];
+        assert!(trunk.normalize().y < 0.55, "{file}: the trunk is near level");
+        assert_eq!(Category::of(&posed), want, "{file}");
+    }
 }
 
 fn bvh_error(text: &str) -> String {

@@ -43,7 +43,7 @@ struct ImportArgs {
     #[arg(long)]
     name: Option<String>,
     /// The pose's family (default: read from the pose: sitting, lying, sitting_floor,
-    /// kneeling or standing).
+    /// kneeling, crouching or standing).
     #[arg(long)]
     family: Option<String>,
     /// The capture's up axis.
@@ -88,7 +88,16 @@ fn family_of(body: &dyn Body, pose: &posa::pose::Pose) -> anyhow::Result<String>
         Category::Stand => "standing",
         Category::Floor => {
             let lowest = posed.vertices.iter().map(|v| v.y).fold(f32::INFINITY, f32::min);
-            if posed.body_joints[0].y - lowest < 0.3 { "sitting_floor" } else { "kneeling" }
+            let above = |j: &str| {
+                posa::body::smplx_joint_index(j).map_or(0.0, |i| posed.body_joints[i].y - lowest)
+            };
+            if above("pelvis") < 0.3 {
+                "sitting_floor"
+            } else if above("left_knee").min(above("right_knee")) < 0.15 {
+                "kneeling"
+            } else {
+                "crouching"
+            }
         }
     }
     .to_string())

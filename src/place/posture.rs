@@ -22,7 +22,10 @@ pub enum Category {
 
 impl Category {
     /// The category of a posed body, from its joints and lowest point:
-    /// - the trunk (pelvis to neck) within 57 degrees of level: [`Category::Lie`];
+    /// - the trunk (pelvis to neck) within 57 degrees of level: [`Category::Lie`] with the
+    ///   pelvis under 0.35 m above the lowest point; higher, the body bends over its feet:
+    ///   [`Category::Stand`] with the pelvis over 0.6 m (bending at the waist), else
+    ///   [`Category::Floor`] (a crouch);
     /// - the pelvis under 0.3 m above the lowest point, or the knees under 0.15 m: [`Category::Floor`];
     /// - the pelvis over 0.72 m above the lowest point: [`Category::Stand`];
     /// - else [`Category::Sit`].
@@ -34,14 +37,20 @@ impl Category {
         let lowest = posed.vertices.iter().map(|v| v.y).fold(f32::INFINITY, f32::min);
         // a degenerate trunk (neck on the pelvis) reads as upright
         let trunk = (neck - pelvis).try_normalize().unwrap_or(Vec3::Y);
+        let hp = pelvis.y - lowest;
         if trunk.y < 0.55 {
-            return Category::Lie;
+            return if hp < 0.35 {
+                Category::Lie
+            } else if hp > 0.6 {
+                Category::Stand
+            } else {
+                Category::Floor
+            };
         }
         let knees = match (j("left_knee"), j("right_knee")) {
             (Some(l), Some(r)) => (l.y + r.y) / 2.0 - lowest,
             _ => f32::INFINITY,
         };
-        let hp = pelvis.y - lowest;
         if hp < 0.3 || knees < 0.15 {
             Category::Floor
         } else if hp > 0.72 {
