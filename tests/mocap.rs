@@ -9,6 +9,8 @@ use posa::pose::bvh::Bvh;
 use posa::pose::retarget::{CaptureUp, JointMap, pose_from_frame};
 use std::path::Path;
 
+mod common;
+
 /// CMU-style names of the 22 body joints, in SMPL-X order.
 const CMU: [&str; 22] = [
     "Hips",
@@ -284,12 +286,7 @@ fn the_cli_imports_frames_as_pose_files() {
     assert!(SMPLX_BODY_JOINTS.len() == 22 && text.contains("left_hip=CC_Base_L_Thigh"), "{text}");
     // a skeleton with no person's joints
     let robot = dir.path().join("robot.bvh");
-    std::fs::write(
-        &robot,
-        "HIERARCHY\nROOT Base\n{\nOFFSET 0 0 0\nCHANNELS 0\nEnd Site\n{\nOFFSET 0 1 0\n}\n}\n\
-         MOTION\nFrames: 1\nFrame Time: 0.1\n\n",
-    )
-    .unwrap();
+    std::fs::write(&robot, common::ROBOT_BVH).unwrap();
     let o = std::process::Command::new(env!("CARGO_BIN_EXE_posa"))
         .args(["poses", "import"])
         .arg(&robot)

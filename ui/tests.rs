@@ -779,12 +779,7 @@ fn a_motion_capture_frame_becomes_a_body_and_other_frames_follow() {
     ));
     let dir = tempfile::tempdir().unwrap();
     let robot = dir.path().join("robot.bvh");
-    std::fs::write(
-        &robot,
-        "HIERARCHY\nROOT Base\n{\nOFFSET 0 0 0\nCHANNELS 0\nEnd Site\n{\nOFFSET 0 1 0\n}\n}\n\
-         MOTION\nFrames: 1\nFrame Time: 0.1\n\n",
-    )
-    .unwrap();
+    std::fs::write(&robot, common::ROBOT_BVH).unwrap();
     let mut h = harness(ScriptedPicker::new([file, robot]), None);
     step_until(&mut h, "the field", |a| a.field == FieldState::Ready);
     h.get_by_label("Add body from motion capture...").click();

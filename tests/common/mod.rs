@@ -9,6 +9,10 @@ use ndarray_npy::NpzWriter;
 use std::collections::BTreeMap;
 use std::path::Path;
 
+/// A BVH file whose one joint is nobody's: a capture no body joint maps onto.
+pub const ROBOT_BVH: &str = "HIERARCHY\nROOT Base\n{\nOFFSET 0 0 0\nCHANNELS 0\nEnd Site\n{\n\
+                             OFFSET 0 1 0\n}\n}\nMOTION\nFrames: 1\nFrame Time: 0.1\n\n";
+
 /// Checks glTF files with the Khronos validator (`tools/gltf`): none may have an error. Returns
 /// whether it ran: where the validator is not installed it is skipped with a message, except
 /// in CI, which must install it.
