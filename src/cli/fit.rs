@@ -358,17 +358,20 @@ pub fn fit_eval(args: &FitEvalArgs) -> anyhow::Result<()> {
                 (cases.len() * modes.len()) as u64,
                 "fitting {bar:40} {pos}/{len} {msg} {elapsed}",
             );
+            let settings: Vec<_> = modes
+                .iter()
+                .map(|&mode| settings_of(mode, seed, args.starts, args.contact_weight))
+                .collect::<anyhow::Result<_>>()?;
             for c in &cases {
                 let mut errors = Vec::new();
                 let mut results = serde_json::Map::new();
                 for (m, &mode) in modes.iter().enumerate() {
                     b.set_message(format!("{} {}", mode.name(), c.name));
-                    let settings = settings_of(mode, seed, args.starts, args.contact_weight)?;
                     let f = fitter.fit(
                         &c.camera,
                         &c.keypoints,
                         Some(&loaded.sdf),
-                        &settings,
+                        &settings[m],
                         &mut |_| true,
                     )?;
                     let e = errors_of(&body, &c.truth, &f)?;

@@ -198,17 +198,19 @@ fn axes(across: Vec3, up: Vec3) -> Option<Quat> {
     Some(Quat::from_mat3(&Mat3::from_cols(x, y, x.cross(y))))
 }
 
-/// Retargets frame `frame` of a capture onto `body`: the pose of its 21 body joints and its
-/// global orientation, without the heading (a pose from a library is turned by whoever places
-/// it), so that the body faces +Z where it stands and keeps its tilt where it lies.
-pub fn retarget(
+/// Retargets frame `frame` of a capture onto `body` as a pose named `name` of the library's
+/// format: the rotations of its 21 body joints and its global orientation, without the heading
+/// (a pose from a library is turned by whoever places it), so that the body faces +Z where it
+/// stands and keeps its tilt where it lies. Its family is left empty for the caller.
+pub fn pose_from_frame(
     bvh: &Bvh,
     map: &JointMap,
     frame: usize,
     up: CaptureUp,
     body: &dyn Body,
     path: &Path,
-) -> Result<(Vec3, [Vec3; 21]), RetargetError> {
+    name: &str,
+) -> Result<Pose, RetargetError> {
     let err = |problem: String| RetargetError { path: path.to_path_buf(), problem };
     let (raw, ends) = bvh.positions(frame).ok_or_else(|| {
         err(format!("frame {frame} does not exist: the file has {} frames", bvh.frames.len()))
@@ -388,26 +390,12 @@ pub fn retarget(
     if !body_pose.iter().all(|v| v.is_finite()) || !orient.is_finite() {
         return Err(err(format!("frame {frame}: the retarget is not finite")));
     }
-    Ok((orient.to_scaled_axis(), body_pose))
-}
-
-/// Retargets frame `frame` into a named pose of the library's format.
-pub fn pose_from_frame(
-    bvh: &Bvh,
-    map: &JointMap,
-    frame: usize,
-    up: CaptureUp,
-    body: &dyn Body,
-    path: &Path,
-    name: &str,
-) -> Result<Pose, RetargetError> {
-    let (global_orient, body_pose) = retarget(bvh, map, frame, up, body, path)?;
     let file = path.file_name().map(|f| f.to_string_lossy().into_owned()).unwrap_or_default();
     Ok(Pose {
         name: name.to_string(),
         family: String::new(),
         description: format!("Frame {frame} of {file}, retargeted from motion capture."),
-        global_orient,
+        global_orient: orient.to_scaled_axis(),
         body_pose,
     })
 }
