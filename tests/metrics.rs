@@ -159,3 +159,22 @@ fn bad_input_is_an_error_naming_the_sample() {
     let d = diversity(&[vec![], vec![]], 20, 0).unwrap();
     assert_eq!(d.entropy, 0.0);
 }
+
+#[test]
+fn blobs_of_very_unequal_sizes_are_found_whatever_the_seed() {
+    // three far blobs, one forty times the others: the kept run (least inertia) never splits
+    // the big one to merge the small ones
+    let mut rng = StdRng::seed_from_u64(3);
+    let mut samples: Vec<Vec<f32>> = Vec::new();
+    for (centre, count) in [(0.0f32, 200usize), (50.0, 5), (100.0, 5)] {
+        for _ in 0..count {
+            samples.push(vec![centre + rng.random::<f32>() * 4.0, rng.random::<f32>() * 4.0]);
+        }
+    }
+    for seed in 0..20 {
+        let d = diversity(&samples, 3, seed).unwrap();
+        let mut sizes = d.cluster_sizes.clone();
+        sizes.sort();
+        assert_eq!(sizes, vec![5, 5, 200], "seed {seed}: {sizes:?}");
+    }
+}

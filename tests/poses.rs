@@ -1,8 +1,12 @@
 //! The pose library: every bundled pose loads and puts the default body in a plausible posture;
-//! bad pose files give errors naming the file and the field.
+//! the captured poses are their cut frames retargeted and read as their family; bad pose files
+//! give errors naming the file and the field.
 
 use glam::Vec3;
 use posa::body::{Body, DefaultBody, smplx_joint_index};
+use posa::place::Category;
+use posa::pose::bvh::Bvh;
+use posa::pose::retarget::{CaptureUp, JointMap, pose_from_frame};
 use posa::pose::{BUNDLED_POSE_FILES, Pose, PoseLibrary};
 use std::path::Path;
 
@@ -19,7 +23,103 @@ fn the_bundled_list_is_the_folder() {
     bundled.sort();
     assert_eq!(on_disk, bundled, "assets/poses and BUNDLED_POSE_FILES must list the same files");
     let from_dir = PoseLibrary::load_dir(&dir).unwrap();
-    assert_eq!(from_dir.poses().len(), PoseLibrary::bundled().unwrap().poses().len());
+    assert_eq!(from_dir.poses().len(), PoseLibrary::designed().unwrap().poses().len());
+}
+
+fn manifest() -> serde_json::Value {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/poses/captured/manifest.json");
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+#[test]
+fn the_library_holds_a_hundred_poses_of_every_family() {
+    let lib = PoseLibrary::bundled().unwrap();
+    let designed = PoseLibrary::designed().unwrap().poses().len();
+    let captured = PoseLibrary::captured().unwrap().poses().len();
+    assert_eq!(lib.poses().len(), designed + captured);
+    assert!(lib.poses().len() >= 100, "{} poses", lib.poses().len());
+    let mut names = std::collections::BTreeSet::new();
+    for p in lib.poses() {
+        assert!(names.insert(p.name.clone()), "{} twice", p.name);
+        assert!(!p.description.trim().is_empty(), "{} has no description", p.name);
+        assert!(Category::of_family(&p.family).is_some(), "{}: family {}", p.name, p.family);
+    }
+    for family in ["standing", "sitting", "sitting_floor", "lying", "kneeling", "crouching"] {
+        let n = lib.poses().iter().filter(|p| p.family == family).count();
+        assert!(n >= 3, "only {n} {family} poses");
+    }
+    // the manifest names every captured pose, each with its source
+    let m = manifest();
+    let listed: Vec<&str> = m["clips"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .flat_map(|c| c["poses"].as_array().unwrap().iter().map(|p| p["name"].as_str().unwrap()))
+        .collect();
+    let captured = PoseLibrary::captured().unwrap();
+    let shipped: Vec<&str> = captured.poses().iter().map(|p| p.name.as_str()).collect();
+    assert_eq!(listed, shipped);
+    assert!(m["licence"].as_str().unwrap().contains("mocap.cs.cmu.edu"));
+}
+
+#[test]
+fn the_library_searches_by_words_and_family() {
+    let lib = PoseLibrary::bundled().unwrap();
+    let all = lib.matching("", None);
+    assert_eq!(all.len(), lib.poses().len());
+    let stools = lib.matching("STOOL", Some("sitting"));
+    assert!(!stools.is_empty());
+    for &i in &stools {
+        let p = &lib.poses()[i];
+        assert_eq!(p.family, "sitting");
+        assert!(p.description.to_lowercase().contains("stool"), "{}", p.description);
+    }
+    // every word must match
+    let both = lib.matching("lying side", None);
+    assert!(!both.is_empty());
+    assert!(both.iter().all(|&i| {
+        let p = &lib.poses()[i];
+        let t = format!("{} {} {}", p.name, p.family, p.description).to_lowercase();
+        t.contains("lying") && t.contains("side")
+    }));
+    assert!(lib.matching("no such words here", None).is_empty());
+    assert!(lib.families().contains(&"lying") && lib.families().contains(&"crouching"));
+}
+
+#[test]
+fn the_captured_poses_are_their_cuts_retargeted_and_read_as_their_family() {
+    let body = DefaultBody::bundled().unwrap();
+    let lib = PoseLibrary::captured().unwrap();
+    let cuts = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/mocap/cmu_cuts");
+    let m = manifest();
+    let mut checked = 0;
+    for clip in m["clips"].as_array().unwrap() {
+        let file = cuts.join(format!("{}.bvh", clip["clip"].as_str().unwrap()));
+        let bvh = Bvh::load(&file).unwrap();
+        let map = JointMap::of(&bvh, &file).unwrap();
+        let poses = clip["poses"].as_array().unwrap();
+        assert_eq!(bvh.frames.len(), poses.len(), "{}", file.display());
+        for (f, entry) in poses.iter().enumerate() {
+            let name = entry["name"].as_str().unwrap();
+            let fresh = pose_from_frame(&bvh, &map, f, CaptureUp::Y, &body, &file, name).unwrap();
+            let shipped = lib.get(name).unwrap();
+            let close = |a: Vec3, b: Vec3| (a - b).abs().max_element() < 1e-4;
+            assert!(close(fresh.global_orient, shipped.global_orient), "{name}");
+            for (a, b) in fresh.body_pose.iter().zip(&shipped.body_pose) {
+                assert!(close(*a, *b), "{name}: {a} against {b}");
+            }
+            let posed = body.pose(&shipped.to_params()).unwrap();
+            assert_eq!(
+                Some(Category::of(&posed)),
+                Category::of_family(&shipped.family),
+                "{name} is labelled {} but reads as {:?}",
+                shipped.family,
+                Category::of(&posed)
+            );
+            checked += 1;
+        }
+    }
+    assert_eq!(checked, lib.poses().len());
 }
 
 #[test]
@@ -79,7 +179,7 @@ fn posture(body: &DefaultBody, pose: &Pose) -> Posture {
 #[test]
 fn every_pose_puts_the_body_in_its_family_posture() {
     let body = DefaultBody::bundled().unwrap();
-    for pose in PoseLibrary::bundled().unwrap().poses() {
+    for pose in PoseLibrary::designed().unwrap().poses() {
         let p = posture(&body, pose);
         let name = &pose.name;
         match pose.family.as_str() {

@@ -811,3 +811,37 @@ fn a_motion_capture_frame_becomes_a_body_and_other_frames_follow() {
     assert!(h.state().messages.iter().any(|m| m.text.contains("left_hip")));
     assert_eq!(h.state().project.bodies.len(), 1);
 }
+
+#[test]
+fn the_library_searches_and_filters_by_family() {
+    let mut h = harness(ScriptedPicker::default(), None);
+    h.step();
+    let total = h.state().library.poses().len();
+    assert!(total >= 100, "{total} poses");
+    assert!(h.query_by_label("stand_arms_down").is_some());
+    // words narrow the list to the poses whose name or description holds them
+    h.get_by_label("search").focus();
+    h.step();
+    h.get_by_label("search").type_text("stool");
+    for _ in 0..3 {
+        h.step();
+    }
+    assert_eq!(h.state().library_query, "stool");
+    let shown = h.state().library.matching("stool", None);
+    assert!(!shown.is_empty() && shown.len() < total);
+    assert!(h.query_by_label("stand_arms_down").is_none(), "a stander is not a stool pose");
+    let first = h.state().library.poses()[shown[0]].name.clone();
+    assert!(h.query_by_label(&first).is_some(), "{first} is listed");
+    assert!(h.query_by_label_contains(&format!("{} of {total} poses", shown.len())).is_some());
+    // a family shows its poses only, and a click there selects one
+    h.state_mut().library_query.clear();
+    h.state_mut().library_family = Some("lying".into());
+    h.step();
+    h.step();
+    let lying = h.state().library.matching("", Some("lying"));
+    let name = h.state().library.poses()[lying[1]].name.clone();
+    assert!(h.query_by_label("sit_upright").is_none());
+    h.get_by_label(&name).click();
+    h.step();
+    assert_eq!(h.state().pose, lying[1]);
+}

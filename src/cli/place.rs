@@ -754,6 +754,8 @@ pub fn eval(args: &EvalArgs) -> anyhow::Result<()> {
                         "support": p.verdict.support,
                         "plausible": p.verdict.plausible,
                         "joints": p.joints,
+                        "transl": p.params.transl.to_array(),
+                        "global_orient": p.params.global_orient.to_array(),
                     }));
                 }
                 Outcome::Unplaced { .. } => {

@@ -280,7 +280,7 @@ impl<'a> Fitter<'a> {
             )));
         }
         let prox = ProxContacts::for_body(body, model.level_vertices())?;
-        let lib = PoseLibrary::bundled().map_err(|e| FitError::Input(e.to_string()))?;
+        let lib = PoseLibrary::designed().map_err(|e| FitError::Input(e.to_string()))?;
         let starts = crate::synth::variants(&lib)
             .into_iter()
             .map(|v| (v.name, v.global_orient, v.body_pose))

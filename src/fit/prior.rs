@@ -415,7 +415,7 @@ pub fn training_poses(
     seed: u64,
     progress: &(dyn Fn(f32) + Sync),
 ) -> Result<Vec<[f64; POSE_DIM]>, FitError> {
-    let library = PoseLibrary::bundled().map_err(|e| FitError::Input(e.to_string()))?;
+    let library = PoseLibrary::designed().map_err(|e| FitError::Input(e.to_string()))?;
     let mut out: Vec<[f64; POSE_DIM]> =
         variants(&library).iter().map(|v| pose_vector(&v.body_pose)).collect();
     if samples == 0 {

@@ -499,7 +499,7 @@ impl<'a> ScanFitter<'a> {
         body_points: usize,
     ) -> Result<Self, FitError> {
         let lib =
-            crate::pose::PoseLibrary::bundled().map_err(|e| FitError::Input(e.to_string()))?;
+            crate::pose::PoseLibrary::designed().map_err(|e| FitError::Input(e.to_string()))?;
         let starts = crate::synth::variants(&lib)
             .into_iter()
             .map(|v| (v.name, v.global_orient, v.body_pose))

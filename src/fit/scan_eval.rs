@@ -225,7 +225,7 @@ fn dress(
 /// case index.
 pub fn dressed_set(body: &dyn Body, count: usize, seed: u64) -> Result<Vec<DressedCase>, FitError> {
     let err = |e: crate::body::BodyError| FitError::Input(e.to_string());
-    let lib = crate::pose::PoseLibrary::bundled().map_err(|e| FitError::Input(e.to_string()))?;
+    let lib = crate::pose::PoseLibrary::designed().map_err(|e| FitError::Input(e.to_string()))?;
     let variants = crate::synth::variants(&lib);
     let regions = body_regions(body).map_err(err)?.region;
     let shapes = body.shape_count().min(8);

@@ -10,6 +10,9 @@ use serde::{Deserialize, Serialize};
 /// Lloyd iterations at most; k-means on a few hundred samples converges in tens.
 pub const MAX_ITERATIONS: usize = 300;
 
+/// k-means runs from different seedings; the one of least inertia is kept.
+pub const RESTARTS: usize = 10;
+
 /// An error scoring diversity.
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum MetricsError {
@@ -87,7 +90,8 @@ impl Plausibility {
     }
 }
 
-/// The diversity of a set of samples: k-means clusters of their parameter vectors.
+/// The diversity of a set of samples: k-means clusters of their parameter vectors (the best of
+/// [`RESTARTS`] runs).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Diversity {
     /// The entropy (natural log) of the cluster-size distribution; `ln k` when the clusters are
@@ -100,7 +104,7 @@ pub struct Diversity {
     pub cluster_sizes: Vec<usize>,
     /// The number of clusters used: the `k` asked for, or the number of samples if fewer.
     pub k: usize,
-    /// Lloyd iterations run.
+    /// Lloyd iterations run (in the kept run).
     pub iterations: usize,
     /// Whether the assignment stopped changing within [`MAX_ITERATIONS`].
     pub converged: bool,
@@ -154,9 +158,61 @@ pub fn diversity(samples: &[Vec<f32>], k: usize, seed: u64) -> Result<Diversity,
     let n = data.len();
     let k = k.min(n);
 
+    // the best of RESTARTS runs by inertia, as scikit-learn's KMeans (n_init = 10), which the
+    // paper's protocol ran: one run's local minimum is a noisy estimate of the clustering
+    let mut rng = StdRng::seed_from_u64(seed);
+    let mut best: Option<(f64, Run)> = None;
+    for _ in 0..RESTARTS {
+        let run = lloyd(&data, k, &mut rng);
+        let inertia: f64 =
+            data.iter().zip(&run.assign).map(|(x, &c)| dist2(x, &run.centres[c])).sum();
+        if best.as_ref().is_none_or(|b| inertia < b.0) {
+            best = Some((inertia, run));
+        }
+    }
+    let Some((_, Run { centres, assign, iterations, converged })) = best else {
+        unreachable!("RESTARTS >= 1")
+    };
+
+    let mut cluster_sizes = vec![0usize; k];
+    let mut distance = 0.0f64;
+    for (x, &c) in data.iter().zip(&assign) {
+        cluster_sizes[c] += 1;
+        distance += dist2(x, &centres[c]).sqrt();
+    }
+    let entropy: f64 = cluster_sizes
+        .iter()
+        .filter(|&&s| s > 0)
+        .map(|&s| {
+            let p = s as f64 / n as f64;
+            -p * p.ln()
+        })
+        .sum();
+    Ok(Diversity {
+        // one cluster sums -1 * ln 1 = -0.0; report it as 0
+        entropy: if entropy > 0.0 { entropy as f32 } else { 0.0 },
+        mean_distance: (distance / n as f64) as f32,
+        cluster_sizes,
+        k,
+        iterations,
+        converged,
+    })
+}
+
+/// One k-means run's result.
+struct Run {
+    centres: Vec<Vec<f64>>,
+    assign: Vec<usize>,
+    iterations: usize,
+    converged: bool,
+}
+
+/// One k-means run: k-means++ seeding from `rng`, then Lloyd's iterations.
+fn lloyd(data: &[Vec<f64>], k: usize, rng: &mut StdRng) -> Run {
+    let n = data.len();
+    let dim = data[0].len();
     // k-means++: each next centre drawn with probability proportional to the squared distance
     // to the nearest centre so far (uniformly when every sample sits on a centre)
-    let mut rng = StdRng::seed_from_u64(seed);
     let mut centres: Vec<Vec<f64>> = Vec::with_capacity(k);
     centres.push(data[rng.random_range(0..n)].clone());
     let mut d2: Vec<f64> = data.iter().map(|x| dist2(x, &centres[0])).collect();
@@ -181,7 +237,7 @@ pub fn diversity(samples: &[Vec<f32>], k: usize, seed: u64) -> Result<Diversity,
             rng.random_range(0..n)
         };
         let c = data[pick].clone();
-        for (w, x) in d2.iter_mut().zip(&data) {
+        for (w, x) in d2.iter_mut().zip(data) {
             *w = w.min(dist2(x, &c));
         }
         centres.push(c);
@@ -214,27 +270,5 @@ pub fn diversity(samples: &[Vec<f32>], k: usize, seed: u64) -> Result<Diversity,
         assign = next;
     }
 
-    let mut cluster_sizes = vec![0usize; k];
-    let mut distance = 0.0f64;
-    for (x, &c) in data.iter().zip(&assign) {
-        cluster_sizes[c] += 1;
-        distance += dist2(x, &centres[c]).sqrt();
-    }
-    let entropy: f64 = cluster_sizes
-        .iter()
-        .filter(|&&s| s > 0)
-        .map(|&s| {
-            let p = s as f64 / n as f64;
-            -p * p.ln()
-        })
-        .sum();
-    Ok(Diversity {
-        // one cluster sums -1 * ln 1 = -0.0; report it as 0
-        entropy: if entropy > 0.0 { entropy as f32 } else { 0.0 },
-        mean_distance: (distance / n as f64) as f32,
-        cluster_sizes,
-        k,
-        iterations,
-        converged,
-    })
+    Run { centres, assign, iterations, converged }
 }

@@ -144,8 +144,17 @@ pub fn judge_lowest(
             let Some(s) = under else {
                 return verdict(false, "nothing under the pelvis".into());
             };
-            if s.kind != Kind::Seat || pelvis.y - s.y > 0.35 {
+            if s.kind != Kind::Seat {
                 return verdict(false, format!("sits on a {}", kind_name(s.kind)));
+            }
+            if pelvis.y - s.y > 0.35 {
+                return verdict(
+                    false,
+                    format!(
+                        "the pelvis is {:.2} m above the seat top: the seat is too low for the pose",
+                        pelvis.y - s.y
+                    ),
+                );
             }
             if let Some(back) = s.backrest.map(Vec2::from) {
                 let facing = Vec2::from(joints.facing);

@@ -24,10 +24,15 @@ impl Category {
     /// The category of a posed body, from its joints and lowest point:
     /// - the trunk (pelvis to neck) within 57 degrees of level: [`Category::Lie`] with the
     ///   pelvis under 0.35 m above the lowest point; higher, the body bends over its feet:
-    ///   [`Category::Stand`] with the pelvis over 0.6 m (bending at the waist), else
-    ///   [`Category::Floor`] (a crouch);
-    /// - the pelvis under 0.3 m above the lowest point, or the knees under 0.15 m: [`Category::Floor`];
-    /// - the pelvis over 0.72 m above the lowest point: [`Category::Stand`];
+    ///   [`Category::Stand`] with the pelvis over 0.6 m and the knees off the ground (bending
+    ///   at the waist; under 0.75 m with a wrist within 0.25 m of the ground it is on all fours), else
+    ///   [`Category::Floor`] (a crouch, or on hands and knees);
+    /// - the pelvis under 0.3 m above the lowest point, a knee under 0.15 m (kneeling on one or
+    ///   both), or the pelvis under 0.55 m and within 0.2 m of the ankles across (a squat, its
+    ///   weight over the feet): [`Category::Floor`];
+    /// - the pelvis over 0.72 m above the lowest point: [`Category::Stand`], unless both thighs
+    ///   are more than 40 degrees from vertical with the pelvis under 0.95 m (perched on a
+    ///   bar stool);
     /// - else [`Category::Sit`].
     pub fn of(posed: &PosedBody) -> Category {
         let j = |n: &str| smplx_joint_index(n).and_then(|i| posed.body_joints.get(i).copied());
@@ -38,22 +43,44 @@ impl Category {
         // a degenerate trunk (neck on the pelvis) reads as upright
         let trunk = (neck - pelvis).try_normalize().unwrap_or(Vec3::Y);
         let hp = pelvis.y - lowest;
+        // the lower knee: kneeling on one knee is on the floor as much as on two
+        let knee = match (j("left_knee"), j("right_knee")) {
+            (Some(l), Some(r)) => l.y.min(r.y) - lowest,
+            _ => f32::INFINITY,
+        };
+        // a hand at the ground: on all fours when the pelvis is low enough for it
+        let hand_down =
+            ["left_wrist", "right_wrist"].iter().filter_map(|w| j(w)).any(|w| w.y - lowest < 0.25);
         if trunk.y < 0.55 {
             return if hp < 0.35 {
                 Category::Lie
-            } else if hp > 0.6 {
+            } else if hp > 0.6 && knee >= 0.15 && !(hp < 0.75 && hand_down) {
                 Category::Stand
             } else {
                 Category::Floor
             };
         }
-        let knees = match (j("left_knee"), j("right_knee")) {
-            (Some(l), Some(r)) => (l.y + r.y) / 2.0 - lowest,
-            _ => f32::INFINITY,
+        // a squat holds its weight over the feet; a sitter's pelvis rests behind them on a seat
+        let over_feet = match (j("left_ankle"), j("right_ankle")) {
+            (Some(l), Some(r)) => {
+                let d = pelvis - (l + r) * 0.5;
+                d.x.hypot(d.z) < 0.2
+            }
+            _ => false,
         };
-        if hp < 0.3 || knees < 0.15 {
+        // both thighs well forward of vertical: perched on a high seat, not standing
+        let thighs_forward = match (j("left_hip"), j("left_knee"), j("right_hip"), j("right_knee"))
+        {
+            (Some(lh), Some(lk), Some(rh), Some(rk)) => {
+                let down = |h: Vec3, k: Vec3| (k - h).try_normalize().map_or(1.0, |d| -d.y);
+                // more than 40 degrees from vertical
+                down(lh, lk) < 0.766 && down(rh, rk) < 0.766
+            }
+            _ => false,
+        };
+        if hp < 0.3 || knee < 0.15 || (hp < 0.55 && over_feet) {
             Category::Floor
-        } else if hp > 0.72 {
+        } else if hp > 0.72 && !(thighs_forward && hp < 0.95) {
             Category::Stand
         } else {
             Category::Sit

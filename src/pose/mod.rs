@@ -1,6 +1,8 @@
 //! Named poses: JSON files that set the rotations of the 22 SMPL-X body joints, so that one pose
 //! drives either body model. The library artists drag into rooms lives in `assets/poses/` and is
-//! compiled into the binary.
+//! compiled into the binary: the designed poses (one file each) and the poses retargeted from
+//! motion capture (`assets/poses/captured/poses.jsonl`, one pose per line, with their sources in
+//! that folder's `manifest.json`).
 //!
 //! ## Format
 //! ```json
@@ -174,6 +176,9 @@ bundled_poses!(
     "lie_front.json",
 );
 
+/// The poses retargeted from motion capture, one JSON pose per line.
+const CAPTURED_POSE_TEXT: &str = include_str!("../../assets/poses/captured/poses.jsonl");
+
 /// A set of named poses.
 #[derive(Debug, Clone, Default)]
 pub struct PoseLibrary {
@@ -181,14 +186,79 @@ pub struct PoseLibrary {
 }
 
 impl PoseLibrary {
-    /// The library compiled into the binary from `assets/poses/`.
+    /// The library artists use, compiled into the binary: the designed poses, then the poses
+    /// from motion capture.
     pub fn bundled() -> Result<Self, PoseError> {
+        let mut lib = Self::designed()?;
+        lib.poses.extend(Self::captured()?.poses);
+        Ok(lib)
+    }
+
+    /// The designed poses (`assets/poses/*.json`, [`BUNDLED_POSE_FILES`]): the synthetic data's
+    /// pose variants and the fitting's starting poses are built on these, so that the library
+    /// can grow without changing the training data or the fits.
+    pub fn designed() -> Result<Self, PoseError> {
         let poses = BUNDLED_POSE_FILES
             .iter()
             .zip(BUNDLED_POSE_TEXT)
             .map(|(f, t)| Pose::from_json(&Path::new("assets/poses").join(f), t))
             .collect::<Result<Vec<_>, _>>()?;
         Ok(Self { poses })
+    }
+
+    /// The poses retargeted from motion capture (`assets/poses/captured/poses.jsonl`).
+    pub fn captured() -> Result<Self, PoseError> {
+        Self::from_json_lines(Path::new("assets/poses/captured/poses.jsonl"), CAPTURED_POSE_TEXT)
+    }
+
+    /// Poses from JSON lines, one pose object per line (blank lines skipped); errors name `path`
+    /// and the line.
+    pub fn from_json_lines(path: &Path, text: &str) -> Result<Self, PoseError> {
+        let mut poses = Vec::new();
+        for (i, line) in text.lines().enumerate() {
+            if line.trim().is_empty() {
+                continue;
+            }
+            let at = PathBuf::from(format!("{}:{}", path.display(), i + 1));
+            poses.push(Pose::from_json(&at, line)?);
+        }
+        let mut seen = std::collections::BTreeSet::new();
+        for p in &poses {
+            if !seen.insert(p.name.as_str()) {
+                return Err(PoseError {
+                    path: path.to_path_buf(),
+                    problem: format!("the pose name `{}` appears twice", p.name),
+                });
+            }
+        }
+        Ok(Self { poses })
+    }
+
+    /// The families of the library's poses, each once, in the order they first appear.
+    pub fn families(&self) -> Vec<&str> {
+        let mut out: Vec<&str> = Vec::new();
+        for p in &self.poses {
+            if !out.contains(&p.family.as_str()) {
+                out.push(&p.family);
+            }
+        }
+        out
+    }
+
+    /// The indices of the poses of `family` (any when `None`) whose name or description holds
+    /// every word of `query`, ignoring case (an empty query matches all).
+    pub fn matching(&self, query: &str, family: Option<&str>) -> Vec<usize> {
+        let words: Vec<String> = query.split_whitespace().map(str::to_lowercase).collect();
+        self.poses
+            .iter()
+            .enumerate()
+            .filter(|(_, p)| family.is_none_or(|f| p.family == f))
+            .filter(|(_, p)| {
+                let text = format!("{} {} {}", p.name, p.family, p.description).to_lowercase();
+                words.iter().all(|w| text.contains(w.as_str()))
+            })
+            .map(|(i, _)| i)
+            .collect()
     }
 
     /// Every `.json` in a folder, sorted by file name.

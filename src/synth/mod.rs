@@ -311,7 +311,7 @@ impl<'a> Generator<'a> {
         let regions = body_regions(body)?;
         let selected_regions =
             selection.indices.iter().map(|&i| regions.region[i as usize]).collect();
-        let variants = variants(&PoseLibrary::bundled()?);
+        let variants = variants(&PoseLibrary::designed()?);
         let (combos, family_weights) = combos(&variants, &settings, None)?;
         Ok(Self {
             body,

@@ -185,7 +185,7 @@ mod tests {
 
     #[test]
     fn mirroring_twice_is_the_identity_and_swaps_sides() {
-        let lib = PoseLibrary::bundled().unwrap();
+        let lib = PoseLibrary::designed().unwrap();
         let wave = lib.get("stand_wave").unwrap();
         let (o, m) = mirrored(wave.global_orient, &wave.body_pose);
         let (o2, m2) = mirrored(o, &m);

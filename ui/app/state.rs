@@ -291,6 +291,10 @@ pub struct App {
     pub capture_job: Option<std::sync::mpsc::Receiver<Result<LoadedCapture, String>>>,
     /// The pose selected in the library.
     pub pose: usize,
+    /// The library's search words.
+    pub library_query: String,
+    /// The family the library shows (all when `None`).
+    pub library_family: Option<String>,
     /// Shape of new bodies (standard deviations).
     pub betas: Vec<f32>,
     /// Maps per strip.
@@ -443,6 +447,8 @@ impl App {
             capture: None,
             capture_job: None,
             pose,
+            library_query: String::new(),
+            library_family: None,
             betas: vec![0.0; 10],
             strip_size: 6,
             populate_count: 5,

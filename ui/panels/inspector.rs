@@ -201,13 +201,45 @@ pub(super) fn populate_ui(ui: &mut egui::Ui, s: PopulateState<'_>) -> Vec<Action
         let l = ui.label("seed");
         ui.add(egui::DragValue::new(s.seed)).labelled_by(l.id);
     });
-    egui::CollapsingHeader::new("poses").default_open(false).show(ui, |ui| {
-        for (i, p) in s.poses.iter().enumerate() {
-            if let Some(on) = s.chosen.get_mut(i) {
-                ui.checkbox(on, &p.name);
+    let chosen = s.chosen.iter().filter(|c| **c).count();
+    egui::CollapsingHeader::new(format!("poses ({chosen} chosen)"))
+        .id_salt("populate poses")
+        .default_open(false)
+        .show(ui, |ui| {
+            // a hundred poses read as families: each folds, with its count and all/none
+            let mut families: Vec<&str> = Vec::new();
+            for p in s.poses {
+                if !families.contains(&p.family.as_str()) {
+                    families.push(&p.family);
+                }
             }
-        }
-    });
+            for family in families {
+                let members: Vec<usize> =
+                    (0..s.poses.len()).filter(|&i| s.poses[i].family == family).collect();
+                let on = members.iter().filter(|&&i| s.chosen.get(i).is_some_and(|c| *c)).count();
+                egui::CollapsingHeader::new(format!("{family} ({on}/{})", members.len()))
+                    .id_salt(("populate family", family))
+                    .show(ui, |ui| {
+                        ui.horizontal(|ui| {
+                            for (label, value) in [("all", true), ("none", false)] {
+                                if ui.small_button(label).clicked() {
+                                    for &i in &members {
+                                        if let Some(c) = s.chosen.get_mut(i) {
+                                            *c = value;
+                                        }
+                                    }
+                                }
+                            }
+                        });
+                        for &i in &members {
+                            if let Some(on) = s.chosen.get_mut(i) {
+                                ui.checkbox(on, &s.poses[i].name)
+                                    .on_hover_text(&s.poses[i].description);
+                            }
+                        }
+                    });
+            }
+        });
     match s.populating {
         Some((_, done, of)) => {
             ui.horizontal(|ui| {

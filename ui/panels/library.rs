@@ -4,15 +4,19 @@
 use crate::ui::app::{Action, App};
 use crate::ui::files::Dialog;
 use eframe::egui;
-use posa::pose::Pose;
+use posa::pose::PoseLibrary;
 
 /// What the body library shows and switches: the poses, the shape of new bodies, the body
 /// model.
 pub(super) struct LibraryState<'a> {
     /// The pose library.
-    poses: &'a [Pose],
+    library: &'a PoseLibrary,
     /// The pose selected in it.
     pose: &'a mut usize,
+    /// The search words.
+    query: &'a mut String,
+    /// The family shown (all when `None`).
+    family: &'a mut Option<String>,
     /// Shape of new bodies (standard deviations).
     betas: &'a mut [f32],
     /// The body model's name.
@@ -38,8 +42,10 @@ pub(super) fn library_state(app: &mut App) -> LibraryState<'_> {
     let body_file = file.map(|f| f.file_name().unwrap_or_default().to_string_lossy().into_owned());
     let attribution = file.is_none().then(|| app.default_body_attribution().to_owned());
     LibraryState {
-        poses: app.library.poses(),
+        library: &app.library,
         pose: &mut app.pose,
+        query: &mut app.library_query,
+        family: &mut app.library_family,
         betas: &mut app.betas,
         body_name: app.body.name(),
         vertices: app.body.vertex_count(),
@@ -59,21 +65,42 @@ pub(super) fn library_ui(ui: &mut egui::Ui, s: LibraryState<'_>) -> Vec<Action> 
     let mut asked = Vec::new();
     ui.heading("Poses");
     ui.small("Drag one into the view, or double-click the floor.");
-    for (i, p) in s.poses.iter().enumerate() {
-        let r = ui
-            .add(
-                egui::Button::selectable(*s.pose == i, &p.name)
-                    .sense(egui::Sense::click_and_drag()),
-            )
-            .on_hover_text(&p.description);
-        if r.clicked() {
-            *s.pose = i;
+    ui.horizontal(|ui| {
+        let l = ui.label("search");
+        ui.add(
+            egui::TextEdit::singleline(s.query).desired_width(140.0).hint_text("stool, lying side"),
+        )
+        .labelled_by(l.id);
+    });
+    let shown = s.family.clone().unwrap_or_else(|| "all".into());
+    egui::ComboBox::new("pose family", "family").selected_text(shown).show_ui(ui, |ui| {
+        ui.selectable_value(s.family, None, "all");
+        for f in s.library.families() {
+            ui.selectable_value(s.family, Some(f.to_owned()), f);
         }
-        if r.drag_started() {
-            *s.pose = i;
-            asked.push(Action::BeginPoseDrag(i));
+    });
+    let shown = s.library.matching(s.query, s.family.as_deref());
+    let poses = s.library.poses();
+    ui.small(format!("{} of {} poses", shown.len(), poses.len()));
+    // a list of a hundred poses scrolls on its own, so the panels below stay in reach
+    egui::ScrollArea::vertical().id_salt("pose list").max_height(260.0).show(ui, |ui| {
+        for &i in &shown {
+            let p = &poses[i];
+            let r = ui
+                .add(
+                    egui::Button::selectable(*s.pose == i, &p.name)
+                        .sense(egui::Sense::click_and_drag()),
+                )
+                .on_hover_text(format!("{} ({})", p.description, p.family));
+            if r.clicked() {
+                *s.pose = i;
+            }
+            if r.drag_started() {
+                *s.pose = i;
+                asked.push(Action::BeginPoseDrag(i));
+            }
         }
-    }
+    });
     ui.separator();
     // folded by default, as in Blender's side panels: the sliders are for new bodies' shape,
     // not every placement, and under a software rasteriser the ten of them cost about 2 ms
