@@ -575,3 +575,70 @@ fn the_preview_overview_looks_into_a_room_with_solid_walls() {
     assert!(top > 200, "the crate from the top: {top} red pixels");
     assert!(iso > 200, "the crate in the overview: {iso} red pixels (top view {top})");
 }
+
+#[test]
+fn suggest_ranks_the_poses_that_use_the_surface_pointed_at() {
+    let dir = tempfile::tempdir().unwrap();
+    let poses = "stand_arms_down,sit_upright,lie_back,kneel,sit_relaxed";
+    // (spot, the category the first suggestion must have, the support it must use)
+    let cases = [
+        ("3.95,0.45,0.77", "sit", "seat/chair"),
+        ("1.2,0.6,1.2", "lie", "bed/bed"),
+        ("2.5,0.0,3.3", "", "floor/floor"),
+    ];
+    for (at, category, support) in cases {
+        let report = dir.path().join("suggest.json");
+        let out = dir.path().join("suggest.glb");
+        let said = posa_ok(&[
+            "suggest",
+            ROOM,
+            "--at",
+            at,
+            "--top",
+            "2",
+            "--poses",
+            poses,
+            "--out",
+            out.to_str().unwrap(),
+            "--report",
+            report.to_str().unwrap(),
+        ]);
+        assert!(said.contains("the best 2"), "{said}");
+        let r: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+        let ranking = r["ranking"].as_array().unwrap();
+        assert_eq!(ranking.len(), 5, "every pose is ranked");
+        let first = &ranking[0];
+        assert_eq!(first["rank"], 1);
+        assert_eq!(first["use"]["plausible"], true, "{first}");
+        assert_eq!(first["use"]["support"], support, "at {at}: {first}");
+        if !category.is_empty() {
+            assert_eq!(first["category"], category, "at {at}: {first}");
+        }
+        // the energies rise within the plausible ones on that surface
+        let on: Vec<f64> = ranking
+            .iter()
+            .filter(|e| e["use"]["support"] == support && e["use"]["plausible"] == true)
+            .map(|e| e["energy"]["total"].as_f64().unwrap())
+            .collect();
+        assert!(on.windows(2).all(|w| w[0] <= w[1]), "{on:?}");
+        validate(&[&out]);
+    }
+}
+
+#[test]
+fn suggest_refuses_a_bad_spot_or_radius() {
+    for (args, needle) in [
+        (vec!["--at", "1,2"], "--at"),
+        (vec!["--at", "1,nan,2"], "--at"),
+        (vec!["--at", "1,0,2", "--radius", "10"], "--radius"),
+        (vec!["--at", "1,0,2", "--top", "0"], "--top"),
+    ] {
+        let mut a = vec!["suggest", ROOM, "--poses", "kneel"];
+        a.extend(args);
+        let o = posa(&a);
+        assert!(!o.status.success());
+        let e = String::from_utf8_lossy(&o.stderr);
+        assert!(e.contains(needle), "{e}");
+    }
+}

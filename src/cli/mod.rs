@@ -10,6 +10,7 @@ mod poses;
 mod reference;
 mod scan_fit;
 mod scene;
+mod suggest;
 mod synth;
 
 use clap::{Parser, Subcommand};
@@ -94,6 +95,9 @@ enum Command {
     /// Score placements on a scene: non-collision, contact, plausible use, diversity (the
     /// paper's protocol, and whether people use the room as people would).
     Eval(place::EvalArgs),
+    /// Rank the library's poses at a spot of a scene ("what would a person do here?"): each
+    /// placed alone within a disc around it, plausible use first, then energy.
+    Suggest(suggest::SuggestArgs),
     /// Print what a scene affords people, found by geometry: the floor, seats with their
     /// backrests and places, beds with their head ends, table tops, ledges.
     Surfaces(place::SurfacesArgs),
@@ -168,6 +172,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Some(Command::Place(args)) => place::place(&args),
         Some(Command::Populate(args)) => place::populate_cmd(&args),
         Some(Command::Eval(args)) => place::eval(&args),
+        Some(Command::Suggest(args)) => suggest::run(&args),
         Some(Command::Surfaces(args)) => place::surfaces(&args),
         Some(Command::Hierarchy(args)) => hierarchy::run(&args),
         Some(Command::Train(args)) => model::train(&args),

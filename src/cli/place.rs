@@ -32,7 +32,7 @@ pub struct PlaceCommon {
     voxel: f32,
     /// The seed of the feature-map sampling.
     #[arg(long, default_value_t = 0)]
-    seed: u64,
+    pub(super) seed: u64,
     /// The optimiser.
     #[arg(long, value_enum, default_value = "lm")]
     method: MethodArg,
@@ -56,7 +56,7 @@ pub struct PlaceCommon {
     smplx: Option<PathBuf>,
     /// The bodies' shape: coefficients in standard deviations (the proxy's shape with --scan).
     #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
-    betas: Vec<f32>,
+    pub(super) betas: Vec<f32>,
     /// The scan's offset from the proxy given with --poses (--pose), posed at the origin
     /// (metres); a fitted proxy needs none.
     #[arg(long, value_delimiter = ',', allow_hyphen_values = true, default_value = "0,0,0")]
@@ -83,7 +83,7 @@ enum SupportArg {
 impl PlaceCommon {
     /// The body to place (the default body, or the SMPL-X body of --smplx) and the model run
     /// on it.
-    fn body_and_model(&self) -> anyhow::Result<(Box<dyn Body>, PosaModel)> {
+    pub(super) fn body_and_model(&self) -> anyhow::Result<(Box<dyn Body>, PosaModel)> {
         let default = DefaultBody::bundled()?;
         let model = PosaModel::bundled()?;
         let Some(path) = &self.smplx else {
@@ -199,7 +199,7 @@ impl PlaceCommon {
         Ok(out)
     }
 
-    fn settings(&self) -> PopulateSettings {
+    pub(super) fn settings(&self) -> PopulateSettings {
         let mut s = PopulateSettings { seed: self.seed, ..Default::default() };
         if self.optimise_pose {
             s.pose = Some(posa::place::PoseSettings::default());
@@ -297,19 +297,19 @@ pub struct EvalArgs {
 }
 
 /// The loaded scene with its fields.
-struct Loaded {
-    scene: Scene,
+pub(super) struct Loaded {
+    pub(super) scene: Scene,
     bvh: TriangleBvh,
     sdf: Sdf,
 }
 
 impl Loaded {
-    fn world(&self) -> World<'_> {
+    pub(super) fn world(&self) -> World<'_> {
         World { scene: &self.scene, bvh: &self.bvh, sdf: &self.sdf }
     }
 }
 
-fn load(path: &Path, common: &PlaceCommon) -> anyhow::Result<Loaded> {
+pub(super) fn load(path: &Path, common: &PlaceCommon) -> anyhow::Result<Loaded> {
     let scene = Scene::import(path, &common.import.options()?)
         .with_context(|| format!("importing {}", path.display()))?;
     for w in &scene.warnings {
@@ -324,7 +324,7 @@ fn load(path: &Path, common: &PlaceCommon) -> anyhow::Result<Loaded> {
 /// The requests for `--poses`: library names, pose files, or body parameter files (an SMPL-X
 /// fit's `.npz`, or the `params` JSON an export keeps; see `posa::body::params_file`).
 /// `--betas`, when given, sets every body's shape.
-fn resolve_poses(names: &[String], betas: &[f32]) -> anyhow::Result<Vec<Request>> {
+pub(super) fn resolve_poses(names: &[String], betas: &[f32]) -> anyhow::Result<Vec<Request>> {
     let lib = PoseLibrary::bundled()?;
     let shaped = |mut params: posa::body::BodyParams| {
         if !betas.is_empty() {
@@ -367,7 +367,12 @@ fn resolve_one(
 
 /// A placed body as an export node: contact colours and its parameters in `extras`; with a
 /// scan, the scan moved with its proxy instead.
-fn body_mesh(body: &dyn Body, p: &Placed, index: usize, scan: Option<&Scan>) -> MeshExport {
+pub(super) fn body_mesh(
+    body: &dyn Body,
+    p: &Placed,
+    index: usize,
+    scan: Option<&Scan>,
+) -> MeshExport {
     if let Some(scan) = scan {
         let mut extras = body_json(body, p);
         extras["scan"] = json!(scan.path);
@@ -400,7 +405,7 @@ fn body_json(body: &dyn Body, p: &Placed) -> serde_json::Value {
     v
 }
 
-fn report_entry(body: &dyn Body, o: &Outcome) -> serde_json::Value {
+pub(super) fn report_entry(body: &dyn Body, o: &Outcome) -> serde_json::Value {
     match o {
         Outcome::Placed(p) => {
             let mut v = body_json(body, p);
@@ -424,7 +429,7 @@ fn report_entry(body: &dyn Body, o: &Outcome) -> serde_json::Value {
     }
 }
 
-fn write_report(path: &Path, value: &serde_json::Value) -> anyhow::Result<()> {
+pub(super) fn write_report(path: &Path, value: &serde_json::Value) -> anyhow::Result<()> {
     let text = serde_json::to_string_pretty(value)?;
     posa::atomic::write_atomic(path, text.as_bytes())
         .with_context(|| format!("writing the report {}", path.display()))?;

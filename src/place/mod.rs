@@ -21,6 +21,7 @@ pub mod refusal;
 pub mod scan;
 pub mod search;
 pub mod settle;
+pub mod suggest;
 pub mod world;
 
 pub use affordance::{Affordances, Kind, Surface};
@@ -42,6 +43,7 @@ pub use search::{
     grid_starts, refine_near, search, search_starts, support_heights,
 };
 pub use settle::{settle_start, surfaces_below};
+pub use suggest::{SuggestSettings, Suggestion, suggest};
 
 /// An error placing a body.
 #[derive(Debug, thiserror::Error)]

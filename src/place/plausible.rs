@@ -49,7 +49,8 @@ pub struct Verdict {
     pub reason: String,
 }
 
-fn describe(s: Option<&Surface>) -> String {
+/// How [`Verdict::support`] names a surface: `kind/class`, or `none`.
+pub fn describe(s: Option<&Surface>) -> String {
     match s {
         Some(s) => format!("{}/{}", kind_name(s.kind), s.class),
         None => "none".into(),
