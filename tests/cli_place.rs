@@ -642,3 +642,58 @@ fn suggest_refuses_a_bad_spot_or_radius() {
         assert!(e.contains(needle), "{e}");
     }
 }
+
+#[test]
+fn populate_varies_shape_pose_and_look_when_asked() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("varied.glb");
+    let report = dir.path().join("varied.json");
+    posa_ok(&[
+        "populate",
+        ROOM,
+        "--poses",
+        "stand_arms_down",
+        "--count",
+        "3",
+        "--vary",
+        "shape,pose,look",
+        "--seed",
+        "2",
+        "--out",
+        out.to_str().unwrap(),
+        "--report",
+        report.to_str().unwrap(),
+    ]);
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    let bodies = r["bodies"].as_array().unwrap();
+    assert_eq!(bodies.len(), 3);
+    let betas: Vec<&serde_json::Value> = bodies.iter().map(|b| &b["params"]["betas"]).collect();
+    assert!(betas[0] != betas[1] && betas[1] != betas[2], "{betas:?}");
+    validate(&[&out]);
+    // the bodies are plain colours from the palette, not contact colours
+    let (doc, _, _) = gltf::import(&out).unwrap();
+    let colours: Vec<[f32; 4]> = doc
+        .meshes()
+        .filter(|m| m.name().is_some_and(|n| n.starts_with("stand_arms_down")))
+        .map(|m| {
+            m.primitives().next().unwrap().material().pbr_metallic_roughness().base_color_factor()
+        })
+        .collect();
+    assert_eq!(colours.len(), 3, "{colours:?}");
+    assert!(colours.iter().all(|c| posa::pose::variety::PALETTE.contains(c)), "{colours:?}");
+    assert!(colours[0] != colours[1]);
+    let e = posa(&[
+        "populate",
+        ROOM,
+        "--poses",
+        "kneel",
+        "--vary",
+        "shape",
+        "--betas",
+        "1",
+        "--out",
+        "/tmp/x.glb",
+    ]);
+    assert!(String::from_utf8_lossy(&e.stderr).contains("--betas"));
+}

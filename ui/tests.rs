@@ -845,3 +845,26 @@ fn the_library_searches_and_filters_by_family() {
     h.step();
     assert_eq!(h.state().pose, lying[1]);
 }
+
+#[test]
+fn populate_varies_the_shapes_when_asked() {
+    let mut h = harness(ScriptedPicker::default(), None);
+    step_until(&mut h, "the field", |a| a.field == FieldState::Ready);
+    let stand = h.state().library.poses().iter().position(|p| p.name == "stand_arms_down").unwrap();
+    {
+        let app = h.state_mut();
+        app.populate_poses.iter_mut().for_each(|c| *c = false);
+        app.populate_poses[stand] = true;
+        app.populate_count = 3;
+    }
+    h.get_by_label("shape").click();
+    h.step();
+    assert!(h.state().populate_vary_shape);
+    h.state_mut().populate();
+    h.step();
+    step_until(&mut h, "the population", |a| a.populating.is_none() && a.project.bodies.len() == 3);
+    let betas: Vec<Vec<f32>> =
+        h.state().project.bodies.iter().map(|b| b.params.betas.clone()).collect();
+    assert!(betas[0] != betas[1] && betas[1] != betas[2], "{betas:?}");
+    assert!(betas.iter().all(|b| !b.is_empty()));
+}

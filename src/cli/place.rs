@@ -18,6 +18,7 @@ use posa::place::{
     place_one, populate, refine_one,
 };
 use posa::pose::PoseLibrary;
+use posa::pose::variety::{Variety, look, vary};
 use posa::scene::Scene;
 use posa::sdf::Sdf;
 use serde_json::json;
@@ -268,8 +269,24 @@ pub struct PopulateArgs {
     /// Also write a picture of the populated room (overview and top view).
     #[arg(long)]
     preview: Option<PathBuf>,
+    /// Vary the people, seeded by --seed (comma-separated): `shape` (adult heights 1.5-1.95 m),
+    /// `pose` (mirror images and small turns of each joint), `look` (a colour per person
+    /// instead of the contact colours).
+    #[arg(long, value_delimiter = ',', value_enum)]
+    vary: Vec<VaryArg>,
     #[command(flatten)]
     common: PlaceCommon,
+}
+
+/// What `--vary` varies.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum VaryArg {
+    /// Body shape, with adult statistics.
+    Shape,
+    /// Pose: mirror images and small turns.
+    Pose,
+    /// A colour per person.
+    Look,
 }
 
 /// `posa eval`.
@@ -559,7 +576,21 @@ pub fn populate_cmd(args: &PopulateArgs) -> anyhow::Result<()> {
     };
     let all: Vec<(Request, Option<&Scan>)> =
         (0..args.count).flat_map(|_| kinds.iter().cloned()).collect();
-    let requests: Vec<Request> = all.iter().map(|(r, _)| r.clone()).collect();
+    let variety = Variety {
+        shape: args.vary.contains(&VaryArg::Shape),
+        pose: args.vary.contains(&VaryArg::Pose),
+        look: args.vary.contains(&VaryArg::Look),
+    };
+    if (variety.shape || variety.pose) && !args.common.scan.is_empty() {
+        anyhow::bail!("--vary shape and pose apply to bodies, not to clothed scans (--scan)");
+    }
+    if variety.shape && !args.common.betas.is_empty() {
+        anyhow::bail!("--vary shape draws each body's shape: leave out --betas");
+    }
+    let mut requests: Vec<Request> = all.iter().map(|(r, _)| r.clone()).collect();
+    for (i, r) in requests.iter_mut().enumerate() {
+        r.params = vary(body, &r.params, variety, args.common.seed, i)?;
+    }
     let mut settings = args.common.settings();
     settings.maps = args.maps;
     let bar = ProgressBar::new(requests.len() as u64 * 100);
@@ -588,8 +619,19 @@ pub fn populate_cmd(args: &PopulateArgs) -> anyhow::Result<()> {
         .filter_map(|(o, (_, scan))| o.placed().map(|p| (p, *scan)))
         .collect();
     println!("{} of {} placed in {:.1} s", placed.len(), outcomes.len(), total_ms / 1e3);
-    let bodies: Vec<MeshExport> =
-        placed.iter().enumerate().map(|(i, (p, scan))| body_mesh(body, p, i, *scan)).collect();
+    let bodies: Vec<MeshExport> = placed
+        .iter()
+        .enumerate()
+        .map(|(i, (p, scan))| {
+            let mut mesh = body_mesh(body, p, i, *scan);
+            if variety.look && scan.is_none() {
+                // a plain colour per person instead of the contact colours
+                mesh.colors = None;
+                mesh.base_color = look(i);
+            }
+            mesh
+        })
+        .collect();
     let body_textures: Vec<_> = placed.iter().map(|(_, scan)| scan_texture(*scan)).collect();
     let placed: Vec<&Placed> = placed.into_iter().map(|(p, _)| p).collect();
     write_populated(

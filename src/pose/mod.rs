@@ -21,6 +21,7 @@
 
 pub mod bvh;
 pub mod retarget;
+pub mod variety;
 
 use crate::body::{BodyParams, SMPLX_BODY_JOINTS, smplx_joint_index};
 use glam::Vec3;

@@ -364,6 +364,11 @@ impl App {
             requests,
             others: self.others(None),
             seed: self.populate_seed,
+            variety: posa::pose::variety::Variety {
+                shape: self.populate_vary_shape,
+                pose: self.populate_vary_pose,
+                look: false,
+            },
         });
     }
 

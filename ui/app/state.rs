@@ -301,6 +301,10 @@ pub struct App {
     pub strip_size: usize,
     /// Population settings: count, poses, seed.
     pub populate_count: usize,
+    /// Whether a population draws each person's shape (adult heights).
+    pub populate_vary_shape: bool,
+    /// Whether a population varies each person's pose (mirror images, small turns).
+    pub populate_vary_pose: bool,
     /// Poses populated (indices into the library).
     pub populate_poses: Vec<bool>,
     /// Seed of the population.
@@ -454,6 +458,8 @@ impl App {
             populate_count: 5,
             populate_poses: (0..n_poses).map(|i| i == pose).collect(),
             populate_seed: 0,
+            populate_vary_shape: false,
+            populate_vary_pose: false,
             populating: None,
             worker,
             status: String::new(),

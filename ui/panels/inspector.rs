@@ -173,6 +173,10 @@ pub(super) struct PopulateState<'a> {
     poses: &'a [Pose],
     /// Which of its poses are populated.
     chosen: &'a mut [bool],
+    /// Vary the people's shapes.
+    vary_shape: &'a mut bool,
+    /// Vary their poses.
+    vary_pose: &'a mut bool,
     /// A running population: (ticket, done, of).
     populating: Option<(u64, usize, usize)>,
     /// Whether the field is ready (a population needs it).
@@ -186,6 +190,8 @@ pub(super) fn populate_state(app: &mut App) -> PopulateState<'_> {
         seed: &mut app.populate_seed,
         poses: app.library.poses(),
         chosen: &mut app.populate_poses,
+        vary_shape: &mut app.populate_vary_shape,
+        vary_pose: &mut app.populate_vary_pose,
         populating: app.populating,
         field_ready: app.field == FieldState::Ready,
     }
@@ -240,6 +246,14 @@ pub(super) fn populate_ui(ui: &mut egui::Ui, s: PopulateState<'_>) -> Vec<Action
                     });
             }
         });
+    ui.horizontal(|ui| {
+        ui.label("vary");
+        ui.checkbox(s.vary_shape, "shape").on_hover_text(
+            "each person's height and build drawn from adult statistics (1.5-1.95 m), seeded",
+        );
+        ui.checkbox(s.vary_pose, "pose")
+            .on_hover_text("mirror images and small turns of each joint, seeded");
+    });
     match s.populating {
         Some((_, done, of)) => {
             ui.horizontal(|ui| {

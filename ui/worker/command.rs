@@ -81,6 +81,8 @@ pub enum Command {
         others: Vec<Other>,
         /// The run's seed.
         seed: u64,
+        /// What varies between the people (shape, pose), seeded by `seed`.
+        variety: posa::pose::variety::Variety,
     },
     /// Make every body of this body model (the model runs on it through its correspondence
     /// with the default body).

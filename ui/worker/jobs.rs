@@ -240,8 +240,8 @@ impl State {
             Command::Sample { id, ticket, params, seeds } => {
                 self.sample(id, ticket, &params, &seeds)
             }
-            Command::Populate { ticket, requests, others, seed } => {
-                self.populate(ticket, requests, others, seed)
+            Command::Populate { ticket, requests, others, seed, variety } => {
+                self.populate(ticket, requests, others, seed, variety)
             }
             Command::Relabel { part, class } => self.relabel(part, class),
             #[cfg(test)]
@@ -520,11 +520,17 @@ impl State {
     fn populate(
         &mut self,
         ticket: u64,
-        requests: Vec<(u64, Request)>,
+        mut requests: Vec<(u64, Request)>,
         others: Vec<Other>,
         seed: u64,
+        variety: posa::pose::variety::Variety,
     ) -> Result<(), PlaceError> {
         self.emit(Event::Status(format!("populating: {} bodies", requests.len())));
+        // varied here, off the UI thread: a shape is solved for its height
+        for (k, (_, r)) in requests.iter_mut().enumerate() {
+            r.params = posa::pose::variety::vary(&*self.body, &r.params, variety, seed, k)
+                .map_err(|e| PlaceError::Input(e.to_string()))?;
+        }
         let occupants = self.occupants(&others)?;
         let (world, _) = self.world()?;
         let model = self.model()?;
