@@ -697,3 +697,31 @@ fn populate_varies_shape_pose_and_look_when_asked() {
     ]);
     assert!(String::from_utf8_lossy(&e.stderr).contains("--betas"));
 }
+
+#[test]
+fn populate_on_fills_the_named_seats_and_beds() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("filled.glb");
+    let report = dir.path().join("filled.json");
+    posa_ok(&[
+        "populate",
+        ROOM,
+        "--on",
+        "bed:1,chair:2",
+        "--out",
+        out.to_str().unwrap(),
+        "--report",
+        report.to_str().unwrap(),
+    ]);
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    let bodies = r["bodies"].as_array().unwrap();
+    assert_eq!(bodies.len(), 3);
+    let supports: Vec<&str> = bodies.iter().filter_map(|b| b["use"]["support"].as_str()).collect();
+    assert!(supports.contains(&"bed/bed"), "{supports:?}");
+    assert!(supports.iter().filter(|s| s.starts_with("seat/")).count() >= 1, "{supports:?}");
+    validate(&[&out]);
+    let e = posa(&["populate", ROOM, "--on", "bathtub", "--out", "/tmp/x.glb"]);
+    assert!(!e.status.success());
+    assert!(String::from_utf8_lossy(&e.stderr).contains("bathtub"));
+}

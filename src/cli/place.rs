@@ -10,7 +10,9 @@ use posa::bvh::TriangleBvh;
 use posa::export::{MeshExport, Populated, scene_part_meshes, write_populated};
 use posa::features::contact_probability_color;
 use posa::model::PosaModel;
+use posa::place::Category;
 use posa::place::UseScore;
+use posa::place::fill::fill;
 use posa::place::metrics::{Plausibility, diversity};
 use posa::place::obstacle::MeshVolume;
 use posa::place::{
@@ -252,7 +254,7 @@ pub struct PopulateArgs {
     /// Poses from the library, pose files or body parameter files (.npz of an SMPL-X fit, or
     /// the `params` JSON an export keeps), comma-separated (`all`: the whole library). Not
     /// needed with --scan: each scan's proxy is fitted to it.
-    #[arg(long, value_delimiter = ',', required_unless_present = "scan")]
+    #[arg(long, value_delimiter = ',', required_unless_present_any = ["scan", "on"])]
     poses: Vec<String>,
     /// Bodies per pose.
     #[arg(long, default_value_t = 1)]
@@ -274,6 +276,11 @@ pub struct PopulateArgs {
     /// instead of the contact colours).
     #[arg(long, value_delimiter = ',', value_enum)]
     vary: Vec<VaryArg>,
+    /// Fill seats and beds by class or part name instead, one person per place
+    /// (comma-separated `NAME`, `NAME:N` or `NAME:all`, e.g. `sofa:3,bed:1,chair:all`): sitters
+    /// on seats, liers on beds, from --poses (default: the designed sitting and lying poses).
+    #[arg(long, value_delimiter = ',', conflicts_with_all = ["count", "scan"])]
+    on: Vec<String>,
     #[command(flatten)]
     common: PlaceCommon,
 }
@@ -559,10 +566,21 @@ pub fn populate_cmd(args: &PopulateArgs) -> anyhow::Result<()> {
     if args.maps == 0 || args.maps > 64 {
         anyhow::bail!("--maps must be 1..=64, got {}", args.maps);
     }
-    let poses = if args.poses.is_empty() {
-        Vec::new()
-    } else {
+    let targets = args
+        .on
+        .iter()
+        .map(|t| posa::place::fill::Target::parse(t))
+        .collect::<Result<Vec<_>, _>>()?;
+    let poses = if !args.poses.is_empty() {
         resolve_poses(&args.poses, &args.common.betas)?
+    } else if !targets.is_empty() {
+        let default: Vec<String> =
+            ["sit_upright", "sit_relaxed", "sit_reclined", "lie_back", "lie_side"]
+                .map(String::from)
+                .to_vec();
+        resolve_poses(&default, &args.common.betas)?
+    } else {
+        Vec::new()
     };
     let loaded = load(&args.scene, &args.common)?;
     let (body, model) = args.common.body_and_model()?;
@@ -599,15 +617,29 @@ pub fn populate_cmd(args: &PopulateArgs) -> anyhow::Result<()> {
             .expect("a valid template"),
     );
     let start = Instant::now();
-    let outcomes = populate(
-        &Placer { world: loaded.world(), body, model: &model, settings: &settings },
-        &requests,
-        &|i, f| {
+    let placer = Placer { world: loaded.world(), body, model: &model, settings: &settings };
+    let (outcomes, all) = if targets.is_empty() {
+        let outcomes = populate(&placer, &requests, &|i, f| {
             bar.set_position(i as u64 * 100 + (f * 100.0) as u64);
             bar.set_message(requests[i].name.clone());
             true
-        },
-    )?;
+        })?;
+        (outcomes, all)
+    } else {
+        let categories = requests
+            .iter()
+            .map(|r| Ok(Category::of(&body.pose(&r.params)?)))
+            .collect::<anyhow::Result<Vec<_>>>()?;
+        let filled = fill(&placer, &targets, &requests, &categories, &|i, f| {
+            bar.set_length(100 * (i as u64 + 1).max(bar.length().unwrap_or(0) / 100));
+            bar.set_position(i as u64 * 100 + (f * 100.0) as u64);
+            true
+        })?;
+        let outcomes: Vec<Outcome> = filled.into_iter().map(|(_, o)| o).collect();
+        let all: Vec<(Request, Option<&Scan>)> =
+            outcomes.iter().map(|_| (requests[0].clone(), None)).collect();
+        (outcomes, all)
+    };
     bar.finish_and_clear();
     let total_ms = start.elapsed().as_secs_f64() * 1e3;
     for o in &outcomes {

@@ -9,6 +9,7 @@ pub mod anchors;
 pub mod check;
 pub mod energy;
 pub mod extras;
+pub mod fill;
 pub mod metrics;
 pub mod obstacle;
 pub mod occupant;
