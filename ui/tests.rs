@@ -868,3 +868,31 @@ fn populate_varies_the_shapes_when_asked() {
     assert!(betas[0] != betas[1] && betas[1] != betas[2], "{betas:?}");
     assert!(betas.iter().all(|b| !b.is_empty()));
 }
+
+#[test]
+fn suggestions_at_a_clicked_seat_are_sitters_and_one_click_keeps_one() {
+    let mut h = harness(ScriptedPicker::default(), None);
+    step_until(&mut h, "the field", |a| a.field == FieldState::Ready);
+    // a dining chair's seat, as a click on it leaves it
+    h.state_mut().picked_point = Some(Vec3::new(3.95, 0.45, 0.77));
+    h.step();
+    h.get_by_label("Suggest poses here").click();
+    h.step();
+    assert!(h.state().suggesting.is_some(), "the ranking runs on the worker");
+    step_until(&mut h, "the suggestions", |a| a.suggesting.is_none());
+    let best = h.state().suggestions.clone();
+    assert!(!best.is_empty() && best.len() <= 3);
+    assert!(
+        best.iter().all(|p| p.category == posa::place::Category::Sit && p.verdict.plausible),
+        "{:?}",
+        best.iter().map(|p| (&p.name, p.category, &p.verdict.reason)).collect::<Vec<_>>()
+    );
+    assert!(h.query_by_label_contains(&format!("1. {}", best[0].name)).is_some());
+    h.get_all_by_label("Keep").next().unwrap().click();
+    h.step();
+    assert_eq!(h.state().project.bodies.len(), 1);
+    assert_eq!(h.state().project.bodies[0].name, best[0].name);
+    h.state_mut().undo();
+    h.step();
+    assert!(h.state().project.bodies.is_empty(), "undo removes the kept suggestion");
+}

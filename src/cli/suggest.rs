@@ -70,6 +70,7 @@ pub fn run(args: &SuggestArgs) -> anyhow::Result<()> {
         &placer,
         &room,
         &requests,
+        &[],
         &SuggestSettings { at, radius: args.radius, seed: args.common.seed },
         &|f| {
             bar.set_position((f * 1000.0) as u64);

@@ -8,7 +8,7 @@
 
 use super::affordance::Affordances;
 use super::plausible::describe;
-use super::populate::{Outcome, Placed, Placer, PopulateSettings, Request, place_one_in};
+use super::populate::{Occupant, Outcome, Placed, Placer, PopulateSettings, Request, place_one_in};
 use super::{PlaceError, Refusal};
 use glam::Vec3;
 use rayon::prelude::*;
@@ -56,7 +56,8 @@ impl Suggestion {
     }
 }
 
-/// Ranks `requests` at `settings.at`: every request placed alone inside the disc, in parallel,
+/// Ranks `requests` at `settings.at`: every request placed alone (with `others`, people already
+/// there, as obstacles) inside the disc, in parallel,
 /// the placed ones first, plausible before implausible, then by energy; the unplaced ones last,
 /// in request order. `progress` gets the fraction done and returns `false` to cancel, which
 /// ends the ranking with [`PlaceError::Cancelled`].
@@ -64,6 +65,7 @@ pub fn suggest(
     placer: &Placer,
     room: &Affordances,
     requests: &[Request],
+    others: &[Occupant],
     settings: &SuggestSettings,
     progress: &(dyn Fn(f32) -> bool + Sync),
 ) -> Result<Vec<Suggestion>, PlaceError> {
@@ -87,7 +89,7 @@ pub fn suggest(
             if cancelled.load(Ordering::Relaxed) {
                 return Err(PlaceError::Cancelled);
             }
-            let outcome = place_one_in(&local_placer, room, r, &[], seed, &|_| {
+            let outcome = place_one_in(&local_placer, room, r, others, seed, &|_| {
                 !cancelled.load(Ordering::Relaxed)
             })?;
             let k = done.fetch_add(1, Ordering::Relaxed) + 1;

@@ -3,7 +3,7 @@
 //! the bodies in step with the project.
 
 use super::state::{App, BodyState, BodyView, FieldState, Message};
-use crate::ui::worker::{Command, Other, POPULATE_SLOT, SAMPLE_SALT};
+use crate::ui::worker::{Command, Other, POPULATE_SLOT, SAMPLE_SALT, SUGGEST_SLOT};
 use glam::{Quat, Vec3};
 use posa::body::BodyParams;
 use posa::place::Rigid;
@@ -370,6 +370,50 @@ impl App {
                 look: false,
             },
         });
+    }
+
+    /// Ranks the library's poses at the point last clicked on the scene, on the worker.
+    pub fn suggest_here(&mut self) {
+        let Some(at) = self.picked_point else {
+            self.tell("click a spot of the scene first", true);
+            return;
+        };
+        let ticket = self.worker.tickets.bump(SUGGEST_SLOT);
+        let requests = self
+            .library
+            .poses()
+            .iter()
+            .map(|p| {
+                let mut params = p.to_params();
+                params.betas = self.betas.clone();
+                Request { name: p.name.clone(), params }
+            })
+            .collect();
+        self.suggestions.clear();
+        self.suggesting = Some((ticket, 0.0));
+        self.worker.send(Command::Suggest { ticket, at, requests, others: self.others(None) });
+    }
+
+    /// Cancels the suggestion.
+    pub fn cancel_suggest(&mut self) {
+        self.worker.tickets.bump(SUGGEST_SLOT);
+        self.suggesting = None;
+    }
+
+    /// Keeps suggestion `i` as a body (undoable).
+    pub fn keep_suggestion(&mut self, i: usize) -> Option<u64> {
+        let p = self.suggestions.get(i)?.clone();
+        self.record("keep suggestion");
+        let id =
+            self.project.add_body(p.name.clone(), p.name.clone(), p.params.clone(), p.map_seed);
+        self.sync_views();
+        if let Some(v) = self.views.get_mut(&id) {
+            v.map_seed = p.map_seed;
+        }
+        self.apply_placed(id, &p);
+        self.selected = Some(id);
+        self.suggestions.remove(i);
+        Some(id)
     }
 
     /// Cancels the population.

@@ -37,6 +37,21 @@ impl App {
                 self.on_refined(id, ticket, &placed, last)
             }
             Event::Sampled { id, ticket, maps } => self.on_sampled(ctx, id, ticket, maps),
+            Event::SuggestProgress(f) => {
+                if let Some(s) = &mut self.suggesting {
+                    s.1 = f;
+                }
+            }
+            Event::Suggested { ticket, best, of } => {
+                if self.suggesting.is_some_and(|s| s.0 == ticket) {
+                    self.suggesting = None;
+                    self.tell(
+                        format!("suggested: the best {} of {of} poses here", best.len()),
+                        false,
+                    );
+                    self.suggestions = best;
+                }
+            }
             Event::PopulateProgress { done, of } => {
                 if let Some(p) = &mut self.populating {
                     p.1 = done;
@@ -232,7 +247,7 @@ impl App {
     }
 
     /// Makes a placement the body's: its parameters in the project, its view posed there.
-    fn apply_placed(&mut self, id: u64, placed: &Placed) {
+    pub(super) fn apply_placed(&mut self, id: u64, placed: &Placed) {
         if let Some(b) = self.project.body_mut(id) {
             b.params = placed.params.clone();
             // a search whose first map found nothing acceptable placed it with another one

@@ -306,6 +306,7 @@ impl App {
                 _ => {
                     self.selected = None;
                     self.selected_part = scene_hit.map(|h| h.1);
+                    self.picked_point = scene_hit.map(|h| h.0);
                 }
             }
         }

@@ -79,6 +79,12 @@ pub enum Action {
     Populate,
     /// Cancel the population search.
     CancelPopulate,
+    /// Rank the library's poses at the spot last clicked.
+    Suggest,
+    /// Cancel the suggestion.
+    CancelSuggest,
+    /// Keep a suggestion as a body.
+    KeepSuggestion(usize),
     /// Give a scene part a class by hand.
     SetPartClass {
         /// The part's index.
@@ -123,6 +129,11 @@ impl App {
             Action::ChooseMap { id, seed } => self.choose_map(id, seed),
             Action::Populate => self.populate(),
             Action::CancelPopulate => self.cancel_populate(),
+            Action::Suggest => self.suggest_here(),
+            Action::CancelSuggest => self.cancel_suggest(),
+            Action::KeepSuggestion(i) => {
+                self.keep_suggestion(i);
+            }
             Action::SetPartClass { part, class } => self.set_part_class(part, class),
             Action::SetImport(import) => self.set_import(import),
             Action::AcceptRecovery => self.accept_recovery(),

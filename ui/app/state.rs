@@ -301,6 +301,12 @@ pub struct App {
     pub strip_size: usize,
     /// Population settings: count, poses, seed.
     pub populate_count: usize,
+    /// The scene point last clicked (where "Suggest poses here" ranks poses).
+    pub picked_point: Option<Vec3>,
+    /// A running suggestion: its ticket and the share done.
+    pub suggesting: Option<(u64, f32)>,
+    /// The best placements suggested at `picked_point`, best first.
+    pub suggestions: Vec<posa::place::Placed>,
     /// Whether a population draws each person's shape (adult heights).
     pub populate_vary_shape: bool,
     /// Whether a population varies each person's pose (mirror images, small turns).
@@ -458,6 +464,9 @@ impl App {
             populate_count: 5,
             populate_poses: (0..n_poses).map(|i| i == pose).collect(),
             populate_seed: 0,
+            picked_point: None,
+            suggesting: None,
+            suggestions: Vec::new(),
             populate_vary_shape: false,
             populate_vary_pose: false,
             populating: None,

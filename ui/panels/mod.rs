@@ -8,6 +8,7 @@
 mod inspector;
 mod library;
 mod menu;
+mod suggest;
 
 use super::app::{Action, App, FieldState, Message};
 use eframe::egui;
@@ -78,6 +79,9 @@ pub fn all_ui(app: &mut App, ui: &mut egui::Ui, frame: &eframe::Frame) {
                 app.apply_all(ui.ctx(), asked);
                 ui.separator();
                 let asked = populate_ui(ui, populate_state(app));
+                app.apply_all(ui.ctx(), asked);
+                ui.separator();
+                let asked = suggest::suggest_ui(ui, suggest::suggest_state(app));
                 app.apply_all(ui.ctx(), asked);
                 ui.separator();
                 let asked = scene_ui(ui, scene_state(app));

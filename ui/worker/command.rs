@@ -84,6 +84,17 @@ pub enum Command {
         /// What varies between the people (shape, pose), seeded by `seed`.
         variety: posa::pose::variety::Variety,
     },
+    /// Rank library poses at a spot ("what would a person do here?").
+    Suggest {
+        /// Ticket in [`SUGGEST_SLOT`](super::SUGGEST_SLOT).
+        ticket: u64,
+        /// The spot on the scene.
+        at: glam::Vec3,
+        /// The poses to rank.
+        requests: Vec<Request>,
+        /// Bodies already there.
+        others: Vec<Other>,
+    },
     /// Make every body of this body model (the model runs on it through its correspondence
     /// with the default body).
     SetBody {

@@ -106,6 +106,17 @@ pub enum Event {
         /// The maps, in the order of the seeds.
         maps: Vec<MapSample>,
     },
+    /// Suggestion progress: the share of the poses ranked.
+    SuggestProgress(f32),
+    /// Suggestions ranked: the best placements, best first (or nothing placed).
+    Suggested {
+        /// The job's ticket.
+        ticket: u64,
+        /// The best placements.
+        best: Vec<Placed>,
+        /// How many poses were ranked.
+        of: usize,
+    },
     /// Population progress.
     PopulateProgress {
         /// Bodies done.

@@ -4,7 +4,7 @@
 
 use super::command::{BodyModel, Command, Other};
 use super::event::{Event, MapSample, THUMBNAIL, contact_summary};
-use super::tickets::{POPULATE_SLOT, SAMPLE_SALT, SCENE_SLOT, Tickets};
+use super::tickets::{POPULATE_SLOT, SAMPLE_SALT, SCENE_SLOT, SUGGEST_SLOT, Tickets};
 use glam::Vec3;
 use posa::body::{Body, BodyParams, DefaultBody};
 use posa::bvh::TriangleBvh;
@@ -136,9 +136,9 @@ impl State {
                     Command::Refine { id, ticket, .. }
                     | Command::SearchNear { id, ticket, .. }
                     | Command::Sample { id, ticket, .. } => (Some(*id), *ticket),
-                    Command::Populate { ticket, .. } | Command::LoadScene { ticket, .. } => {
-                        (None, *ticket)
-                    }
+                    Command::Populate { ticket, .. }
+                    | Command::LoadScene { ticket, .. }
+                    | Command::Suggest { ticket, .. } => (None, *ticket),
                     _ => (None, 0),
                 };
                 let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| self.handle(c)));
@@ -165,6 +165,7 @@ impl State {
             }
             Command::Sample { id, ticket, .. } => !t.is_current(id ^ SAMPLE_SALT, *ticket),
             Command::Populate { ticket, .. } => !t.is_current(POPULATE_SLOT, *ticket),
+            Command::Suggest { ticket, .. } => !t.is_current(SUGGEST_SLOT, *ticket),
             Command::LoadScene { ticket, .. } => !t.is_current(SCENE_SLOT, *ticket),
             _ => false,
         }
@@ -242,6 +243,9 @@ impl State {
             }
             Command::Populate { ticket, requests, others, seed, variety } => {
                 self.populate(ticket, requests, others, seed, variety)
+            }
+            Command::Suggest { ticket, at, requests, others } => {
+                self.suggest(ticket, at, &requests, &others)
             }
             Command::Relabel { part, class } => self.relabel(part, class),
             #[cfg(test)]
@@ -517,6 +521,39 @@ impl State {
 
     /// The population search: places `requests` among `others`, reporting progress; what
     /// was placed until a cancel is reported too.
+    /// Ranks `requests` at `at` (`posa::place::suggest`) and sends the best three.
+    fn suggest(
+        &mut self,
+        ticket: u64,
+        at: glam::Vec3,
+        requests: &[Request],
+        others: &[Other],
+    ) -> Result<(), PlaceError> {
+        self.emit(Event::Status(format!("suggesting: {} poses", requests.len())));
+        let occupants = self.occupants(others)?;
+        let (world, room) = self.world()?;
+        let model = self.model()?;
+        let settings = PopulateSettings::default();
+        let tickets = self.tickets.clone();
+        let events = self.events.clone();
+        let wake = self.wake.clone();
+        let ranked = posa::place::suggest(
+            &Placer { world, body: &*self.body, model, settings: &settings },
+            room,
+            requests,
+            &occupants,
+            &posa::place::SuggestSettings { at, radius: 0.75, seed: 0 },
+            &|f| {
+                let _ = events.send(Event::SuggestProgress(f));
+                wake();
+                tickets.is_current(SUGGEST_SLOT, ticket)
+            },
+        )?;
+        let best: Vec<Placed> = ranked.iter().filter_map(|s| s.placed().cloned()).take(3).collect();
+        self.emit(Event::Suggested { ticket, best, of: requests.len() });
+        Ok(())
+    }
+
     fn populate(
         &mut self,
         ticket: u64,

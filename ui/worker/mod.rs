@@ -17,7 +17,7 @@ pub use command::{BodyModel, Command, Other};
 #[cfg(test)]
 pub use event::contact_summary;
 pub use event::{Event, MapSample};
-pub use tickets::{POPULATE_SLOT, SAMPLE_SALT, SCENE_SLOT, Tickets};
+pub use tickets::{POPULATE_SLOT, SAMPLE_SALT, SCENE_SLOT, SUGGEST_SLOT, Tickets};
 
 use jobs::State;
 use posa::body::DefaultBody;

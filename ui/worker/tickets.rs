@@ -8,6 +8,8 @@ use std::sync::Mutex;
 pub const POPULATE_SLOT: u64 = u64::MAX;
 /// The slot of scene loading in [`Tickets`].
 pub const SCENE_SLOT: u64 = u64::MAX - 1;
+/// The slot of the suggestion job in [`Tickets`].
+pub const SUGGEST_SLOT: u64 = u64::MAX - 2;
 /// Salt of the sampling slots, so a sample job and a refine job of one body do not cancel
 /// each other.
 pub const SAMPLE_SALT: u64 = 0x5a5a_0000_0000_0000;
