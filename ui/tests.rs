@@ -892,6 +892,20 @@ fn suggestions_at_a_clicked_seat_are_sitters_and_one_click_keeps_one() {
     h.step();
     assert_eq!(h.state().project.bodies.len(), 1);
     assert_eq!(h.state().project.bodies[0].name, best[0].name);
+    // the picture: the kept sitter at the dining chair, the other two still listed
+    step_until(&mut h, "the worker idle", |a| a.settled() && a.status.is_empty());
+    {
+        let app = h.state_mut();
+        app.selected = None;
+        app.messages.clear();
+        app.camera.target = Vec3::new(4.1, 0.6, 0.9);
+        app.camera.distance = 2.8;
+        app.camera.yaw = 0.5 + std::f32::consts::PI;
+        app.camera.pitch = 0.4;
+    }
+    h.step();
+    h.step();
+    h.snapshot("suggested_sitter");
     h.state_mut().undo();
     h.step();
     assert!(h.state().project.bodies.is_empty(), "undo removes the kept suggestion");
