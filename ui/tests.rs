@@ -893,7 +893,18 @@ fn suggestions_at_a_clicked_seat_are_sitters_and_one_click_keeps_one() {
     assert_eq!(h.state().project.bodies.len(), 1);
     assert_eq!(h.state().project.bodies[0].name, best[0].name);
     // the picture: the kept sitter at the dining chair, the other two still listed
-    step_until(&mut h, "the worker idle", |a| a.settled() && a.status.is_empty());
+    // the worker idle for a while: the kept body's own maps are sampled after it is added
+    let mut quiet = 0;
+    for _ in 0..3000 {
+        h.step();
+        let a = h.state();
+        quiet = if a.settled() && a.status.is_empty() { quiet + 1 } else { 0 };
+        if quiet >= 30 {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    assert!(quiet >= 30, "the worker never went idle");
     {
         let app = h.state_mut();
         app.selected = None;
