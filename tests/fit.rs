@@ -178,7 +178,8 @@ fn random_pose(seed: u64) -> [Vec3; 21] {
 
 #[test]
 fn the_pose_prior_prefers_library_poses_to_random_ones() {
-    let lib = PoseLibrary::bundled().unwrap();
+    // the poses the prior is fitted from (the captured ones are not among them)
+    let lib = PoseLibrary::designed().unwrap();
     let check = |prior: &PosePrior, what: &str| {
         let worst_library =
             lib.poses().iter().map(|p| prior.energy(&p.body_pose)).fold(f64::MIN, f64::max);

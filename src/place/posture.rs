@@ -28,11 +28,9 @@ impl Category {
     ///   at the waist; under 0.75 m with a wrist within 0.25 m of the ground it is on all fours), else
     ///   [`Category::Floor`] (a crouch, or on hands and knees);
     /// - the pelvis under 0.3 m above the lowest point, a knee under 0.15 m (kneeling on one or
-    ///   both), or the pelvis under 0.55 m and within 0.2 m of the ankles across (a squat, its
+    ///   both), or the pelvis under 0.5 m and within 0.12 m of the ankles across (a squat, its
     ///   weight over the feet): [`Category::Floor`];
-    /// - the pelvis over 0.72 m above the lowest point: [`Category::Stand`], unless both thighs
-    ///   are more than 40 degrees from vertical with the pelvis under 0.95 m (perched on a
-    ///   bar stool);
+    /// - the pelvis over 0.72 m above the lowest point: [`Category::Stand`];
     /// - else [`Category::Sit`].
     pub fn of(posed: &PosedBody) -> Category {
         let j = |n: &str| smplx_joint_index(n).and_then(|i| posed.body_joints.get(i).copied());
@@ -64,23 +62,13 @@ impl Category {
         let over_feet = match (j("left_ankle"), j("right_ankle")) {
             (Some(l), Some(r)) => {
                 let d = pelvis - (l + r) * 0.5;
-                d.x.hypot(d.z) < 0.2
+                d.x.hypot(d.z) < 0.12
             }
             _ => false,
         };
-        // both thighs well forward of vertical: perched on a high seat, not standing
-        let thighs_forward = match (j("left_hip"), j("left_knee"), j("right_hip"), j("right_knee"))
-        {
-            (Some(lh), Some(lk), Some(rh), Some(rk)) => {
-                let down = |h: Vec3, k: Vec3| (k - h).try_normalize().map_or(1.0, |d| -d.y);
-                // more than 40 degrees from vertical
-                down(lh, lk) < 0.766 && down(rh, rk) < 0.766
-            }
-            _ => false,
-        };
-        if hp < 0.3 || knee < 0.15 || (hp < 0.55 && over_feet) {
+        if hp < 0.3 || knee < 0.15 || (hp < 0.5 && over_feet) {
             Category::Floor
-        } else if hp > 0.72 && !(thighs_forward && hp < 0.95) {
+        } else if hp > 0.72 {
             Category::Stand
         } else {
             Category::Sit

@@ -12,7 +12,9 @@
 //! - **Look.** Plain bodies take a colour from [`PALETTE`], muted tones that stay apart from
 //!   each other and from the rooms' greys and woods in screenshots.
 
-use crate::body::{Body, BodyError, BodyParams, SMPLX_BODY_JOINTS};
+use crate::body::{
+    BODY_POSE_JOINTS, Body, BodyError, BodyParams, SMPLX_BODY_JOINTS, smplx_joint_index,
+};
 use glam::Vec3;
 use rand::Rng;
 use rand::rngs::StdRng;
@@ -102,24 +104,42 @@ pub fn adult_shape(body: &dyn Body, rng: &mut StdRng) -> Result<(Vec<f32>, f32),
     Ok((betas, got))
 }
 
+/// Mirrors an axis-angle rotation across the body's sagittal (YZ) plane: (x, y, z) becomes
+/// (x, -y, -z).
+pub fn mirror_rotation(r: Vec3) -> Vec3 {
+    Vec3::new(r.x, -r.y, -r.z)
+}
+
+/// The SMPL-X joint on the other side (itself for the spine and head).
+pub fn mirror_joint(j: usize) -> usize {
+    let name = SMPLX_BODY_JOINTS[j];
+    let other = if let Some(rest) = name.strip_prefix("left_") {
+        format!("right_{rest}")
+    } else if let Some(rest) = name.strip_prefix("right_") {
+        format!("left_{rest}")
+    } else {
+        name.to_string()
+    };
+    smplx_joint_index(&other).unwrap_or(j)
+}
+
+/// The mirror image of a global orientation and the 21 body joints' rotations.
+pub fn mirror_pose(
+    orient: Vec3,
+    pose: &[Vec3; BODY_POSE_JOINTS],
+) -> (Vec3, [Vec3; BODY_POSE_JOINTS]) {
+    let mut out = [Vec3::ZERO; BODY_POSE_JOINTS];
+    for (j, r) in out.iter_mut().enumerate() {
+        *r = mirror_rotation(pose[mirror_joint(j + 1) - 1]);
+    }
+    (mirror_rotation(orient), out)
+}
+
 /// The mirror image of a pose across the body's sagittal plane (x -> -x): left and right joints
 /// swap, and each axis-angle rotation (x, y, z) becomes (x, -y, -z).
 pub fn mirrored(params: &BodyParams) -> BodyParams {
-    let m = |r: Vec3| Vec3::new(r.x, -r.y, -r.z);
-    let mut out = params.clone();
-    out.global_orient = m(params.global_orient);
-    for (j, name) in SMPLX_BODY_JOINTS.iter().enumerate().skip(1) {
-        let other = if let Some(rest) = name.strip_prefix("left_") {
-            format!("right_{rest}")
-        } else if let Some(rest) = name.strip_prefix("right_") {
-            format!("left_{rest}")
-        } else {
-            name.to_string()
-        };
-        let o = SMPLX_BODY_JOINTS.iter().position(|n| *n == other).unwrap_or(j);
-        out.body_pose[j - 1] = m(params.body_pose[o - 1]);
-    }
-    out
+    let (global_orient, body_pose) = mirror_pose(params.global_orient, &params.body_pose);
+    BodyParams { global_orient, body_pose, ..params.clone() }
 }
 
 /// A pose from the neighbourhood of `params`: its mirror image with even odds, then every body

@@ -2,8 +2,9 @@
 //! random variation of their joint angles within anatomical limits.
 
 use super::rng::Rng;
-use crate::body::{BODY_POSE_JOINTS, BodyParams, SMPLX_BODY_JOINTS, smplx_joint_index};
+use crate::body::{BODY_POSE_JOINTS, BodyParams, SMPLX_BODY_JOINTS};
 use crate::pose::PoseLibrary;
+use crate::pose::variety::mirror_pose as mirrored;
 use glam::{Quat, Vec3};
 
 /// The pose families the generator draws from, in id order (the `family` ids of a dataset).
@@ -36,32 +37,6 @@ pub struct Variant {
     pub global_orient: Vec3,
     /// The pose's joint rotations (joints 1..=21).
     pub body_pose: [Vec3; BODY_POSE_JOINTS],
-}
-
-/// Mirrors an axis-angle rotation across the body's sagittal (YZ) plane.
-fn mirror_rotation(r: Vec3) -> Vec3 {
-    Vec3::new(r.x, -r.y, -r.z)
-}
-
-/// The SMPL-X joint on the other side (itself for the spine and head).
-fn mirror_joint(j: usize) -> usize {
-    let name = SMPLX_BODY_JOINTS[j];
-    let other = if let Some(rest) = name.strip_prefix("left_") {
-        format!("right_{rest}")
-    } else if let Some(rest) = name.strip_prefix("right_") {
-        format!("left_{rest}")
-    } else {
-        name.to_string()
-    };
-    smplx_joint_index(&other).unwrap_or(j)
-}
-
-fn mirrored(orient: Vec3, pose: &[Vec3; BODY_POSE_JOINTS]) -> (Vec3, [Vec3; BODY_POSE_JOINTS]) {
-    let mut out = [Vec3::ZERO; BODY_POSE_JOINTS];
-    for (j, r) in out.iter_mut().enumerate() {
-        *r = mirror_rotation(pose[mirror_joint(j + 1) - 1]);
-    }
-    (mirror_rotation(orient), out)
 }
 
 /// The variants of the families in [`FAMILIES`]: every library pose of those families, and the
@@ -182,6 +157,8 @@ impl Variant {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::body::smplx_joint_index;
+    use crate::pose::variety::mirror_rotation;
 
     #[test]
     fn mirroring_twice_is_the_identity_and_swaps_sides() {
