@@ -19,6 +19,11 @@ fn posa_ok(args: &[&str]) -> String {
 
 const ROOM: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/scenes/demo_room.glb");
 
+/// A JSON report a command wrote.
+fn read_json(path: &std::path::Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
 fn validate(files: &[&Path]) {
     common::validate_gltf(files);
 }
@@ -45,8 +50,7 @@ fn populate_exports_a_scene_that_reads_back_and_validates() {
         png.to_str().unwrap(),
     ]);
     assert!(stdout.contains("3 of 3 placed"), "{stdout}");
-    let r: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    let r: serde_json::Value = read_json(&report);
     let bodies = r["bodies"].as_array().unwrap();
     assert_eq!(bodies.len(), 3);
     for b in bodies {
@@ -105,8 +109,7 @@ fn place_settle_sits_down_a_sitter_given_standing_on_the_seat() {
             args.push("--settle");
         }
         posa_ok(&args);
-        let r: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+        let r: serde_json::Value = read_json(&report);
         r["bodies"][0].clone()
     };
     let touched = |b: &serde_json::Value| -> Vec<String> {
@@ -143,8 +146,7 @@ fn place_refines_a_rough_placement_and_eval_scores() {
         "--report",
         report.to_str().unwrap(),
     ]);
-    let r: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    let r: serde_json::Value = read_json(&report);
     let b = &r["bodies"][0];
     assert_eq!(b["check"]["contact"], 1.0, "{b}");
     assert_eq!(b["touches"][0][0], "floor", "{b}");
@@ -166,8 +168,7 @@ fn place_refines_a_rough_placement_and_eval_scores() {
         eval.to_str().unwrap(),
     ]);
     assert!(stdout.contains("non-collision") && stdout.contains("entropy"), "{stdout}");
-    let e: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&eval).unwrap()).unwrap();
+    let e: serde_json::Value = read_json(&eval);
     assert_eq!(e["plausibility"]["samples"], 4);
     assert_eq!(e["population"]["overlapping_pairs"], 0);
     assert_eq!(e["diversity"]["k"], 3);
@@ -287,8 +288,7 @@ fn a_parameter_file_is_a_proxy() {
         report.to_str().unwrap(),
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let r: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    let r: serde_json::Value = read_json(&report);
     let b = &r["bodies"][0];
     assert_eq!(b["pose"], "fit");
     assert_eq!(b["params"]["betas"], serde_json::json!([0.8f32, -0.4f32]), "{b}");
@@ -349,8 +349,7 @@ fn populate_places_a_users_smplx_body() {
         "{stdout}"
     );
     assert!(stdout.contains("2 of 2 placed"), "{stdout}");
-    let r: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    let r: serde_json::Value = read_json(&report);
     let seats = ["chair", "sofa", "seating", "stool", "bed", "cushion"];
     for b in r["bodies"].as_array().unwrap() {
         assert_eq!(b["placed"], true, "{b}");
@@ -413,8 +412,7 @@ fn scans_are_fitted_and_placed_as_the_pose_they_have() {
     let out = String::from_utf8_lossy(&o.stdout);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(out.contains("| all | 6 |"), "{out}");
-    let set: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    let set: serde_json::Value = read_json(&report);
     let family = |i: usize| set["cases"][i]["family"].as_str().unwrap().to_string();
     let sitter = (0..6).find(|&i| family(i) == "sitting").expect("a sitting case");
     let stander = (0..6).find(|&i| family(i) == "standing").expect("a standing case");
@@ -604,8 +602,7 @@ fn suggest_ranks_the_poses_that_use_the_surface_pointed_at() {
             report.to_str().unwrap(),
         ]);
         assert!(said.contains("the best 2"), "{said}");
-        let r: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+        let r: serde_json::Value = read_json(&report);
         let ranking = r["ranking"].as_array().unwrap();
         assert_eq!(ranking.len(), 5, "every pose is ranked");
         let first = &ranking[0];
@@ -664,8 +661,7 @@ fn populate_varies_shape_pose_and_look_when_asked() {
         "--report",
         report.to_str().unwrap(),
     ]);
-    let r: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    let r: serde_json::Value = read_json(&report);
     let bodies = r["bodies"].as_array().unwrap();
     assert_eq!(bodies.len(), 3);
     let betas: Vec<&serde_json::Value> = bodies.iter().map(|b| &b["params"]["betas"]).collect();
@@ -713,8 +709,7 @@ fn populate_on_fills_the_named_seats_and_beds() {
         "--report",
         report.to_str().unwrap(),
     ]);
-    let r: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    let r: serde_json::Value = read_json(&report);
     let bodies = r["bodies"].as_array().unwrap();
     assert_eq!(bodies.len(), 3);
     let supports: Vec<&str> = bodies.iter().filter_map(|b| b["use"]["support"].as_str()).collect();

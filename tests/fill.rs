@@ -57,7 +57,7 @@ fn every_person_filled_in_uses_the_place_it_was_given() {
     let categories: Vec<Category> =
         poses.iter().map(|r| Category::of(&body().pose(&r.params).unwrap())).collect();
     let targets = [Target::parse("bed:1").unwrap(), Target::parse("chair:3").unwrap()];
-    let filled = fill(&placer, &targets, &poses, &categories, &|_, _| true).unwrap();
+    let filled = fill(&placer, &targets, &poses, &categories, &|_, _, _| true).unwrap();
     assert_eq!(filled.len(), 4);
     let mut placed = 0;
     for (place, outcome) in &filled {
@@ -75,7 +75,7 @@ fn every_person_filled_in_uses_the_place_it_was_given() {
     }
     assert!(placed >= 3, "{placed} of 4 placed");
     // a seat with only lying poses to give is an error, not a wrong pose
-    let e = fill(&placer, &targets[1..], &poses[1..], &categories[1..], &|_, _| true)
+    let e = fill(&placer, &targets[1..], &poses[1..], &categories[1..], &|_, _, _| true)
         .unwrap_err()
         .to_string();
     assert!(e.contains("sit"), "{e}");

@@ -618,27 +618,27 @@ pub fn populate_cmd(args: &PopulateArgs) -> anyhow::Result<()> {
     );
     let start = Instant::now();
     let placer = Placer { world: loaded.world(), body, model: &model, settings: &settings };
-    let (outcomes, all) = if targets.is_empty() {
+    // each outcome with the scan bound to its request, if any (--on takes no scans)
+    let (outcomes, scans): (Vec<Outcome>, Vec<Option<&Scan>>) = if targets.is_empty() {
         let outcomes = populate(&placer, &requests, &|i, f| {
             bar.set_position(i as u64 * 100 + (f * 100.0) as u64);
             bar.set_message(requests[i].name.clone());
             true
         })?;
-        (outcomes, all)
+        (outcomes, all.iter().map(|(_, s)| *s).collect())
     } else {
         let categories = requests
             .iter()
             .map(|r| Ok(Category::of(&body.pose(&r.params)?)))
             .collect::<anyhow::Result<Vec<_>>>()?;
-        let filled = fill(&placer, &targets, &requests, &categories, &|i, f| {
-            bar.set_length(100 * (i as u64 + 1).max(bar.length().unwrap_or(0) / 100));
+        let filled = fill(&placer, &targets, &requests, &categories, &|i, of, f| {
+            bar.set_length(of as u64 * 100);
             bar.set_position(i as u64 * 100 + (f * 100.0) as u64);
             true
         })?;
         let outcomes: Vec<Outcome> = filled.into_iter().map(|(_, o)| o).collect();
-        let all: Vec<(Request, Option<&Scan>)> =
-            outcomes.iter().map(|_| (requests[0].clone(), None)).collect();
-        (outcomes, all)
+        let none = vec![None; outcomes.len()];
+        (outcomes, none)
     };
     bar.finish_and_clear();
     let total_ms = start.elapsed().as_secs_f64() * 1e3;
@@ -647,8 +647,8 @@ pub fn populate_cmd(args: &PopulateArgs) -> anyhow::Result<()> {
     }
     let placed: Vec<(&Placed, Option<&Scan>)> = outcomes
         .iter()
-        .zip(&all)
-        .filter_map(|(o, (_, scan))| o.placed().map(|p| (p, *scan)))
+        .zip(&scans)
+        .filter_map(|(o, scan)| o.placed().map(|p| (p, *scan)))
         .collect();
     println!("{} of {} placed in {:.1} s", placed.len(), outcomes.len(), total_ms / 1e3);
     let bodies: Vec<MeshExport> = placed

@@ -140,14 +140,14 @@ pub fn places(
 /// Fills the targets' places, one person each, in order: for each place the next pose of its
 /// category from `poses` (in turn; `categories[i]` is `poses[i]`'s), searched within
 /// [`PLACE_RADIUS`] of the place with everyone placed before as obstacles. A place whose
-/// category no pose has is an error naming it. `progress` gets (place, fraction) and returns
-/// `false` to cancel. Returns each place with its outcome.
+/// category no pose has is an error naming it. `progress` gets (place, places, fraction) and
+/// returns `false` to cancel. Returns each place with its outcome.
 pub fn fill(
     placer: &Placer,
     targets: &[Target],
     poses: &[Request],
     categories: &[Category],
-    progress: &(dyn Fn(usize, f32) -> bool + Sync),
+    progress: &(dyn Fn(usize, usize, f32) -> bool + Sync),
 ) -> Result<Vec<(Place, Outcome)>, PlaceError> {
     let room = Affordances::find(&placer.world);
     let mut todo = Vec::new();
@@ -158,7 +158,7 @@ pub fn fill(
     let mut occupants: Vec<Occupant> = Vec::new();
     let mut out = Vec::with_capacity(todo.len());
     for (i, place) in todo.iter().enumerate() {
-        if !progress(i, 0.0) {
+        if !progress(i, todo.len(), 0.0) {
             return Err(PlaceError::Cancelled);
         }
         let which = usize::from(place.category == Category::Lie);
@@ -183,7 +183,8 @@ pub fn fill(
             settings: &local,
         };
         let seed = body_seed(placer.settings.seed, i);
-        let o = place_one_in(&here, &room, request, &occupants, seed, &|f| progress(i, f))?;
+        let o =
+            place_one_in(&here, &room, request, &occupants, seed, &|f| progress(i, todo.len(), f))?;
         if let Outcome::Placed(p) = &o {
             occupants.push(Occupant::new(placer.body, &p.params)?);
         }
