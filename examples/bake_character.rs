@@ -209,7 +209,12 @@ fn main() -> anyhow::Result<()> {
     }
     posa::export::write_populated(
         Path::new(output),
-        &posa::export::Populated { scene: None, bodies: &parts, body_textures: &[] },
+        &posa::export::Populated {
+            scene: None,
+            bodies: &parts,
+            body_textures: &[],
+            body_skins: &[],
+        },
     )?;
     let n: usize = parts.iter().map(|p| p.positions.len()).sum();
     if let Some(png) = preview {

@@ -720,3 +720,49 @@ fn populate_on_fills_the_named_seats_and_beds() {
     assert!(!e.status.success());
     assert!(String::from_utf8_lossy(&e.stderr).contains("bathtub"));
 }
+
+#[test]
+fn populate_skinned_writes_rigged_people_that_skin_to_the_placed_bodies() {
+    let dir = tempfile::tempdir().unwrap();
+    let plain = dir.path().join("plain.glb");
+    let skinned = dir.path().join("skinned.glb");
+    let poses = "sit_upright,lie_back,stand_wave";
+    for (out, extra) in [(&plain, None), (&skinned, Some("--skinned"))] {
+        let mut args = vec!["populate", ROOM, "--poses", poses, "--out", out.to_str().unwrap()];
+        args.extend(extra);
+        posa_ok(&args);
+    }
+    let plain = posa::export::read_exported(&plain).unwrap();
+    let read = posa::export::read_exported(&skinned).unwrap();
+    let (a, b): (Vec<_>, Vec<_>) = (plain.bodies().collect(), read.bodies().collect());
+    assert_eq!(a.len(), 3);
+    assert_eq!(b.len(), 3);
+    for (p, s) in a.iter().zip(&b) {
+        assert!(!p.skinned && s.skinned, "{} / {}", p.name, s.name);
+        assert!(!s.extras["posa"]["params"].is_null());
+        assert_eq!(p.extras["posa"]["params"], s.extras["posa"]["params"]);
+        let worst = p.positions.iter().zip(&s.positions).map(|(x, y)| x.distance(*y));
+        let worst = worst.fold(0.0f32, f32::max);
+        assert!(worst < 1e-4, "{}: a skinned vertex is {worst} m from the plain export's", s.name);
+    }
+    // the room is the same, unskinned
+    assert_eq!(plain.scene_parts().count(), read.scene_parts().count());
+    assert!(read.scene_parts().all(|n| !n.skinned));
+    validate(&[skinned.as_path()]);
+
+    // the preview of the file as read back shows the skinned people
+    let png = dir.path().join("rigged.png");
+    let stdout =
+        posa_ok(&["scene", "preview", skinned.to_str().unwrap(), "--out", png.to_str().unwrap()]);
+    assert!(stdout.contains("3 people (3 skinned)"), "{stdout}");
+    let picture = image::open(&png).unwrap().to_rgb8();
+    let background = *picture.get_pixel(0, 0);
+    let drawn = picture.pixels().filter(|p| **p != background).count();
+    assert!(drawn > picture.len() / 3 / 10, "the preview is nearly empty");
+    // a file that is not a glTF is named in the error
+    let bad = dir.path().join("not_a.glb");
+    std::fs::write(&bad, b"not a glTF").unwrap();
+    let o = posa(&["scene", "preview", bad.to_str().unwrap(), "--out", png.to_str().unwrap()]);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && stderr.contains("not_a.glb"), "{stderr}");
+}

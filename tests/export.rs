@@ -58,7 +58,11 @@ fn populated() -> (Scene, usize, Vec<MeshExport>) {
 /// Writes the populated room as `name` (.glb or .gltf) in `dir`.
 fn export(dir: &Path, name: &str, scene: &Scene, bodies: &[MeshExport]) -> PathBuf {
     let path = dir.join(name);
-    write_populated(&path, &Populated { scene: Some(scene), bodies, body_textures: &[] }).unwrap();
+    write_populated(
+        &path,
+        &Populated { scene: Some(scene), bodies, body_textures: &[], body_skins: &[] },
+    )
+    .unwrap();
     path
 }
 
@@ -285,7 +289,12 @@ fn bad_input_names_the_file_and_leaves_nothing_behind() {
         let path = dir.path().join(name);
         let e = write_populated(
             &path,
-            &Populated { scene: Some(&scene), bodies: &bodies, body_textures: &[] },
+            &Populated {
+                scene: Some(&scene),
+                bodies: &bodies,
+                body_textures: &[],
+                body_skins: &[],
+            },
         )
         .unwrap_err()
         .to_string();
@@ -299,7 +308,7 @@ fn bad_input_names_the_file_and_leaves_nothing_behind() {
     // nothing at all
     let e = write_populated(
         &dir.path().join("empty.glb"),
-        &Populated { scene: None, bodies: &[], body_textures: &[] },
+        &Populated { scene: None, bodies: &[], body_textures: &[], body_skins: &[] },
     )
     .unwrap_err()
     .to_string();
@@ -316,8 +325,11 @@ fn bad_input_names_the_file_and_leaves_nothing_behind() {
     assert!(e.contains("missing.gltf"), "{e}");
     // a .gltf whose buffer is missing
     let lone = dir.path().join("lone.gltf");
-    write_populated(&lone, &Populated { scene: None, bodies: &bodies[..1], body_textures: &[] })
-        .unwrap();
+    write_populated(
+        &lone,
+        &Populated { scene: None, bodies: &bodies[..1], body_textures: &[], body_skins: &[] },
+    )
+    .unwrap();
     std::fs::remove_file(dir.path().join("lone.bin")).unwrap();
     let e = read_exported(&lone).unwrap_err().to_string();
     assert!(e.contains("lone.gltf") && e.contains("buffers"), "{e}");
@@ -345,7 +357,12 @@ fn a_failed_export_leaves_the_previous_file_intact() {
         assert!(
             write_populated(
                 path,
-                &Populated { scene: Some(&scene), bodies: &bad, body_textures: &[] }
+                &Populated {
+                    scene: Some(&scene),
+                    bodies: &bad,
+                    body_textures: &[],
+                    body_skins: &[]
+                }
             )
             .is_err()
         );
@@ -361,7 +378,7 @@ fn a_failed_export_leaves_the_previous_file_intact() {
     std::fs::create_dir(dir.path().join("other.bin")).unwrap();
     let e = write_populated(
         &other,
-        &Populated { scene: Some(&scene), bodies: &bodies, body_textures: &[] },
+        &Populated { scene: Some(&scene), bodies: &bodies, body_textures: &[], body_skins: &[] },
     )
     .unwrap_err()
     .to_string();
@@ -374,8 +391,11 @@ fn bodies_alone_and_plain_meshes_as_gltf() {
     let (_, _, bodies) = populated();
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("people only.gltf");
-    write_populated(&path, &Populated { scene: None, bodies: &bodies, body_textures: &[] })
-        .unwrap();
+    write_populated(
+        &path,
+        &Populated { scene: None, bodies: &bodies, body_textures: &[], body_skins: &[] },
+    )
+    .unwrap();
     let e = read_exported(&path).unwrap();
     assert_eq!(e.bodies().count(), 2);
     assert_eq!(e.scene_parts().count(), 0);
@@ -433,7 +453,12 @@ fn the_scene_hierarchy_round_trips() {
     let first = dir.path().join("nested.glb");
     posa::export::write_populated(
         &first,
-        &posa::export::Populated { scene: Some(&scene), bodies: &[], body_textures: &[] },
+        &posa::export::Populated {
+            scene: Some(&scene),
+            bodies: &[],
+            body_textures: &[],
+            body_skins: &[],
+        },
     )
     .unwrap();
     // the file's tree: nested -> [floor, furniture -> [chairs -> [chair_a, chair_b], table]]
@@ -462,7 +487,12 @@ fn the_scene_hierarchy_round_trips() {
     let second = dir.path().join("again.glb");
     posa::export::write_populated(
         &second,
-        &posa::export::Populated { scene: Some(&back), bodies: &[], body_textures: &[] },
+        &posa::export::Populated {
+            scene: Some(&back),
+            bodies: &[],
+            body_textures: &[],
+            body_skins: &[],
+        },
     )
     .unwrap();
     let (doc2, _, _) = gltf::import(&second).unwrap();

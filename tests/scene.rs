@@ -969,7 +969,12 @@ fn generic_names_materials_and_misspellings_label_by_the_order_of_evidence() {
     let floor = s.parts.iter().position(|p| p.name == "Mesh_0").unwrap();
     s.set_part_label(floor, class_id("table").unwrap()).unwrap();
     let out = dir.path().join("back.glb");
-    let populated = posa::export::Populated { scene: Some(&s), bodies: &[], body_textures: &[] };
+    let populated = posa::export::Populated {
+        scene: Some(&s),
+        bodies: &[],
+        body_textures: &[],
+        body_skins: &[],
+    };
     posa::export::write_populated(&out, &populated).unwrap();
     let back = Scene::import(&out, &ImportOptions::default()).unwrap();
     assert_eq!(label_of(&back, "Mesh_0"), "table");

@@ -319,8 +319,11 @@ fn an_export_keeps_the_textures_with_the_same_pixels_and_passes_the_validator() 
     let out = tempfile::tempdir().unwrap();
     let files = [out.path().join("room.glb"), out.path().join("room.gltf")];
     for f in &files {
-        write_populated(f, &Populated { scene: Some(&scene), bodies: &[], body_textures: &[] })
-            .unwrap();
+        write_populated(
+            f,
+            &Populated { scene: Some(&scene), bodies: &[], body_textures: &[], body_skins: &[] },
+        )
+        .unwrap();
         let back = import(f);
         let p = part(&back, "floor");
         let t = back.part_texture(p).unwrap_or_else(|| panic!("{}: no texture", f.display()));

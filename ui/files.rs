@@ -28,6 +28,8 @@ pub enum Dialog {
     SaveProject,
     /// Export the populated scene.
     Export,
+    /// Export the populated scene with each person a skinned mesh (a rigged, re-posable body).
+    ExportSkinned,
     /// A clothed scan to bind to a body proxy.
     Scan,
     /// Body parameters (an SMPL-X fit's `.npz`, a params `.json`).
@@ -131,6 +133,11 @@ impl NativePicker {
             Dialog::Export => {
                 ("Export the populated scene", &["glb", "gltf"], Some("populated.glb"))
             }
+            Dialog::ExportSkinned => (
+                "Export the populated scene, people skinned",
+                &["glb", "gltf"],
+                Some("populated_skinned.glb"),
+            ),
         };
         let mut d = match save_as {
             Some(name) => egui_file::FileDialog::save_file().default_filename(name),
@@ -193,6 +200,11 @@ fn rfd_dialog(dialog: Dialog) -> Option<PathBuf> {
             .set_title("Export the populated scene")
             .add_filter("glTF", &["glb", "gltf"])
             .set_file_name("populated.glb")
+            .save_file(),
+        Dialog::ExportSkinned => d
+            .set_title("Export the populated scene, people skinned (rigged, re-posable)")
+            .add_filter("glTF", &["glb", "gltf"])
+            .set_file_name("populated_skinned.glb")
             .save_file(),
     }
 }
@@ -336,12 +348,14 @@ pub struct ExportScan {
     pub file: PathBuf,
 }
 
-/// Writes the populated scene on a thread; the receiver gets the outcome.
+/// Writes the populated scene on a thread; the receiver gets the outcome. With `skinned`,
+/// every plain body is a skinned mesh (clothed scans stay as scanned).
 pub fn export_in_background(
     path: PathBuf,
     scene: Arc<Scene>,
     body: Arc<dyn Body + Send + Sync>,
     people: Vec<ExportBody>,
+    skinned: bool,
 ) -> Receiver<Result<String, String>> {
     let (tx, rx) = channel();
     std::thread::spawn(move || {
@@ -383,8 +397,22 @@ pub fn export_in_background(
                 .collect();
             let body_textures: Vec<Option<posa::export::PartTexture>> =
                 people.iter().map(|p| p.scan.as_ref().and_then(|s| s.texture.clone())).collect();
-            let populated =
-                Populated { scene: Some(&scene), bodies: &bodies, body_textures: &body_textures };
+            let body_skins = people
+                .iter()
+                .filter(|_| skinned)
+                .map(|p| match p.scan {
+                    Some(_) => Ok(None),
+                    None => posa::export::BodySkin::of(&*body, &p.params)
+                        .map(Some)
+                        .map_err(|e| format!("exporting {}: {}: {e}", path.display(), p.name)),
+                })
+                .collect::<Result<Vec<_>, String>>()?;
+            let populated = Populated {
+                scene: Some(&scene),
+                bodies: &bodies,
+                body_textures: &body_textures,
+                body_skins: &body_skins,
+            };
             write_populated(&path, &populated)
                 .map(|()| {
                     format!(

@@ -77,8 +77,9 @@ fn sofa_seat(app: &App) -> Vec3 {
 fn place_a_body_let_it_settle_undo_redo_export_and_snapshot() {
     let dir = tempfile::tempdir().unwrap();
     let export = dir.path().join("room.glb");
+    let skinned = dir.path().join("room_skinned.glb");
     let project = dir.path().join("room.posa.json");
-    let picker = ScriptedPicker::new([export.clone(), project.clone()]);
+    let picker = ScriptedPicker::new([export.clone(), skinned.clone(), project.clone()]);
     let mut h = harness(picker, None);
     step_until(&mut h, "the demo room and its field", |a| {
         a.field == FieldState::Ready && a.scene.is_some()
@@ -161,6 +162,15 @@ fn place_a_body_let_it_settle_undo_redo_export_and_snapshot() {
     let exported = posa::export::read_exported(&export).unwrap();
     assert_eq!(exported.bodies().count(), 1);
     assert!(exported.scene_parts().count() > 10);
+    // and with the person skinned: the rig in the file poses the same body
+    h.state_mut().ask(Dialog::ExportSkinned);
+    step_until(&mut h, "the skinned export", |_| skinned.exists());
+    let rigged = posa::export::read_exported(&skinned).unwrap();
+    let (plain, rigged) = (exported.bodies().next().unwrap(), rigged.bodies().next().unwrap());
+    assert!(rigged.skinned && !plain.skinned);
+    let worst = plain.positions.iter().zip(&rigged.positions).map(|(a, b)| a.distance(*b));
+    let worst = worst.fold(0.0f32, f32::max);
+    assert!(worst < 1e-4, "a skinned vertex is {worst} m from the plain export's");
     h.state_mut().save();
     h.step();
     assert!(project.exists() && !h.state().dirty());
@@ -627,7 +637,12 @@ fn a_clothed_scan_gets_a_fitted_proxy_in_its_own_pose() {
     };
     posa::export::write_populated(
         &scan_path,
-        &posa::export::Populated { scene: None, bodies: &[mesh], body_textures: &[] },
+        &posa::export::Populated {
+            scene: None,
+            bodies: &[mesh],
+            body_textures: &[],
+            body_skins: &[],
+        },
     )
     .unwrap();
     let mut h = harness(ScriptedPicker::new([scan_path.clone()]), None);

@@ -385,6 +385,9 @@ impl DefaultBody {
 }
 
 impl Body for DefaultBody {
+    fn skinning(&self) -> Option<&Skin> {
+        Some(&self.skin)
+    }
     fn name(&self) -> &str {
         &self.meta.name
     }

@@ -256,6 +256,11 @@ pub trait Body: Send + Sync {
     fn expression_count(&self) -> usize {
         0
     }
+    /// The linear blend skinning table that moves the rest vertices, where the model has one
+    /// (a skinned export needs it).
+    fn skinning(&self) -> Option<&rig::Skin> {
+        None
+    }
     /// Poses the body into `out`, reusing its buffers.
     fn pose_into(&self, params: &BodyParams, out: &mut PosedBody) -> Result<(), BodyError>;
 

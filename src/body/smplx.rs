@@ -235,6 +235,9 @@ impl SmplxBody {
 }
 
 impl Body for SmplxBody {
+    fn skinning(&self) -> Option<&Skin> {
+        Some(&self.skin)
+    }
     fn name(&self) -> &str {
         &self.name
     }

@@ -267,7 +267,12 @@ pub fn fit(args: &FitArgs) -> anyhow::Result<()> {
     };
     write_populated(
         &args.out,
-        &Populated { scene: Some(&loaded.scene), bodies: &[mesh], body_textures: &[] },
+        &Populated {
+            scene: Some(&loaded.scene),
+            bodies: &[mesh],
+            body_textures: &[],
+            body_skins: &[],
+        },
     )?;
     println!("wrote {}", args.out.display());
     if let Some(r) = &args.report {

@@ -7,7 +7,7 @@ use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use posa::body::{Body, DefaultBody, SmplxBody};
 use posa::bvh::TriangleBvh;
-use posa::export::{MeshExport, Populated, scene_part_meshes, write_populated};
+use posa::export::{BodySkin, MeshExport, Populated, scene_part_meshes, write_populated};
 use posa::features::contact_probability_color;
 use posa::model::PosaModel;
 use posa::place::Category;
@@ -242,6 +242,11 @@ pub struct PlaceArgs {
     /// Also write a JSON report.
     #[arg(long)]
     report: Option<PathBuf>,
+    /// Write each body as a skinned mesh: a skeleton with the placed pose as its joints'
+    /// rotations, inverse bind matrices and skin weights, so that Blender imports a rigged
+    /// person that can be posed again (clothed scans stay plain meshes).
+    #[arg(long)]
+    skinned: bool,
     #[command(flatten)]
     common: PlaceCommon,
 }
@@ -271,6 +276,11 @@ pub struct PopulateArgs {
     /// Also write a picture of the populated room (overview and top view).
     #[arg(long)]
     preview: Option<PathBuf>,
+    /// Write each body as a skinned mesh: a skeleton with the placed pose as its joints'
+    /// rotations, inverse bind matrices and skin weights, so that Blender imports a rigged
+    /// person that can be posed again (clothed scans stay plain meshes).
+    #[arg(long)]
+    skinned: bool,
     /// Vary the people, seeded by --seed (comma-separated): `shape` (adult heights 1.5-1.95 m),
     /// `pose` (mirror images and small turns of each joint), `look` (a colour per person
     /// instead of the contact colours).
@@ -417,6 +427,30 @@ pub(super) fn body_mesh(
     }
 }
 
+/// The skin of each placed body where `skinned` asks for one (a clothed scan is written as it
+/// was scanned, unskinned, and says so).
+pub(super) fn skins(
+    body: &dyn Body,
+    placed: &[(&Placed, Option<&Scan>)],
+    skinned: bool,
+) -> anyhow::Result<Vec<Option<BodySkin>>> {
+    if !skinned {
+        return Ok(Vec::new());
+    }
+    if placed.iter().any(|(_, scan)| scan.is_some()) {
+        eprintln!("warning: --skinned: clothed scans are written as plain meshes");
+    }
+    placed
+        .iter()
+        .map(|(p, scan)| match scan {
+            Some(_) => Ok(None),
+            None => BodySkin::of(body, &p.params)
+                .map(Some)
+                .with_context(|| format!("skinning `{}`", p.name)),
+        })
+        .collect()
+}
+
 /// A clothed scan's texture as an export writes it (none for a body or an untextured scan).
 fn scan_texture(scan: Option<&Scan>) -> Option<posa::export::PartTexture> {
     let scan = scan?;
@@ -544,9 +578,15 @@ pub fn place(args: &PlaceArgs) -> anyhow::Result<()> {
     println!("{steps} steps, {} energy evaluations", p.evaluations);
     let bodies = [body_mesh(body, p, 0, scan.as_ref())];
     let body_textures = [scan_texture(scan.as_ref())];
+    let body_skins = skins(body, &[(p, scan.as_ref())], args.skinned)?;
     write_populated(
         &args.out,
-        &Populated { scene: Some(&loaded.scene), bodies: &bodies, body_textures: &body_textures },
+        &Populated {
+            scene: Some(&loaded.scene),
+            bodies: &bodies,
+            body_textures: &body_textures,
+            body_skins: &body_skins,
+        },
     )?;
     println!("wrote {}", args.out.display());
     if let Some(r) = &args.report {
@@ -665,10 +705,16 @@ pub fn populate_cmd(args: &PopulateArgs) -> anyhow::Result<()> {
         })
         .collect();
     let body_textures: Vec<_> = placed.iter().map(|(_, scan)| scan_texture(*scan)).collect();
+    let body_skins = skins(body, &placed, args.skinned)?;
     let placed: Vec<&Placed> = placed.into_iter().map(|(p, _)| p).collect();
     write_populated(
         &args.out,
-        &Populated { scene: Some(&loaded.scene), bodies: &bodies, body_textures: &body_textures },
+        &Populated {
+            scene: Some(&loaded.scene),
+            bodies: &bodies,
+            body_textures: &body_textures,
+            body_skins: &body_skins,
+        },
     )?;
     println!("wrote {}", args.out.display());
     if let Some(png) = &args.preview {
@@ -697,7 +743,7 @@ pub fn populate_cmd(args: &PopulateArgs) -> anyhow::Result<()> {
 
 /// A picture of the scene with its bodies: an overview and a top view, walls facing away
 /// culled so that the views look into the room; textured parts show their textures.
-fn preview(scene: &Scene, bodies: &[MeshExport], png: &Path) -> anyhow::Result<()> {
+pub(super) fn preview(scene: &Scene, bodies: &[MeshExport], png: &Path) -> anyhow::Result<()> {
     use posa::render::{FaceTextures, PreviewMesh, ViewDir, linear_to_srgb8, render_mesh};
     let (mut v, mut f, mut c) = (Vec::new(), Vec::new(), Vec::new());
     let (mut uvs, mut face_texture, mut textures) = (Vec::new(), Vec::new(), Vec::new());

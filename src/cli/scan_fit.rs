@@ -197,7 +197,12 @@ pub fn fit_scan_eval(args: &FitScanEvalArgs) -> anyhow::Result<()> {
             let out = dir.join(format!("case_{i}.glb"));
             posa::export::write_populated(
                 &out,
-                &posa::export::Populated { scene: None, bodies: &[mesh], body_textures: &[] },
+                &posa::export::Populated {
+                    scene: None,
+                    bodies: &[mesh],
+                    body_textures: &[],
+                    body_skins: &[],
+                },
             )?;
         }
     }

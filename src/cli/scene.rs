@@ -15,6 +15,16 @@ pub enum SceneCommand {
         #[command(flatten)]
         import: ImportArgs,
     },
+    /// Render a populated scene as written (`posa populate --out`, the editor's export) to a
+    /// picture: the room's parts and every person read back from the file, skinned people
+    /// posed by their skeleton and skin weights; an overview and a top view.
+    Preview {
+        /// A .glb or .gltf that posa wrote, or any glTF with posa's extras.
+        file: PathBuf,
+        /// The picture to write (.png).
+        #[arg(long)]
+        out: PathBuf,
+    },
 }
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
@@ -214,7 +224,37 @@ pub fn run(cmd: SceneCommand) -> anyhow::Result<()> {
             }
             Ok(())
         }
+        SceneCommand::Preview { file, out } => preview_export(&file, &out),
     }
+}
+
+/// `posa scene preview`: the file's scene parts and people as read back, each person in a
+/// colour of its own.
+fn preview_export(file: &std::path::Path, out: &std::path::Path) -> anyhow::Result<()> {
+    use posa::export::{MeshExport, read_exported};
+    let read = read_exported(file).with_context(|| format!("reading {}", file.display()))?;
+    let scene = Scene::import(file, &ImportOptions::default())
+        .with_context(|| format!("importing the room of {}", file.display()))?;
+    let people: Vec<MeshExport> = read
+        .bodies()
+        .enumerate()
+        .map(|(i, n)| MeshExport {
+            name: n.name.clone(),
+            positions: n.positions.clone(),
+            triangles: n.triangles.clone(),
+            colors: None,
+            base_color: posa::pose::variety::look(i),
+            extras: None,
+        })
+        .collect();
+    let skinned = read.bodies().filter(|n| n.skinned).count();
+    println!(
+        "{}: {} scene parts, {} people ({skinned} skinned)",
+        file.display(),
+        read.scene_parts().count(),
+        people.len()
+    );
+    super::place::preview(&scene, &people, out)
 }
 
 /// Writes the demo room and, if asked, an overview picture coloured by the parts' base colours.

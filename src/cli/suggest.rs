@@ -116,7 +116,12 @@ pub fn run(args: &SuggestArgs) -> anyhow::Result<()> {
         let textures = vec![None; bodies.len()];
         write_populated(
             out,
-            &Populated { scene: Some(&loaded.scene), bodies: &bodies, body_textures: &textures },
+            &Populated {
+                scene: Some(&loaded.scene),
+                bodies: &bodies,
+                body_textures: &textures,
+                body_skins: &[],
+            },
         )?;
         println!("wrote {}", out.display());
     }

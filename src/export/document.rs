@@ -3,6 +3,7 @@
 //! the same buffer (an image in a buffer view, as a GLB holds them), each image once however
 //! many parts use it.
 
+use super::skin::{BodySkin, INFLUENCES_PER_SET};
 use super::{ExportError, MeshExport, PartTexture, vertex_normals};
 use crate::texture::Wrap;
 use glam::Vec3;
@@ -169,7 +170,26 @@ impl Builder {
         m: &MeshExport,
         texture: Option<&PartTexture>,
     ) -> Result<json::Index<json::Node>, ExportError> {
+        self.skinned_node(m, texture, None)
+    }
+
+    /// [`Self::mesh_node`], skinned where `skin` is given: the mesh holds the bind vertices and
+    /// `JOINTS_n`/`WEIGHTS_n`, the node the skin, and the skeleton's joint nodes hang under it
+    /// (so that moving the node moves the person).
+    pub(super) fn skinned_node(
+        &mut self,
+        m: &MeshExport,
+        texture: Option<&PartTexture>,
+        skin: Option<&BodySkin>,
+    ) -> Result<json::Index<json::Node>, ExportError> {
         super::check_mesh(m, &self.path)?;
+        if let Some(s) = skin {
+            self.check_skin(m, s)?;
+        }
+        let m = &match skin {
+            Some(s) => MeshExport { positions: s.bind_positions.clone(), ..m.clone() },
+            None => m.clone(),
+        };
         if let Some(t) = texture
             && (t.uvs.len() != m.positions.len() || t.uvs.iter().any(|uv| !uv.is_finite()))
         {
@@ -206,6 +226,35 @@ impl Builder {
                 },
             );
             attributes.insert(Valid(json::mesh::Semantic::Colors(0)), acc);
+        }
+        if let Some(skin) = skin {
+            for set in 0..skin.sets() {
+                let (joints, weights) = skin_set(skin, set);
+                let j = self.accessor(
+                    bytemuck::cast_slice(&joints),
+                    Layout {
+                        target: ArrayBuffer,
+                        count: n,
+                        component: C::U16,
+                        type_: T::Vec4,
+                        normalized: false,
+                        bounds: None,
+                    },
+                );
+                let w = self.accessor(
+                    bytemuck::cast_slice(&weights),
+                    Layout {
+                        target: ArrayBuffer,
+                        count: n,
+                        component: C::F32,
+                        type_: T::Vec4,
+                        normalized: false,
+                        bounds: None,
+                    },
+                );
+                attributes.insert(Valid(json::mesh::Semantic::Joints(set as u32)), j);
+                attributes.insert(Valid(json::mesh::Semantic::Weights(set as u32)), w);
+            }
         }
         let mut base_color_texture = None;
         if let Some(t) = texture {
@@ -269,12 +318,131 @@ impl Builder {
             weights: None,
         });
         let extras = self.extras(&m.name, m.extras.as_ref())?;
+        let (skin, children) = match skin {
+            Some(s) => {
+                let (skin, roots) = self.skeleton(s);
+                (Some(skin), Some(roots))
+            }
+            None => (None, None),
+        };
         Ok(self.root.push(json::Node {
             mesh: Some(mesh),
             name: Some(m.name.clone()),
             extras,
+            skin,
+            children,
             ..Default::default()
         }))
+    }
+
+    /// Refuses a skin that does not fit its mesh, naming the mesh.
+    fn check_skin(&self, m: &MeshExport, s: &BodySkin) -> Result<(), ExportError> {
+        let n = s.parents.len();
+        let problem = if s.bind_positions.len() != m.positions.len() {
+            Some(format!(
+                "{} bind vertices for {} vertices",
+                s.bind_positions.len(),
+                m.positions.len()
+            ))
+        } else if s.influences.len() != m.positions.len() {
+            Some(format!(
+                "{} influence lists for {} vertices",
+                s.influences.len(),
+                m.positions.len()
+            ))
+        } else if n == 0 || n > usize::from(u16::MAX) {
+            Some(format!("{n} joints (1 to 65535 can be written)"))
+        } else if [
+            s.joint_names.len(),
+            s.rest_joints.len(),
+            s.posed_joints.len(),
+            s.rotations.len(),
+        ]
+        .iter()
+        .any(|&k| k != n)
+        {
+            Some("the joints' names, positions and rotations differ in number".into())
+        } else if s.parents.iter().enumerate().any(|(j, &p)| p >= j as i32) {
+            Some("a joint comes before its parent".into())
+        } else if s.influences.iter().flatten().any(|&(j, w)| usize::from(j) >= n || !w.is_finite())
+        {
+            Some("an influence names a missing joint or has a weight that is not finite".into())
+        } else if s.bind_positions.iter().any(|p| !p.is_finite())
+            || s.rest_joints.iter().chain(&s.posed_joints).any(|p| !p.is_finite())
+            || s.rotations.iter().any(|q| !q.is_finite())
+        {
+            Some("a bind vertex, joint position or rotation is not finite".into())
+        } else {
+            None
+        };
+        match problem {
+            Some(p) => Err(self.invalid(format!("mesh `{}`: its skin: {p}", m.name))),
+            None => Ok(()),
+        }
+    }
+
+    /// Adds the joint nodes of `s` (parents before children) and the skin over them; returns
+    /// the skin and the skeleton's root nodes.
+    fn skeleton(
+        &mut self,
+        s: &BodySkin,
+    ) -> (json::Index<json::Skin>, Vec<json::Index<json::Node>>) {
+        let base = self.root.nodes.len() as u32;
+        let n = s.parents.len();
+        let mut children: Vec<Vec<json::Index<json::Node>>> = vec![Vec::new(); n];
+        let mut roots = Vec::new();
+        for (j, &p) in s.parents.iter().enumerate() {
+            let index = json::Index::new(base + j as u32);
+            match usize::try_from(p) {
+                Ok(p) => children[p].push(index),
+                Err(_) => roots.push(index),
+            }
+        }
+        let joints: Vec<json::Index<json::Node>> = (0..n)
+            .map(|j| {
+                let t = s.local_translation(j);
+                let q = s.rotations[j];
+                self.root.push(json::Node {
+                    name: Some(s.joint_names[j].clone()),
+                    translation: Some(t.to_array()),
+                    rotation: Some(json::scene::UnitQuaternion(q.to_array())),
+                    children: (!children[j].is_empty()).then(|| std::mem::take(&mut children[j])),
+                    ..Default::default()
+                })
+            })
+            .collect();
+        let matrices: Vec<[f32; 16]> = s
+            .rest_joints
+            .iter()
+            .map(|&p| glam::Mat4::from_translation(-p).to_cols_array())
+            .collect();
+        // inverse bind matrices are read by the skin, not by a vertex stage: no view target
+        let view = self.view(bytemuck::cast_slice(&matrices), None);
+        let ibm = self.root.push(json::Accessor {
+            buffer_view: Some(view),
+            byte_offset: None,
+            count: USize64::from(n),
+            component_type: Valid(json::accessor::GenericComponentType(
+                json::accessor::ComponentType::F32,
+            )),
+            extensions: Default::default(),
+            extras: Default::default(),
+            type_: Valid(json::accessor::Type::Mat4),
+            min: None,
+            max: None,
+            name: None,
+            normalized: false,
+            sparse: None,
+        });
+        let skin = self.root.push(json::Skin {
+            extensions: Default::default(),
+            extras: Default::default(),
+            inverse_bind_matrices: Some(ibm),
+            joints,
+            name: None,
+            skeleton: roots.first().copied(),
+        });
+        (skin, roots)
     }
 
     /// Adds a node without a mesh holding `children`, with `extras`.
@@ -359,6 +527,24 @@ pub(super) fn uri_encode(name: &str) -> String {
         }
     }
     out
+}
+
+/// Set `set` of a skin's influences as `JOINTS_set` and `WEIGHTS_set` hold them: up to
+/// [`INFLUENCES_PER_SET`] per vertex, padded with joint 0 at weight 0.
+fn skin_set(skin: &BodySkin, set: usize) -> (Vec<[u16; 4]>, Vec<[f32; 4]>) {
+    skin.influences
+        .iter()
+        .map(|list| {
+            let (mut j, mut w) = ([0u16; 4], [0f32; 4]);
+            let from = set * INFLUENCES_PER_SET;
+            for (k, &(joint, weight)) in list.iter().skip(from).take(INFLUENCES_PER_SET).enumerate()
+            {
+                j[k] = joint;
+                w[k] = weight;
+            }
+            (j, w)
+        })
+        .unzip()
 }
 
 /// How an accessor reads its buffer view.

@@ -18,6 +18,7 @@
 mod document;
 mod populated;
 mod readback;
+mod skin;
 
 pub use crate::meshes::{
     KIND_BODY, KIND_GROUP, KIND_PEOPLE, KIND_SCENE, KIND_SCENE_PART, MeshExport,
@@ -26,6 +27,7 @@ pub use populated::{
     PartMesh, PartTexture, Populated, scene_meshes, scene_part_meshes, write_populated,
 };
 pub use readback::{Exported, ExportedNode, read_exported};
+pub use skin::{BodySkin, INFLUENCES_PER_SET, SkinError};
 
 use crate::atomic::{WriteError, write_atomic};
 use document::Builder;

@@ -13,11 +13,15 @@
 //! names, so that a re-import labels it the same way) and whatever the caller gave a body (by
 //! convention `"body"` with its parameters).
 //!
+//! A body given a [`BodySkin`] is a skinned mesh: its node holds the skin and, as children, the
+//! skeleton's joint nodes with the placed pose as their rotations.
+//!
 //! A textured part ([`Scene::part_texture`]) is written with its texture coordinates as
 //! `TEXCOORD_0` and its material's `baseColorTexture`; each image is embedded once, as the file
 //! it came from where it was not downscaled, else as PNG.
 
 use super::document::Builder;
+use super::skin::BodySkin;
 use super::{
     ExportError, KIND_GROUP, KIND_PEOPLE, KIND_SCENE, KIND_SCENE_PART, MeshExport, extension,
     write_gltf_document,
@@ -60,6 +64,9 @@ pub struct Populated<'a> {
     /// The base colour texture of each body, by index into `bodies` (a clothed scan's; a
     /// missing entry is none).
     pub body_textures: &'a [Option<PartTexture>],
+    /// The skeleton and skin of each body written as a skinned mesh, by index into `bodies`
+    /// (a missing entry is a plain mesh).
+    pub body_skins: &'a [Option<BodySkin>],
 }
 
 /// `label_source` in a scene part's extras.
@@ -213,7 +220,10 @@ pub fn write_populated(path: &Path, p: &Populated) -> Result<(), ExportError> {
             .bodies
             .iter()
             .enumerate()
-            .map(|(i, m)| doc.mesh_node(m, p.body_textures.get(i).and_then(Option::as_ref)))
+            .map(|(i, m)| {
+                let texture = p.body_textures.get(i).and_then(Option::as_ref);
+                doc.skinned_node(m, texture, p.body_skins.get(i).and_then(Option::as_ref))
+            })
             .collect::<Result<Vec<_>, _>>()?;
         let extras = serde_json::json!({ "posa": { "kind": KIND_PEOPLE } });
         roots.push(doc.group_node("people", bodies, Some(&extras))?);

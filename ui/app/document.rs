@@ -20,7 +20,8 @@ impl App {
             Dialog::OpenScene => self.open_scene(path),
             Dialog::OpenProject => self.open_project(path),
             Dialog::SaveProject => self.save_as(path),
-            Dialog::Export => self.export(path),
+            Dialog::Export => self.export(path, false),
+            Dialog::ExportSkinned => self.export(path, true),
             Dialog::Scan => self.add_scan(path),
             Dialog::BodyModel => self.use_body_model(Some(path)),
             Dialog::Params => {
@@ -91,8 +92,8 @@ impl App {
         }
     }
 
-    /// Exports the populated scene (on a thread).
-    pub fn export(&mut self, path: PathBuf) {
+    /// Exports the populated scene (on a thread), the people as skinned meshes if `skinned`.
+    pub fn export(&mut self, path: PathBuf, skinned: bool) {
         let Some(scene) = self.scene.clone() else {
             self.tell("no scene to export", true);
             return;
@@ -129,7 +130,7 @@ impl App {
                 })
             })
             .collect();
-        self.exports.push(export_in_background(path, scene, self.body.clone(), people));
+        self.exports.push(export_in_background(path, scene, self.body.clone(), people, skinned));
     }
 
     /// Asks for a file.

@@ -66,6 +66,15 @@ pub(super) fn menu_ui(ui: &mut egui::Ui, m: MenuState<'_>) -> Vec<Action> {
             if ui.button("Export glTF...  Ctrl+E").clicked() {
                 asked.push(Action::Ask(Dialog::Export));
             }
+            if ui
+                .button("Export glTF, people skinned...")
+                .on_hover_text(
+                    "Each person a rigged mesh in the placed pose, to pose again in Blender",
+                )
+                .clicked()
+            {
+                asked.push(Action::Ask(Dialog::ExportSkinned));
+            }
         });
         ui.menu_button("Edit", |ui| {
             let undo = m.history.undo_label().map(|l| format!("Undo {l}")).unwrap_or("Undo".into());
