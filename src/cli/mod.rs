@@ -1,6 +1,7 @@
 //! Command-line interface: argument parsing (clap) and the glue from commands to the library.
 //! Errors are `anyhow` here, with context naming what was being done; exit code 1 on failure.
 
+mod batch;
 mod body;
 mod fit;
 mod hierarchy;
@@ -92,6 +93,9 @@ enum Command {
     Place(place::PlaceArgs),
     /// Place bodies in a scene one after another (the population search) and export it.
     Populate(place::PopulateArgs),
+    /// Populate many scenes from a manifest (one JSON object per line), in shards a job runner
+    /// can fan out (`--shard K/N`), resumable (`--resume`), with a summary (JSON and a table).
+    Batch(batch::BatchArgs),
     /// Score placements on a scene: non-collision, contact, plausible use, diversity (the
     /// paper's protocol, and whether people use the room as people would).
     Eval(place::EvalArgs),
@@ -171,6 +175,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Some(Command::Synth(args)) => synth::run(&args),
         Some(Command::Place(args)) => place::place(&args),
         Some(Command::Populate(args)) => place::populate_cmd(&args),
+        Some(Command::Batch(args)) => batch::batch(&args),
         Some(Command::Eval(args)) => place::eval(&args),
         Some(Command::Suggest(args)) => suggest::run(&args),
         Some(Command::Surfaces(args)) => place::surfaces(&args),

@@ -600,6 +600,26 @@ pub fn place(args: &PlaceArgs) -> anyhow::Result<()> {
 
 /// `posa populate`.
 pub fn populate_cmd(args: &PopulateArgs) -> anyhow::Result<()> {
+    let bar = ProgressBar::new(0);
+    bar.set_style(
+        ProgressStyle::with_template("populate {bar:40} {pos:>3}/{len} {msg} {elapsed}")
+            .expect("a valid template"),
+    );
+    let report = populate_scene(args, &bar, true)?;
+    if let Some(r) = &args.report {
+        write_report(r, &report)?;
+    }
+    Ok(())
+}
+
+/// What `posa populate` does but the report: places the people, writes `args.out` (and the
+/// preview if asked) and returns the report. `bar` shows the progress (in hundredths of a
+/// person); `verbose` prints each person's outcome.
+pub(super) fn populate_scene(
+    args: &PopulateArgs,
+    bar: &ProgressBar,
+    verbose: bool,
+) -> anyhow::Result<serde_json::Value> {
     if args.count == 0 || args.count > 1000 {
         anyhow::bail!("--count must be 1..=1000, got {}", args.count);
     }
@@ -651,11 +671,8 @@ pub fn populate_cmd(args: &PopulateArgs) -> anyhow::Result<()> {
     }
     let mut settings = args.common.settings();
     settings.maps = args.maps;
-    let bar = ProgressBar::new(requests.len() as u64 * 100);
-    bar.set_style(
-        ProgressStyle::with_template("populate {bar:40} {pos:>3}/{len} {msg} {elapsed}")
-            .expect("a valid template"),
-    );
+    bar.set_length(requests.len() as u64 * 100);
+    bar.set_position(0);
     let start = Instant::now();
     let placer = Placer { world: loaded.world(), body, model: &model, settings: &settings };
     // each outcome with the scan bound to its request, if any (--on takes no scans)
@@ -680,17 +697,23 @@ pub fn populate_cmd(args: &PopulateArgs) -> anyhow::Result<()> {
         let none = vec![None; outcomes.len()];
         (outcomes, none)
     };
-    bar.finish_and_clear();
+    if verbose {
+        bar.finish_and_clear();
+    }
     let total_ms = start.elapsed().as_secs_f64() * 1e3;
-    for o in &outcomes {
-        print_outcome(o);
+    if verbose {
+        for o in &outcomes {
+            print_outcome(o);
+        }
     }
     let placed: Vec<(&Placed, Option<&Scan>)> = outcomes
         .iter()
         .zip(&scans)
         .filter_map(|(o, scan)| o.placed().map(|p| (p, *scan)))
         .collect();
-    println!("{} of {} placed in {:.1} s", placed.len(), outcomes.len(), total_ms / 1e3);
+    if verbose {
+        println!("{} of {} placed in {:.1} s", placed.len(), outcomes.len(), total_ms / 1e3);
+    }
     let bodies: Vec<MeshExport> = placed
         .iter()
         .enumerate()
@@ -716,29 +739,27 @@ pub fn populate_cmd(args: &PopulateArgs) -> anyhow::Result<()> {
             body_skins: &body_skins,
         },
     )?;
-    println!("wrote {}", args.out.display());
+    if verbose {
+        println!("wrote {}", args.out.display());
+    }
     if let Some(png) = &args.preview {
         preview(&loaded.scene, &bodies, png)?;
     }
-    if let Some(r) = &args.report {
-        let scores: Vec<(f32, f32)> =
-            placed.iter().map(|p| (p.check.non_collision, p.check.contact)).collect();
-        write_report(
-            r,
-            &json!({
-                "scene": args.scene,
-                "seed": args.common.seed,
-                "bodies": outcomes.iter().map(|o| report_entry(body, o)).collect::<Vec<_>>(),
-                "summary": {
-                    "placed": placed.len(),
-                    "unplaced": outcomes.len() - placed.len(),
-                    "plausibility": Plausibility::mean(&scores),
-                    "total_ms": total_ms,
-                },
-            }),
-        )?;
-    }
-    Ok(())
+    let scores: Vec<(f32, f32)> =
+        placed.iter().map(|p| (p.check.non_collision, p.check.contact)).collect();
+    let plausible = placed.iter().filter(|p| p.verdict.plausible).count();
+    Ok(json!({
+        "scene": args.scene,
+        "seed": args.common.seed,
+        "bodies": outcomes.iter().map(|o| report_entry(body, o)).collect::<Vec<_>>(),
+        "summary": {
+            "placed": placed.len(),
+            "unplaced": outcomes.len() - placed.len(),
+            "plausibility": Plausibility::mean(&scores),
+            "plausible_use": if outcomes.is_empty() { 0.0 } else { plausible as f64 / outcomes.len() as f64 },
+            "total_ms": total_ms,
+        },
+    }))
 }
 
 /// A picture of the scene with its bodies: an overview and a top view, walls facing away
