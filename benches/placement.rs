@@ -1,6 +1,7 @@
 //! Placement hot paths (BENCHMARKS.md): refining one body from a start within 0.3 m and 30
 //! degrees of a good placement with each optimiser, scoring the search's candidates, and
-//! populating one body end to end in the demo room and in a room twice its area.
+//! populating one body end to end in the demo room and in a room twice its area, and
+//! suggesting poses at a seat (the first suggestion, the whole ranking).
 //!
 //! `cargo bench --bench placement`
 
@@ -208,6 +209,45 @@ fn bench(c: &mut Criterion) {
             ))
         })
     });
+    g.finish();
+
+    // "what would a person do here?" at a dining chair's seat, every library pose: the time to
+    // the first suggestion (the editor's first ghost) and to the whole ranking
+    let mut g = c.benchmark_group("suggest");
+    g.sample_size(10);
+    let library = PoseLibrary::bundled().unwrap();
+    let requests: Vec<Request> = library
+        .poses()
+        .iter()
+        .map(|p| Request { name: p.name.clone(), params: p.to_params() })
+        .collect();
+    let affords = Affordances::find(&world);
+    let placer = Placer { world, body: &body, model: &model, settings: &settings };
+    let at = SuggestSettings { at: Vec3::new(3.95, 0.45, 0.77), radius: 0.75, seed: 0 };
+    g.bench_function(
+        format!("first suggestion at a dining chair ({} poses)", requests.len()),
+        |b| {
+            b.iter_custom(|iterations| {
+                let mut total = std::time::Duration::ZERO;
+                for _ in 0..iterations {
+                    let start = std::time::Instant::now();
+                    let first = std::sync::Mutex::new(None);
+                    let found = |_: &[&Placed]| {
+                        first.lock().unwrap().get_or_insert_with(|| start.elapsed());
+                    };
+                    let keep_going = |_: f32| first.lock().unwrap().is_none();
+                    let _ =
+                        suggest_with(&placer, &affords, &requests, &[], &at, &keep_going, &found);
+                    total += first.into_inner().unwrap().expect("a suggestion");
+                }
+                total
+            })
+        },
+    );
+    g.bench_function(
+        format!("the whole ranking at a dining chair ({} poses)", requests.len()),
+        |b| b.iter(|| black_box(suggest(&placer, &affords, &requests, &[], &at, &|_| true))),
+    );
     g.finish();
 }
 

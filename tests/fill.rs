@@ -7,6 +7,7 @@ use posa::body::Body;
 use posa::place::fill::{PLACE_RADIUS, Target, fill, places};
 use posa::place::*;
 use posa::pose::PoseLibrary;
+use posa::scene::labels::CLASSES;
 
 mod common;
 use common::room::{body, model, room};
@@ -18,7 +19,10 @@ fn world() -> World<'static> {
 
 #[test]
 fn targets_parse_and_bad_ones_are_refused() {
-    assert_eq!(Target::parse("Sofa:3").unwrap(), Target { name: "sofa".into(), count: Some(3) });
+    assert_eq!(
+        Target::parse("Sofa:3").unwrap(),
+        Target { name: "sofa".into(), count: Some(3), part: None }
+    );
     assert_eq!(Target::parse("bed").unwrap().count, Some(1));
     assert_eq!(Target::parse("chair:all").unwrap().count, None);
     for bad in ["sofa:0", "sofa:x", ":3", "sofa:-1", "sofa:100000"] {
@@ -79,4 +83,24 @@ fn every_person_filled_in_uses_the_place_it_was_given() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("sit"), "{e}");
+}
+
+#[test]
+fn a_part_target_takes_that_parts_places_only() {
+    let w = world();
+    let room = Affordances::find(&w);
+    let index = |name: &str| w.scene.parts.iter().position(|p| p.name == name).unwrap() as u32;
+    let seat = index("sofa_seat_1");
+    let on_seat = places(&room, w.scene, &Target::part(seat, "sofa_seat_1")).unwrap();
+    assert!(!on_seat.is_empty());
+    assert!(on_seat.iter().all(|p| room.surfaces[p.surface].part == seat), "{on_seat:?}");
+    // one chair of the room's chairs: its place alone
+    let chairs = places(&room, w.scene, &Target::parse("chair:all").unwrap()).unwrap();
+    let one = room.surfaces[chairs[0].surface].part;
+    let on_one = places(&room, w.scene, &Target::part(one, "a chair")).unwrap();
+    assert!(on_one.len() < chairs.len(), "{} chairs, {} on one", chairs.len(), on_one.len());
+    assert!(on_one.iter().all(|p| room.surfaces[p.surface].part == one));
+    let wall = w.scene.parts.iter().position(|p| CLASSES[p.label as usize] == "wall").unwrap();
+    let e = places(&room, w.scene, &Target::part(wall as u32, "the wall")).unwrap_err().to_string();
+    assert!(e.contains("the wall") && e.contains("no seat or bed top"), "{e}");
 }

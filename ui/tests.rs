@@ -894,8 +894,13 @@ fn suggestions_at_a_clicked_seat_are_sitters_and_one_click_keeps_one() {
     h.get_by_label("Suggest poses here").click();
     h.step();
     assert!(h.state().suggesting.is_some(), "the ranking runs on the worker");
+    // the first ghosts come while the other poses are still being placed
+    step_until(&mut h, "the first ghosts", |a| !a.suggestions.is_empty() || a.suggesting.is_none());
+    assert!(h.state().suggesting.is_some(), "no suggestion came before the ranking ended");
+    assert_eq!(h.state().suggestion_meshes.len(), h.state().suggestions.len());
     step_until(&mut h, "the suggestions", |a| a.suggesting.is_none());
     let best = h.state().suggestions.clone();
+    assert_eq!(h.state().suggestion_meshes.len(), best.len(), "a ghost per suggestion");
     assert!(!best.is_empty() && best.len() <= 3);
     assert!(
         best.iter().all(|p| p.category == posa::place::Category::Sit && p.verdict.plausible),
@@ -907,7 +912,8 @@ fn suggestions_at_a_clicked_seat_are_sitters_and_one_click_keeps_one() {
     h.step();
     assert_eq!(h.state().project.bodies.len(), 1);
     assert_eq!(h.state().project.bodies[0].name, best[0].name);
-    // the picture: the kept sitter at the dining chair, the other two still listed
+    assert_eq!(h.state().suggestion_meshes.len(), best.len() - 1, "the kept one is no ghost");
+    // the picture: the kept sitter at the dining chair, the other two as labelled ghosts
     // the worker idle for a while: the kept body's own maps are sampled after it is added
     let mut quiet = 0;
     for _ in 0..3000 {
@@ -935,4 +941,59 @@ fn suggestions_at_a_clicked_seat_are_sitters_and_one_click_keeps_one() {
     h.state_mut().undo();
     h.step();
     assert!(h.state().project.bodies.is_empty(), "undo removes the kept suggestion");
+}
+
+/// "Fill this part" on the sofa's seat fills its places with sitters, the people already there
+/// kept clear; a part with no seat or bed top says so.
+#[test]
+fn fill_this_part_seats_people_on_the_selected_part() {
+    let mut h = harness(ScriptedPicker::default(), None);
+    step_until(&mut h, "the field", |a| a.field == FieldState::Ready && a.scene.is_some());
+    let part_of = |a: &App, name: &str| {
+        a.scene.as_ref().unwrap().parts.iter().position(|p| p.name == name).unwrap()
+    };
+    let seat = part_of(h.state(), "sofa_seat_1");
+    h.state_mut().selected_part = Some(seat);
+    h.step();
+    h.get_by_label("Fill this part").click();
+    h.step();
+    assert!(h.state().populating.is_some(), "the filling runs on the worker");
+    step_until(&mut h, "the filled seat", |a| a.populating.is_none());
+    let bodies = h.state().project.bodies.clone();
+    assert!(!bodies.is_empty(), "{:?}", h.state().messages);
+    for b in &bodies {
+        let v = &h.state().views[&b.id];
+        assert!(b.pose.starts_with("sit_"), "{} on a seat", b.pose);
+        assert!(v.touches.iter().any(|(c, _)| c == "sofa" || c == "cushion"), "{:?}", v.touches);
+    }
+    // one person per place: filling it again finds its places taken
+    let n = bodies.len();
+    h.get_by_label("Fill this part").click();
+    h.step();
+    assert!(h.state().populating.is_some());
+    step_until(&mut h, "the second fill", |a| a.populating.is_none());
+    assert!(
+        h.state().project.bodies.len() <= n + 1,
+        "{} then {}",
+        n,
+        h.state().project.bodies.len()
+    );
+
+    let wall = h
+        .state()
+        .scene
+        .as_ref()
+        .unwrap()
+        .parts
+        .iter()
+        .position(|p| p.label == posa::scene::labels::class_id("wall").unwrap())
+        .unwrap();
+    h.state_mut().selected_part = Some(wall);
+    h.state_mut().messages.clear();
+    h.step();
+    h.get_by_label("Fill this part").click();
+    h.step();
+    step_until(&mut h, "the refusal", |a| a.populating.is_none());
+    let said: Vec<String> = h.state().messages.iter().map(|m| m.text.clone()).collect();
+    assert!(said.iter().any(|m| m.contains("no seat or bed top")), "{said:?}");
 }

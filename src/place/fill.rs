@@ -23,6 +23,9 @@ pub struct Target {
     pub name: String,
     /// How many people; `None`: one per place.
     pub count: Option<usize>,
+    /// Only this scene part's seats and beds (the editor's "Fill this part"), whatever its
+    /// name; `None`: every part `name` matches.
+    pub part: Option<u32>,
 }
 
 impl Target {
@@ -45,7 +48,12 @@ impl Target {
         if name.is_empty() {
             return Err(bad("give a class or a part name before the colon"));
         }
-        Ok(Self { name: name.to_ascii_lowercase(), count })
+        Ok(Self { name: name.to_ascii_lowercase(), count, part: None })
+    }
+
+    /// Every seat and bed place of scene part `part` (named `name` in messages).
+    pub fn part(part: u32, name: &str) -> Self {
+        Self { name: name.to_string(), count: None, part: Some(part) }
     }
 }
 
@@ -61,7 +69,11 @@ pub struct Place {
     pub category: Category,
 }
 
-fn matches(s: &Surface, scene: &Scene, name: &str) -> bool {
+fn matches(s: &Surface, scene: &Scene, target: &Target) -> bool {
+    if let Some(part) = target.part {
+        return s.part == part;
+    }
+    let name = target.name.as_str();
     s.class.eq_ignore_ascii_case(name)
         || scene.parts.get(s.part as usize).is_some_and(|p| {
             p.names
@@ -83,7 +95,7 @@ pub fn places(
 ) -> Result<Vec<Place>, PlaceError> {
     let mut per_surface: Vec<Vec<Place>> = Vec::new();
     for (i, s) in room.surfaces.iter().enumerate() {
-        if !matches!(s.kind, Kind::Seat | Kind::Bed) || !matches(s, scene, &target.name) {
+        if !matches!(s.kind, Kind::Seat | Kind::Bed) || !matches(s, scene, target) {
             continue;
         }
         let mut these = Vec::new();
@@ -120,6 +132,13 @@ pub fn places(
             .collect();
         classes.sort();
         classes.dedup();
+        if target.part.is_some() {
+            return Err(PlaceError::NoPlace(format!(
+                "`{}` has no seat or bed top to fill: choose a seat cushion, a chair's seat or a \
+                 mattress",
+                target.name
+            )));
+        }
         return Err(PlaceError::NoPlace(format!(
             "no seat or bed is a `{}` (by class or part name); the seats and beds here are: {}",
             target.name,
@@ -149,13 +168,24 @@ pub fn fill(
     categories: &[Category],
     progress: &(dyn Fn(usize, usize, f32) -> bool + Sync),
 ) -> Result<Vec<(Place, Outcome)>, PlaceError> {
+    fill_with(placer, targets, poses, categories, Vec::new(), progress)
+}
+
+/// [`fill`] in a room that already holds `occupants` (people placed before, as obstacles).
+pub fn fill_with(
+    placer: &Placer,
+    targets: &[Target],
+    poses: &[Request],
+    categories: &[Category],
+    mut occupants: Vec<Occupant>,
+    progress: &(dyn Fn(usize, usize, f32) -> bool + Sync),
+) -> Result<Vec<(Place, Outcome)>, PlaceError> {
     let room = Affordances::find(&placer.world);
     let mut todo = Vec::new();
     for t in targets {
         todo.extend(places(&room, placer.world.scene, t)?);
     }
     let mut turn = [0usize; 2];
-    let mut occupants: Vec<Occupant> = Vec::new();
     let mut out = Vec::with_capacity(todo.len());
     for (i, place) in todo.iter().enumerate() {
         if !progress(i, todo.len(), 0.0) {

@@ -44,7 +44,7 @@ pub use search::{
     grid_starts, refine_near, search, search_starts, support_heights,
 };
 pub use settle::{settle_start, surfaces_below};
-pub use suggest::{SuggestSettings, Suggestion, suggest};
+pub use suggest::{SuggestSettings, Suggestion, suggest, suggest_with};
 
 /// An error placing a body.
 #[derive(Debug, thiserror::Error)]

@@ -13,6 +13,11 @@ use std::collections::HashMap;
 use std::path::PathBuf;
 use std::time::Instant;
 
+/// The poses "Fill this part" fills seats and beds with (the designed sitters and liers, as
+/// `posa populate --on` by default).
+const FILL_POSES: [&str; 5] =
+    ["sit_upright", "sit_relaxed", "sit_reclined", "lie_back", "lie_side"];
+
 impl App {
     /// Records an edit for undo (call before changing the project).
     pub(super) fn record(&mut self, label: &str) {
@@ -372,6 +377,36 @@ impl App {
         });
     }
 
+    /// Fills scene part `part`'s seats and beds on the worker, one person per place: the
+    /// designed sitting poses on seats and lying poses on beds, with the people already there
+    /// as obstacles (as `posa populate --on`).
+    pub fn fill_part(&mut self, part: usize) {
+        let Some(name) =
+            self.scene.as_ref().and_then(|s| s.parts.get(part)).map(|p| p.name.clone())
+        else {
+            self.tell("choose a part of the scene to fill", true);
+            return;
+        };
+        let requests: Vec<Request> = FILL_POSES
+            .iter()
+            .filter_map(|n| self.library.poses().iter().find(|p| p.name == *n))
+            .map(|p| {
+                let mut params = p.to_params();
+                params.betas = self.betas.clone();
+                Request { name: p.name.clone(), params }
+            })
+            .collect();
+        let ticket = self.worker.tickets.bump(POPULATE_SLOT);
+        self.populating = Some((ticket, 0, 0));
+        self.worker.send(Command::Fill {
+            ticket,
+            target: posa::place::fill::Target::part(part as u32, &name),
+            requests,
+            others: self.others(None),
+            seed: self.populate_seed,
+        });
+    }
+
     /// Ranks the library's poses at the point last clicked on the scene, on the worker.
     pub fn suggest_here(&mut self) {
         let Some(at) = self.picked_point else {
@@ -389,7 +424,7 @@ impl App {
                 Request { name: p.name.clone(), params }
             })
             .collect();
-        self.suggestions.clear();
+        self.set_suggestions(Vec::new());
         self.suggesting = Some((ticket, 0.0));
         self.worker.send(Command::Suggest { ticket, at, requests, others: self.others(None) });
     }
@@ -412,7 +447,9 @@ impl App {
         }
         self.apply_placed(id, &p);
         self.selected = Some(id);
-        self.suggestions.remove(i);
+        let mut rest = std::mem::take(&mut self.suggestions);
+        rest.remove(i);
+        self.set_suggestions(rest);
         Some(id)
     }
 

@@ -42,6 +42,11 @@ impl App {
                     s.1 = f;
                 }
             }
+            Event::SuggestFound { ticket, best } => {
+                if self.suggesting.is_some_and(|s| s.0 == ticket) {
+                    self.set_suggestions(best);
+                }
+            }
             Event::Suggested { ticket, best, of } => {
                 if self.suggesting.is_some_and(|s| s.0 == ticket) {
                     self.suggesting = None;
@@ -49,7 +54,7 @@ impl App {
                         format!("suggested: the best {} of {of} poses here", best.len()),
                         false,
                     );
-                    self.suggestions = best;
+                    self.set_suggestions(best);
                 }
             }
             Event::PopulateProgress { done, of } => {

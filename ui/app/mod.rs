@@ -79,6 +79,8 @@ pub enum Action {
     Populate,
     /// Cancel the population search.
     CancelPopulate,
+    /// Fill a scene part's seats and beds with sitters and liers, one per place.
+    FillPart(usize),
     /// Rank the library's poses at the spot last clicked.
     Suggest,
     /// Cancel the suggestion.
@@ -129,6 +131,7 @@ impl App {
             Action::ChooseMap { id, seed } => self.choose_map(id, seed),
             Action::Populate => self.populate(),
             Action::CancelPopulate => self.cancel_populate(),
+            Action::FillPart(part) => self.fill_part(part),
             Action::Suggest => self.suggest_here(),
             Action::CancelSuggest => self.cancel_suggest(),
             Action::KeepSuggestion(i) => {

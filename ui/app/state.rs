@@ -307,6 +307,8 @@ pub struct App {
     pub suggesting: Option<(u64, f32)>,
     /// The best placements suggested at `picked_point`, best first.
     pub suggestions: Vec<posa::place::Placed>,
+    /// The ghost of each suggestion as the view draws it (made when the suggestions change).
+    pub suggestion_meshes: Vec<std::sync::Arc<crate::ui::viewport::MeshData>>,
     /// Whether a population draws each person's shape (adult heights).
     pub populate_vary_shape: bool,
     /// Whether a population varies each person's pose (mirror images, small turns).
@@ -467,6 +469,7 @@ impl App {
             picked_point: None,
             suggesting: None,
             suggestions: Vec::new(),
+            suggestion_meshes: Vec::new(),
             populate_vary_shape: false,
             populate_vary_pose: false,
             populating: None,

@@ -108,6 +108,7 @@ impl App {
                 egui::Stroke::new(if hot { 3.0 } else { 2.0 }, color),
             ));
         }
+        self.ghost_labels(&painter, rect);
         if let Some(Drag::NewBody { pose }) = &self.drag
             && let Some(pos) = pointer
         {
@@ -294,6 +295,61 @@ impl App {
         }
     }
 
+    /// Shows `best` as the suggestions: listed in the panel and drawn as ghosts in the view
+    /// (see-through, in their contact colours, each labelled with its rank, energy and what it
+    /// touches).
+    pub(super) fn set_suggestions(&mut self, best: Vec<posa::place::Placed>) {
+        self.suggestion_meshes = best
+            .iter()
+            .map(|p| {
+                let colors: Vec<[u8; 3]> =
+                    p.contact_probability.iter().map(|&c| contact_probability_color(c)).collect();
+                let colors = if colors.len() == p.vertices.len() {
+                    colors
+                } else {
+                    vec![[222, 190, 165]; p.vertices.len()]
+                };
+                self.next_mesh_id += 1;
+                self.scene_generation += 1;
+                Arc::new(colored_mesh(
+                    &p.vertices,
+                    self.body.faces(),
+                    &colors,
+                    self.next_mesh_id,
+                    self.scene_generation,
+                ))
+            })
+            .collect();
+        self.suggestions = best;
+    }
+
+    /// The labels of the suggestion ghosts: rank, pose, energy and what it touches, over the
+    /// head of each.
+    fn ghost_labels(&self, painter: &egui::Painter, rect: egui::Rect) {
+        let size = glam::Vec2::new(rect.width(), rect.height());
+        for (i, p) in self.suggestions.iter().enumerate() {
+            let head = Vec3::from(p.joints.head) + Vec3::Y * 0.25;
+            let Some(s) = self.camera.project(head, size) else { continue };
+            let touches: Vec<&str> = p.touches.iter().take(2).map(|(c, _)| c.as_str()).collect();
+            let text = format!(
+                "{}. {}  energy {:.2}  {}",
+                i + 1,
+                p.name,
+                p.terms.total(),
+                touches.join(", ")
+            );
+            let at = egui::pos2(rect.min.x + s.x, rect.min.y + s.y);
+            let galley = painter.layout_no_wrap(
+                text,
+                egui::FontId::proportional(13.0),
+                egui::Color32::from_rgb(170, 235, 255),
+            );
+            let r = egui::Align2::CENTER_BOTTOM.anchor_size(at, galley.size()).expand(3.0);
+            painter.rect_filled(r, 3.0, egui::Color32::from_black_alpha(150));
+            painter.galley(r.min + egui::vec2(3.0, 3.0), galley, egui::Color32::WHITE);
+        }
+    }
+
     /// The frame's draw data.
     fn view_frame(&mut self, rect: egui::Rect, pixels_per_point: f32) -> viewport::ViewFrame {
         use viewport::shaders::{FrameUniform, GridUniform, ObjectUniform};
@@ -335,6 +391,17 @@ impl App {
                         .to_cols_array_2d(),
                     rim,
                     flags: [0.0, if dragging { 0.75 } else { 1.0 }, 0.0, 0.0],
+                },
+            });
+        }
+        // the suggestions' ghosts: see-through, with a cyan rim
+        for mesh in &self.suggestion_meshes {
+            draws.push(viewport::Draw {
+                mesh: mesh.clone(),
+                object: ObjectUniform {
+                    world_from_local: Mat4::IDENTITY.to_cols_array_2d(),
+                    rim: [0.3, 0.85, 1.0, 0.9],
+                    flags: [0.0, 0.5, 0.0, 0.0],
                 },
             });
         }

@@ -286,6 +286,8 @@ pub(super) struct SceneState<'a> {
     selected: &'a mut Option<u64>,
     /// The project's import settings (what is not given is detected).
     import: &'a SceneImport,
+    /// Whether a part can be filled now (the field is ready and no population runs).
+    can_fill: bool,
 }
 
 /// The scene panel's state in `app`.
@@ -295,6 +297,7 @@ pub(super) fn scene_state(app: &mut App) -> SceneState<'_> {
         selected_part: &mut app.selected_part,
         selected: &mut app.selected,
         import: &app.project.import,
+        can_fill: app.field == crate::ui::app::FieldState::Ready && app.populating.is_none(),
     }
 }
 
@@ -420,6 +423,12 @@ pub(super) fn scene_ui(ui: &mut egui::Ui, s: SceneState<'_>) -> Vec<Action> {
                 asked.push(Action::SetPartClass { part, class });
             }
         });
+        let fill = ui
+            .add_enabled(s.can_fill, egui::Button::new("Fill this part"))
+            .on_hover_text("Sitters on its seats and liers on its bed top, one person per place");
+        if fill.clicked() {
+            asked.push(Action::FillPart(part));
+        }
     } else {
         ui.small("Click a part in the view to fix its class.");
     }

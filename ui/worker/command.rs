@@ -84,6 +84,19 @@ pub enum Command {
         /// What varies between the people (shape, pose), seeded by `seed`.
         variety: posa::pose::variety::Variety,
     },
+    /// Fill one scene part's seats and beds, one person per place ("Fill this part").
+    Fill {
+        /// Ticket in [`POPULATE_SLOT`](super::POPULATE_SLOT).
+        ticket: u64,
+        /// The part.
+        target: posa::place::fill::Target,
+        /// The poses to fill it with (sitters for seats, liers for beds).
+        requests: Vec<Request>,
+        /// Bodies already there.
+        others: Vec<Other>,
+        /// The run's seed.
+        seed: u64,
+    },
     /// Rank library poses at a spot ("what would a person do here?").
     Suggest {
         /// Ticket in [`SUGGEST_SLOT`](super::SUGGEST_SLOT).

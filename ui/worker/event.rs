@@ -108,6 +108,14 @@ pub enum Event {
     },
     /// Suggestion progress: the share of the poses ranked.
     SuggestProgress(f32),
+    /// The best placements so far while suggestions are ranked, best first (shown as ghosts
+    /// before the ranking ends).
+    SuggestFound {
+        /// The job's ticket.
+        ticket: u64,
+        /// The best placements so far.
+        best: Vec<Placed>,
+    },
     /// Suggestions ranked: the best placements, best first (or nothing placed).
     Suggested {
         /// The job's ticket.

@@ -137,6 +137,7 @@ impl State {
                     | Command::SearchNear { id, ticket, .. }
                     | Command::Sample { id, ticket, .. } => (Some(*id), *ticket),
                     Command::Populate { ticket, .. }
+                    | Command::Fill { ticket, .. }
                     | Command::LoadScene { ticket, .. }
                     | Command::Suggest { ticket, .. } => (None, *ticket),
                     _ => (None, 0),
@@ -164,7 +165,9 @@ impl State {
                 !t.is_current(*id, *ticket)
             }
             Command::Sample { id, ticket, .. } => !t.is_current(id ^ SAMPLE_SALT, *ticket),
-            Command::Populate { ticket, .. } => !t.is_current(POPULATE_SLOT, *ticket),
+            Command::Populate { ticket, .. } | Command::Fill { ticket, .. } => {
+                !t.is_current(POPULATE_SLOT, *ticket)
+            }
             Command::Suggest { ticket, .. } => !t.is_current(SUGGEST_SLOT, *ticket),
             Command::LoadScene { ticket, .. } => !t.is_current(SCENE_SLOT, *ticket),
             _ => false,
@@ -243,6 +246,9 @@ impl State {
             }
             Command::Populate { ticket, requests, others, seed, variety } => {
                 self.populate(ticket, requests, others, seed, variety)
+            }
+            Command::Fill { ticket, target, requests, others, seed } => {
+                self.fill(ticket, target, &requests, &others, seed)
             }
             Command::Suggest { ticket, at, requests, others } => {
                 self.suggest(ticket, at, &requests, &others)
@@ -537,7 +543,7 @@ impl State {
         let tickets = self.tickets.clone();
         let events = self.events.clone();
         let wake = self.wake.clone();
-        let ranked = posa::place::suggest(
+        let ranked = posa::place::suggest_with(
             &Placer { world, body: &*self.body, model, settings: &settings },
             room,
             requests,
@@ -548,9 +554,64 @@ impl State {
                 wake();
                 tickets.is_current(SUGGEST_SLOT, ticket)
             },
+            &|best| {
+                let best = best.iter().map(|p| (*p).clone()).collect();
+                let _ = events.send(Event::SuggestFound { ticket, best });
+                wake();
+            },
         )?;
         let best: Vec<Placed> = ranked.iter().filter_map(|s| s.placed().cloned()).take(3).collect();
         self.emit(Event::Suggested { ticket, best, of: requests.len() });
+        Ok(())
+    }
+
+    fn fill(
+        &mut self,
+        ticket: u64,
+        target: posa::place::fill::Target,
+        requests: &[Request],
+        others: &[Other],
+        seed: u64,
+    ) -> Result<(), PlaceError> {
+        self.emit(Event::Status(format!("filling {}", target.name)));
+        let occupants = self.occupants(others)?;
+        let (world, _) = self.world()?;
+        let model = self.model()?;
+        let settings = PopulateSettings { seed, ..Default::default() };
+        let categories = requests
+            .iter()
+            .map(|r| {
+                let posed =
+                    self.body.pose(&r.params).map_err(|e| PlaceError::Input(e.to_string()))?;
+                Ok(posa::place::Category::of(&posed))
+            })
+            .collect::<Result<Vec<_>, PlaceError>>()?;
+        let tickets = self.tickets.clone();
+        let events = self.events.clone();
+        let wake = self.wake.clone();
+        let last_done = Mutex::new(usize::MAX);
+        let filled = posa::place::fill::fill_with(
+            &Placer { world, body: &*self.body, model, settings: &settings },
+            &[target],
+            requests,
+            &categories,
+            occupants,
+            &|i, of, _f| {
+                let mut l = last_done.lock().unwrap_or_else(|e| e.into_inner());
+                if *l != i {
+                    *l = i;
+                    let _ = events.send(Event::PopulateProgress { done: i, of });
+                    wake();
+                }
+                tickets.is_current(POPULATE_SLOT, ticket)
+            },
+        );
+        let (outcomes, cancelled) = match filled {
+            Ok(o) => (o.into_iter().map(|(_, o)| (0, o)).collect(), false),
+            Err(PlaceError::Cancelled) => (Vec::new(), true),
+            Err(e) => return Err(e),
+        };
+        self.emit(Event::Populated { ticket, outcomes, cancelled });
         Ok(())
     }
 
