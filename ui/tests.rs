@@ -997,3 +997,32 @@ fn fill_this_part_seats_people_on_the_selected_part() {
     let said: Vec<String> = h.state().messages.iter().map(|m| m.text.clone()).collect();
     assert!(said.iter().any(|m| m.contains("no seat or bed top")), "{said:?}");
 }
+
+/// Relabelling a part settles the people on it again under its new class; the others stay.
+#[test]
+fn people_on_a_relabelled_part_settle_again() {
+    let mut h = harness(ScriptedPicker::default(), None);
+    step_until(&mut h, "the field", |a| a.field == FieldState::Ready && a.scene.is_some());
+    let library = h.state().library.poses().to_vec();
+    let sit = library.iter().position(|p| p.name == "sit_upright").unwrap();
+    let stand = library.iter().position(|p| p.name == "stand_arms_down").unwrap();
+    let seat = sofa_seat(h.state());
+    let sitter = h.state_mut().add_body(sit, seat, std::f32::consts::PI).expect("added");
+    let stander = h.state_mut().add_body(stand, Vec3::new(4.5, 0.0, 3.0), 0.0).expect("added");
+    step_until(&mut h, "both settled", |a| a.settled() && a.refinements >= 2);
+    assert!(h.state().views[&sitter].touches.iter().any(|(c, _)| c == "sofa" || c == "cushion"));
+    let part = h.state().scene.as_ref().unwrap().parts.iter().position(|p| p.name == "sofa_seat_1");
+    let part = part.unwrap();
+    assert_eq!(h.state().bodies_on_part(part), vec![sitter], "only the sitter is on the seat");
+    let before = h.state().refinements;
+    let stander_at = h.state().project.body(stander).unwrap().params.clone();
+    h.state_mut().set_part_class(part, posa::scene::labels::class_id("bed").unwrap());
+    assert!(matches!(h.state().views[&sitter].state, BodyState::Refining(_)));
+    step_until(&mut h, "the sitter settled again", |a| a.settled() && a.refinements > before);
+    assert!(
+        h.state().views[&sitter].touches.iter().any(|(c, _)| c == "bed"),
+        "{:?}",
+        h.state().views[&sitter].touches
+    );
+    assert_eq!(h.state().project.body(stander).unwrap().params, stander_at);
+}

@@ -315,6 +315,45 @@ impl App {
             self.tell(e.to_string(), true);
         }
         self.sync_labels();
+        // the people on it settle again under its new class (the worker relabels first: it
+        // takes commands in order)
+        for id in self.bodies_on_part(part) {
+            self.refine(id);
+        }
+    }
+
+    /// The bodies touching scene part `part` or within 5 cm of its bounding box.
+    pub fn bodies_on_part(&self, part: usize) -> Vec<u64> {
+        let Some(scene) = &self.scene else { return Vec::new() };
+        let mut lo = Vec3::splat(f32::INFINITY);
+        let mut hi = Vec3::splat(f32::NEG_INFINITY);
+        for (t, &p) in scene.triangles.iter().zip(&scene.triangle_part) {
+            if p as usize == part {
+                for &i in t {
+                    let v = scene.vertices[i as usize];
+                    lo = lo.min(v);
+                    hi = hi.max(v);
+                }
+            }
+        }
+        if !lo.is_finite() || !hi.is_finite() {
+            return Vec::new();
+        }
+        let (lo, hi) = (lo - Vec3::splat(0.05), hi + Vec3::splat(0.05));
+        self.project
+            .bodies
+            .iter()
+            .filter(|b| {
+                self.views.get(&b.id).is_some_and(|v| {
+                    let m = Self::body_transform(v);
+                    v.vertices.iter().any(|p| {
+                        let w = m.transform_point3(*p);
+                        w.cmpge(lo).all() && w.cmple(hi).all()
+                    })
+                })
+            })
+            .map(|b| b.id)
+            .collect()
     }
 
     /// Sends the worker the label changes of the project since the last call.
