@@ -100,6 +100,6 @@ fn a_placement_of_a_seed_is_the_same_bits_on_every_avx2_cpu() {
     if !pinned_cpu() {
         return;
     }
-    let want = [("sit_upright", 0x5d8a_b1ad_cd3b_7e0au64), ("lie_back", 0x8094_0f66_1be5_f471)];
+    let want = [("sit_upright", 0x5d8a_b1ad_cd3b_7e0au64), ("lie_back", 0xb6f0_14e2_9619_fb00)];
     assert_eq!(got, want, "the placements' bits differ from the pinned ones");
 }

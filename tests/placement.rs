@@ -804,3 +804,34 @@ fn a_scan_takes_its_proxys_contact_colours() {
     // no proxy: plain grey, no panic
     assert!(transfer_colors(&scan[..3], &[], &[], &[]).iter().all(|c| *c == [200, 200, 200]));
 }
+
+/// A body sunk a little into the surface it rests on is raised onto it; one sunk deeper, or
+/// pressed into a wall, is not.
+#[test]
+fn a_body_sunk_into_the_floor_is_raised_onto_it() {
+    use posa::place::check::{MAX_LIFT, rest_lift};
+    let w = world();
+    let room = Affordances::find(&w);
+    // a patch of open floor: feet-sized points around its first open spot
+    let at = room.open_floor(0.5)[0];
+    let floor = room.under(Vec3::new(at[0], 0.3, at[1]), 1.0).expect("floor there").y;
+    let patch = |depth: f32| -> Vec<Vec3> {
+        (0..25)
+            .map(|k| {
+                Vec3::new(
+                    at[0] + 0.02 * (k % 5) as f32,
+                    floor - depth,
+                    at[1] + 0.02 * (k / 5) as f32,
+                )
+            })
+            .collect()
+    };
+    let distances = |p: &[Vec3]| -> Vec<f32> { p.iter().map(|q| w.sdf.value(*q)).collect() };
+    let sunk = patch(0.012);
+    let lift = rest_lift(&w, &sunk, &distances(&sunk)).expect("a shallow sink is lifted");
+    assert!((lift - 0.012).abs() < 0.003, "lift {lift}");
+    let deep = patch(MAX_LIFT + 0.01);
+    assert_eq!(rest_lift(&w, &deep, &distances(&deep)), None, "deeper than the lift allows");
+    let above = patch(-0.01);
+    assert_eq!(rest_lift(&w, &above, &distances(&above)), None, "nothing to lift");
+}

@@ -81,3 +81,33 @@ pub(crate) fn check(
     };
     (c, map)
 }
+
+/// The most a placement is raised out of the surface it rests on (metres, [`DEEP`]): the
+/// optimum of the contact and penetration terms can leave the resting vertices below the
+/// surface (a stander whose map pulls its hands towards a stool sinks its feet 2 cm into the
+/// floor); a body sunk further is left to the check.
+pub const MAX_LIFT: f32 = DEEP;
+
+/// How far to raise a body so that it rests on the surfaces under it rather than in them: the
+/// depth of its deepest vertex among those inside an upward-facing surface (the field's
+/// gradient within 45 degrees of +Y: feet in a floor, buttocks in a seat, a back in a mattress),
+/// if that is at most [`MAX_LIFT`] and more than 0.1 mm. `distances` are the vertices' exact
+/// signed distances (the check's map).
+pub fn rest_lift(world: &World, vertices: &[Vec3], distances: &[f32]) -> Option<f32> {
+    let sunk: Vec<(Vec3, f32)> =
+        vertices.iter().zip(distances).filter(|(_, d)| **d < 0.0).map(|(v, d)| (*v, *d)).collect();
+    if sunk.is_empty() {
+        return None;
+    }
+    let points: Vec<Vec3> = sunk.iter().map(|(v, _)| *v).collect();
+    let cos45 = std::f32::consts::FRAC_1_SQRT_2;
+    let deepest = world
+        .sdf
+        .values_and_gradients(&points)
+        .iter()
+        .zip(&sunk)
+        .filter(|((_, g), _)| g.y > cos45 * g.length())
+        .map(|(_, (_, d))| -d)
+        .fold(0.0f32, f32::max);
+    (deepest > 1e-4 && deepest <= MAX_LIFT).then_some(deepest)
+}

@@ -410,7 +410,7 @@ fn place_with_maps(
     let mut implausible = None;
     let mut first_failure = None;
     for (i, p) in found.placements.iter().enumerate() {
-        let (params, terms, vertices) = match &settings.pose {
+        let (mut params, terms, mut vertices) = match &settings.pose {
             None => (p.rigid.apply_to_params(&request.params), p.terms, moved(&prep, &p.rigid)),
             Some(ps) => {
                 let placed = p.rigid.apply_to_params(&request.params);
@@ -419,12 +419,16 @@ fn place_with_maps(
                 (r.params, r.terms, v.vertices)
             }
         };
-        let (c, map) = check(world, body.faces(), &vertices, others, settings.body_tolerance);
+        let mut rigid = p.rigid;
+        let (c, map) = rested_check(world, body.faces(), &mut vertices, others, settings, |l| {
+            params.transl.y += l;
+            rigid.translation.y += l;
+        });
         if c.passes(settings) {
             let joints = joints_of(body, &params)?;
             let verdict = judge(room, judged, &joints, &vertices);
             let plausible = verdict.plausible;
-            let candidate = (i, params, terms, vertices, c, map, joints, verdict);
+            let candidate = (i, rigid, params, terms, vertices, c, map, joints, verdict);
             if plausible {
                 chosen = Some(candidate);
                 break;
@@ -455,7 +459,7 @@ fn place_with_maps(
     };
     let check_ms = t1.elapsed().as_secs_f64() * 1e3;
     let _ = progress(1.0);
-    let Some((i, params, terms, vertices, c, map, joints, verdict)) = chosen else {
+    let Some((i, rigid, params, terms, vertices, c, map, joints, verdict)) = chosen else {
         let (c, e) = first_failure.unwrap_or_default();
         return Ok(Err(Refusal::FailedCheck {
             found: found.placements.len(),
@@ -466,12 +470,12 @@ fn place_with_maps(
             maps_tried: 1,
         }));
     };
-    let p = found.placements[i];
+    let _ = i;
     let (contact_probability, _) = model.on_full_body(&prep.maps[k]);
     Ok(Ok(Box::new(Placed {
         name: request.name.clone(),
         params,
-        rigid: p.rigid,
+        rigid,
         map_seed: seed,
         pivot: prep.pivot,
         terms,
@@ -494,6 +498,49 @@ fn place_with_maps(
         },
     })))
 }
+
+/// The check of a placement after raising it out of the surfaces it rests on by up to
+/// [`MAX_LIFT`](super::check::MAX_LIFT) ([`rest_lift`](super::check::rest_lift)), or by half
+/// that, where that does not make the check worse nor lift it off anything it touches;
+/// `lifted` gets the lift applied (to move the parameters with the vertices).
+fn rested_check(
+    world: &World,
+    faces: &[[u32; 3]],
+    vertices: &mut [Vec3],
+    others: &[Occupant],
+    settings: &PopulateSettings,
+    lifted: impl FnOnce(f32),
+) -> (Check, features::FeatureMap) {
+    let (c, map) = check(world, faces, vertices, others, settings.body_tolerance);
+    let Some(lift) = super::check::rest_lift(world, vertices, &map.distance) else {
+        return (c, map);
+    };
+    // what it touches with a few vertices at least: a raise must not lift the feet off the
+    // floor while it takes the buttocks out of the seat
+    let touched = |m: &features::FeatureMap| -> Vec<String> {
+        touches(m).into_iter().filter(|(_, n)| *n >= TOUCH_KEPT).map(|(c, _)| c).collect()
+    };
+    let before = touched(&map);
+    for raise in [lift, 0.5 * lift] {
+        let raised: Vec<Vec3> = vertices.iter().map(|v| *v + Vec3::Y * raise).collect();
+        let (c2, map2) = check(world, faces, &raised, others, settings.body_tolerance);
+        let after = touched(&map2);
+        let better = c2.non_collision >= c.non_collision
+            && c2.contact >= c.contact
+            && c2.overlapping_vertices <= c.overlapping_vertices
+            && (c2.supported || !c.supported)
+            && before.iter().all(|t| after.contains(t));
+        if better {
+            vertices.copy_from_slice(&raised);
+            lifted(raise);
+            return (c2, map2);
+        }
+    }
+    (c, map)
+}
+
+/// The vertices a class must have in contact to count as touched when a raise is judged.
+const TOUCH_KEPT: usize = 20;
 
 /// Places bodies one after another, each with the ones before as obstacles. `progress` gets
 /// (body index, fraction of that body done) and returns `false` to cancel.
@@ -644,7 +691,11 @@ pub fn refine_one_in(
     }
     let search_ms = t0.elapsed().as_secs_f64() * 1e3 - sample_ms;
     let t1 = Instant::now();
-    let (c, map) = check(world, body.faces(), &vertices, others, settings.body_tolerance);
+    let mut rigid = r.rigid;
+    let (c, map) = rested_check(world, body.faces(), &mut vertices, others, settings, |l| {
+        params.transl.y += l;
+        rigid.translation.y += l;
+    });
     let (contact_probability, _) = model.on_full_body(&prep.maps[0]);
     let joints = joints_of(body, &params)?;
     let judged = if settings.search.support == super::search::Support::Floor {
@@ -656,7 +707,7 @@ pub fn refine_one_in(
     Ok(Placed {
         name: request.name.clone(),
         params,
-        rigid: r.rigid,
+        rigid,
         map_seed: settings.seed,
         pivot: prep.pivot,
         terms,
