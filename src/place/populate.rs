@@ -459,7 +459,7 @@ fn place_with_maps(
     };
     let check_ms = t1.elapsed().as_secs_f64() * 1e3;
     let _ = progress(1.0);
-    let Some((i, rigid, params, terms, vertices, c, map, joints, verdict)) = chosen else {
+    let Some((_, rigid, params, terms, vertices, c, map, joints, verdict)) = chosen else {
         let (c, e) = first_failure.unwrap_or_default();
         return Ok(Err(Refusal::FailedCheck {
             found: found.placements.len(),
@@ -470,7 +470,6 @@ fn place_with_maps(
             maps_tried: 1,
         }));
     };
-    let _ = i;
     let (contact_probability, _) = model.on_full_body(&prep.maps[k]);
     Ok(Ok(Box::new(Placed {
         name: request.name.clone(),
