@@ -19,7 +19,7 @@ spec:
           command: ["/bin/sh", "-c"]
           args:
             - >-
-              posa batch /work/manifest.jsonl --out /work/out
+              posa batch /data/manifest.jsonl --out /data/out
               --shard "${JOB_COMPLETION_INDEX}/4" --resume
           resources:
             requests:
@@ -28,9 +28,9 @@ spec:
             limits:
               memory: 8Gi
           volumeMounts:
-            - name: work
-              mountPath: /work
+            - name: posa-data
+              mountPath: /data
       volumes:
-        - name: work
+        - name: posa-data
           persistentVolumeClaim:
-            claimName: posa-work
+            claimName: posa-data
