@@ -199,7 +199,7 @@ impl Builder {
             )));
         }
         use json::accessor::{ComponentType as C, Type as T};
-        use json::buffer::Target::{ArrayBuffer, ElementArrayBuffer};
+        use json::buffer::Target::ElementArrayBuffer;
         let bounds =
             m.positions.iter().fold((Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)), |(l, h), p| {
                 (l.min(*p), h.max(*p))
@@ -214,17 +214,8 @@ impl Builder {
         attributes.insert(Valid(json::mesh::Semantic::Normals), normals);
         if let Some(colors) = &m.colors {
             let rgba: Vec<[u8; 4]> = colors.iter().map(|c| [c[0], c[1], c[2], 255]).collect();
-            let acc = self.accessor(
-                bytemuck::cast_slice(&rgba),
-                Layout {
-                    target: ArrayBuffer,
-                    count: n,
-                    component: C::U8,
-                    type_: T::Vec4,
-                    normalized: true,
-                    bounds: None,
-                },
-            );
+            let acc = self
+                .accessor(bytemuck::cast_slice(&rgba), Layout::attribute(n, C::U8, T::Vec4, true));
             attributes.insert(Valid(json::mesh::Semantic::Colors(0)), acc);
         }
         if let Some(skin) = skin {
@@ -232,25 +223,11 @@ impl Builder {
                 let (joints, weights) = skin_set(skin, set);
                 let j = self.accessor(
                     bytemuck::cast_slice(&joints),
-                    Layout {
-                        target: ArrayBuffer,
-                        count: n,
-                        component: C::U16,
-                        type_: T::Vec4,
-                        normalized: false,
-                        bounds: None,
-                    },
+                    Layout::attribute(n, C::U16, T::Vec4, false),
                 );
                 let w = self.accessor(
                     bytemuck::cast_slice(&weights),
-                    Layout {
-                        target: ArrayBuffer,
-                        count: n,
-                        component: C::F32,
-                        type_: T::Vec4,
-                        normalized: false,
-                        bounds: None,
-                    },
+                    Layout::attribute(n, C::F32, T::Vec4, false),
                 );
                 attributes.insert(Valid(json::mesh::Semantic::Joints(set as u32)), j);
                 attributes.insert(Valid(json::mesh::Semantic::Weights(set as u32)), w);
@@ -260,14 +237,7 @@ impl Builder {
         if let Some(t) = texture {
             let acc = self.accessor(
                 bytemuck::cast_slice(&t.uvs),
-                Layout {
-                    target: ArrayBuffer,
-                    count: n,
-                    component: C::F32,
-                    type_: T::Vec2,
-                    normalized: false,
-                    bounds: None,
-                },
+                Layout::attribute(n, C::F32, T::Vec2, false),
             );
             attributes.insert(Valid(json::mesh::Semantic::TexCoords(0)), acc);
             base_color_texture = Some(json::texture::Info {
@@ -564,6 +534,23 @@ struct Layout {
 }
 
 impl Layout {
+    /// `count` vertex attributes of `component`s as `type_`, without bounds.
+    fn attribute(
+        count: usize,
+        component: json::accessor::ComponentType,
+        type_: json::accessor::Type,
+        normalized: bool,
+    ) -> Self {
+        Layout {
+            target: json::buffer::Target::ArrayBuffer,
+            count,
+            component,
+            type_,
+            normalized,
+            bounds: None,
+        }
+    }
+
     /// `count` vertex attributes of three floats (positions, normals), with their bounds where
     /// the attribute needs them.
     fn vec3(count: usize, bounds: Option<(Vec3, Vec3)>) -> Self {

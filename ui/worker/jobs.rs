@@ -565,6 +565,24 @@ impl State {
         Ok(())
     }
 
+    /// The progress of a population or a fill with `ticket`: given (person, people), it sends
+    /// [`Event::PopulateProgress`] when the person changes and says whether to go on.
+    fn population_progress(&self, ticket: u64) -> impl Fn(usize, usize) -> bool + Sync + use<> {
+        let tickets = self.tickets.clone();
+        let events = self.events.clone();
+        let wake = self.wake.clone();
+        let last_done = Mutex::new(usize::MAX);
+        move |i, of| {
+            let mut l = last_done.lock().unwrap_or_else(|e| e.into_inner());
+            if *l != i {
+                *l = i;
+                let _ = events.send(Event::PopulateProgress { done: i, of });
+                wake();
+            }
+            tickets.is_current(POPULATE_SLOT, ticket)
+        }
+    }
+
     fn fill(
         &mut self,
         ticket: u64,
@@ -586,25 +604,14 @@ impl State {
                 Ok(posa::place::Category::of(&posed))
             })
             .collect::<Result<Vec<_>, PlaceError>>()?;
-        let tickets = self.tickets.clone();
-        let events = self.events.clone();
-        let wake = self.wake.clone();
-        let last_done = Mutex::new(usize::MAX);
+        let report = self.population_progress(ticket);
         let filled = posa::place::fill::fill_with(
             &Placer { world, body: &*self.body, model, settings: &settings },
             &[target],
             requests,
             &categories,
             occupants,
-            &|i, of, _f| {
-                let mut l = last_done.lock().unwrap_or_else(|e| e.into_inner());
-                if *l != i {
-                    *l = i;
-                    let _ = events.send(Event::PopulateProgress { done: i, of });
-                    wake();
-                }
-                tickets.is_current(POPULATE_SLOT, ticket)
-            },
+            &|i, of, _f| report(i, of),
         );
         let (outcomes, cancelled) = match filled {
             Ok(o) => (o.into_iter().map(|(_, o)| (0, o)).collect(), false),
@@ -634,24 +641,13 @@ impl State {
         let model = self.model()?;
         let settings = PopulateSettings { seed, ..Default::default() };
         let reqs: Vec<Request> = requests.iter().map(|(_, r)| r.clone()).collect();
-        let tickets = self.tickets.clone();
-        let events = self.events.clone();
-        let wake = self.wake.clone();
+        let report = self.population_progress(ticket);
         let of = reqs.len();
-        let last_done = Mutex::new(usize::MAX);
         let result = populate_with(
             &Placer { world, body: &*self.body, model, settings: &settings },
             &reqs,
             occupants,
-            &|i, _f| {
-                let mut l = last_done.lock().unwrap_or_else(|e| e.into_inner());
-                if *l != i {
-                    *l = i;
-                    let _ = events.send(Event::PopulateProgress { done: i, of });
-                    wake();
-                }
-                tickets.is_current(POPULATE_SLOT, ticket)
-            },
+            &|i, _f| report(i, of),
         );
         let (outcomes, cancelled) = match result {
             Ok(o) => (o, false),
